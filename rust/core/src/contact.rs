@@ -166,7 +166,7 @@ pub struct ContactWrench {
 
 /// One corner-side contact seen along the side: the overlap, the force direction in the
 /// side's `(n, depth)` plane, and where on the peg it acts.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CornerContact {
     /// Overlap (m); a contact when > 0. The face that carries it is the one whose separating
     /// axis gives the least overlap: the top face, the bore wall, the hole's chamfer, or the
@@ -358,40 +358,66 @@ impl ContactWrench {
     }
 }
 
-/// The overlap of one corner with one side: the side's outward normal `(nx, ny)` (one of
-/// [`SIDES`]) and the corner's `(m, t_c)` and peg-chamfer normalisation from a [`CornerFrame`].
+/// The components `(n, t)` of a hole-axes vector `(x, y)` along side `SIDE`'s outward normal
+/// and tangent (see [`SIDES`]). Written out per side so that no component is multiplied by 0
+/// or 1, which IEEE arithmetic would not let the compiler drop.
 #[inline(always)]
 #[must_use]
-pub fn corner_overlap(
+pub fn to_side<const SIDE: usize>((x, y): (f64, f64)) -> (f64, f64) {
+    match SIDE {
+        0 => (x, y),
+        1 => (y, -x),
+        2 => (-x, -y),
+        _ => (-y, x),
+    }
+}
+
+/// The hole-axes vector `n n_hat + t t_hat` of side `SIDE`'s components `(n, t)`: the inverse
+/// of [`to_side`].
+#[inline(always)]
+#[must_use]
+pub fn from_side<const SIDE: usize>((n, t): (f64, f64)) -> (f64, f64) {
+    match SIDE {
+        0 => (n, t),
+        1 => (-t, n),
+        2 => (-n, -t),
+        _ => (t, -n),
+    }
+}
+
+/// The overlap of one corner with side `SIDE` (an index into [`SIDES`]), given the corner's `m`
+/// and peg-chamfer normalisation from a [`CornerFrame`].
+#[inline(always)]
+#[must_use]
+pub fn corner_overlap<const SIDE: usize>(
     g: &PairGeometry,
     s: &PegState,
-    (nx, ny): (f64, f64),
     m: f64,
     inv_norm: f64,
 ) -> CornerContact {
-    corner_contact(g, nx.mul_add(s.x, ny * s.y), m, s.depth, inv_norm)
+    corner_contact(g, to_side::<SIDE>((s.x, s.y)).0, m, s.depth, inv_norm)
 }
 
 /// The wrench on the peg of a corner-side contact `k` (from [`corner_overlap`] with the same
-/// side and corner). Branch-free, so that a loop over lanes vectorises; without contact every
-/// component is exactly +0 (not -0), which lets a batched caller skip pairs that touch nowhere
-/// without changing any bit of a sum.
+/// side and corner). Branch-free, so that a loop over lanes vectorises. Without contact every
+/// force and moment component is a zero (+0 or -0) and the penetration is +0: added to a sum
+/// that started at +0, a zero changes no bit (x + -0 = x, and +0 + -0 = +0), which lets a
+/// batched caller skip pairs that touch nowhere without changing the results.
 #[inline(always)]
 #[must_use]
-pub fn corner_force(
+pub fn corner_force<const SIDE: usize>(
     g: &PairGeometry,
     law: &ContactLaw,
     s: &PegState,
-    (nx, ny): (f64, f64),
     (m, t_c): (f64, f64),
     k: &CornerContact,
 ) -> ContactWrench {
-    let (tx, ty) = (-ny, nx);
     let half = g.peg_half_at(k.height);
     // Material velocity of the contact point, v = v_axis + wpsi z x r with r = half (m n + t_c t),
     // in the side's (n, t) frame.
-    let v_n = (-s.wpsi * half).mul_add(t_c, nx.mul_add(s.vx, ny * s.vy));
-    let v_t = (s.wpsi * half).mul_add(m, tx.mul_add(s.vx, ty * s.vy));
+    let (axis_n, axis_t) = to_side::<SIDE>((s.vx, s.vy));
+    let v_n = (-s.wpsi * half).mul_add(t_c, axis_n);
+    let v_t = (s.wpsi * half).mul_add(m, axis_t);
     // Approach speed along the force direction, and the normal force.
     let v_dir = v_n.mul_add(k.dir_n, s.vdepth * k.dir_depth);
     let active = k.overlap > 0.0;
@@ -412,20 +438,33 @@ pub fn corner_force(
     let f_n = n_force.mul_add(k.dir_n, -f * sn);
     let f_t = -f * st;
     let fz = -n_force.mul_add(k.dir_depth, -f * sd);
-    let (fx, fy) = (f_n.mul_add(nx, f_t * tx), f_n.mul_add(ny, f_t * ty));
+    let (fx, fy) = from_side::<SIDE>((f_n, f_t));
     // Contact point relative to the tip centre, z up: (rx, ry, height).
-    let (r_n, r_t) = (half * m, half * t_c);
-    let (rx, ry) = (r_n.mul_add(nx, r_t * tx), r_n.mul_add(ny, r_t * ty));
-    let on = |x: f64| if active { x } else { 0.0 };
+    let (rx, ry) = from_side::<SIDE>((half * m, half * t_c));
     ContactWrench {
-        fx: on(fx),
-        fy: on(fy),
-        fz: on(fz),
-        mx: on(ry.mul_add(fz, -(k.height * fy))),
-        my: on(k.height.mul_add(fx, -(rx * fz))),
-        mz: on(rx.mul_add(fy, -(ry * fx))),
-        penetration: on(k.overlap),
+        fx,
+        fy,
+        fz,
+        mx: ry.mul_add(fz, -(k.height * fy)),
+        my: k.height.mul_add(fx, -(rx * fz)),
+        mz: rx.mul_add(fy, -(ry * fx)),
+        penetration: if active { k.overlap } else { 0.0 },
         normal_max: n_force,
+    }
+}
+
+/// The wrench of both corners facing side `SIDE`, added to `w`.
+#[inline(always)]
+fn add_side<const SIDE: usize>(
+    g: &PairGeometry,
+    law: &ContactLaw,
+    s: &PegState,
+    frame: &CornerFrame,
+    w: &mut ContactWrench,
+) {
+    for corner in 0..2 {
+        let k = corner_overlap::<SIDE>(g, s, frame.corners[corner].0, frame.inv_norm[corner]);
+        w.add(&corner_force::<SIDE>(g, law, s, frame.corners[corner], &k));
     }
 }
 
@@ -436,13 +475,10 @@ pub fn corner_force(
 pub fn contact_wrench(g: &PairGeometry, law: &ContactLaw, s: &PegState) -> ContactWrench {
     let frame = CornerFrame::new(g, s.psi);
     let mut w = ContactWrench::default();
-    for side in SIDES {
-        for corner in 0..2 {
-            let (m, t_c) = frame.corners[corner];
-            let k = corner_overlap(g, s, side, m, frame.inv_norm[corner]);
-            w.add(&corner_force(g, law, s, side, (m, t_c), &k));
-        }
-    }
+    add_side::<0>(g, law, s, &frame, &mut w);
+    add_side::<1>(g, law, s, &frame, &mut w);
+    add_side::<2>(g, law, s, &frame, &mut w);
+    add_side::<3>(g, law, s, &frame, &mut w);
     w
 }
 

@@ -15,8 +15,8 @@
 use rayon::prelude::*;
 
 use crate::contact::{
-    ContactLaw, ContactWrench, CornerContact, CornerFrame, PairGeometry, PegState, SIDES,
-    blended_candidate, corner_candidates, corner_force, least_candidate,
+    ContactLaw, ContactWrench, CornerContact, CornerFrame, PairGeometry, PegState,
+    blended_candidate, corner_candidates, corner_force, least_candidate, to_side,
 };
 use crate::dynamics::{acceleration, servo_torque};
 use crate::error::{Error, Result, check};
@@ -502,6 +502,8 @@ struct Block {
     hole_sin: Lanes,
     hole_phi: Lanes,
     profile: [usize; LANES],
+    /// Whether every lane follows the same profile (then its segment is the same too).
+    shared_profile: bool,
     segment: [usize; LANES],
     /// Lanes that do not run (not resolved, or failed): held at rest far above the hole.
     parked: [bool; LANES],
@@ -511,6 +513,8 @@ struct Block {
     rec: Record,
     phase: [usize; LANES],
     phase_end: Lanes,
+    /// The least of `phase_end`.
+    soonest_phase_end: f64,
     peak: [Lanes; N_KINDS],
     /// Peaks of finished phases: (lane, phase, values).
     phase_done: Vec<(usize, usize, [f64; N_KINDS])>,
@@ -542,6 +546,7 @@ impl Block {
             hole_sin: z,
             hole_phi: z,
             profile: [0; LANES],
+            shared_profile: false,
             segment: [0; LANES],
             parked: [false; LANES],
             cmd_z: [z; 3],
@@ -549,6 +554,7 @@ impl Block {
             rec: Record::default(),
             phase: [0; LANES],
             phase_end: z,
+            soonest_phase_end: 0.0,
             peak: [z; N_KINDS],
             phase_done: Vec::new(),
             first_contact: [f64::NAN; LANES],
@@ -585,12 +591,31 @@ impl Block {
                 block.status[l] = Status::DtTooCoarse as u8;
             }
         }
+        block.shared_profile = block.profile.iter().all(|&p| p == block.profile[0]);
+        block.soonest_phase_end = block
+            .phase_end
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         block
     }
 
     /// Commanded depth and speed at `t`, `t + dt/2` and `t + dt` for every lane.
     #[inline(always)]
     fn command_step(&mut self, profiles: &[Profile], t: f64, dt: f64) {
+        let taus = [0.0, 0.5 * dt, dt];
+        if self.shared_profile && !self.parked.iter().any(|&p| p) {
+            // Every lane follows the same profile from the same segment: evaluate it once.
+            let p = &profiles[self.profile[0]];
+            let mut seg = self.segment[0];
+            for (stage, tau) in taus.into_iter().enumerate() {
+                let (z, v) = p.eval_from(&mut seg, t + tau);
+                self.cmd_z[stage] = [z; LANES];
+                self.cmd_v[stage] = [v; LANES];
+            }
+            self.segment = [seg; LANES];
+            return;
+        }
         for l in 0..LANES {
             if self.parked[l] {
                 for stage in 0..3 {
@@ -600,7 +625,7 @@ impl Block {
                 continue;
             }
             let p = &profiles[self.profile[l]];
-            for (stage, tau) in [0.0, 0.5 * dt, dt].into_iter().enumerate() {
+            for (stage, tau) in taus.into_iter().enumerate() {
                 let (z, v) = p.eval_from(&mut self.segment[l], t + tau);
                 self.cmd_z[stage][l] = z;
                 self.cmd_v[stage][l] = v;
@@ -753,7 +778,7 @@ impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, 
         // vectorises. The top-face overlap is the depth, so with every tip above the top face
         // nothing touches and the whole pass is skipped (see `pair` on why skipping is exact).
         let mut wrench = WrenchLanes::default();
-        if peg.depth.iter().any(|&d| d > 0.0) {
+        if peg.depth.iter().fold(false, |a, &d| a | (d > 0.0)) {
             let mut frames = FrameLanes::default();
             for l in 0..LANES {
                 frames.set(l, &CornerFrame::new(&b.geo.get(l), peg.psi[l]));
@@ -840,16 +865,17 @@ fn pair<const SIDE: usize, const CORNER: usize>(
     wrench: &mut WrenchLanes,
 ) {
     // The geometry first, for every lane; then, only if some lane touches, the forces. An
-    // inactive contribution is exactly +0 in every component, and adding +0 to a sum that is
-    // never -0 changes no bit: skipping the pair is invisible in the results.
-    let side = SIDES[SIDE];
+    // inactive contribution is a zero in every component, and adding a zero to a sum that
+    // started at +0 changes no bit: skipping the pair is invisible in the results.
+    let mut c_n = [0.0; LANES];
+    for l in 0..LANES {
+        c_n[l] = to_side::<SIDE>((peg.x[l], peg.y[l])).0;
+    }
     // A corner that does not reach past the bore-wall line touches nothing (the overlap is a
     // minimum that includes the wall overlap): a cheap test before the geometry.
-    let (nx, ny) = side;
     let mut reachable = false;
     for l in 0..LANES {
-        let c_n = nx.mul_add(peg.x[l], ny * peg.y[l]);
-        reachable |= frames.m[CORNER][l].mul_add(geo.peg_half[l], c_n) > geo.hole_half[l];
+        reachable |= frames.m[CORNER][l].mul_add(geo.peg_half[l], c_n[l]) > geo.hole_half[l];
     }
     if !reachable {
         return;
@@ -859,18 +885,16 @@ fn pair<const SIDE: usize, const CORNER: usize>(
     let mut near_edge = false;
     let mut sum_w = [0.0; LANES];
     let candidates = |l: usize| {
-        let c_n = nx.mul_add(peg.x[l], ny * peg.y[l]);
         corner_candidates(
             &geo.get(l),
-            c_n,
+            c_n[l],
             frames.m[CORNER][l],
             peg.depth[l],
             frames.inv_norm[CORNER][l],
         )
     };
     for l in 0..LANES {
-        let c = candidates(l);
-        let (best, w) = least_candidate(&c);
+        let (best, w) = least_candidate(&candidates(l));
         touching |= best.overlap > 0.0;
         near_edge |= w > 1.0;
         sum_w[l] = w;
@@ -891,16 +915,19 @@ fn pair<const SIDE: usize, const CORNER: usize>(
     }
     for l in 0..LANES {
         let corner = (frames.m[CORNER][l], frames.t[CORNER][l]);
-        let part = corner_force(&geo.get(l), law, &peg.get(l), side, corner, &k.get(l));
+        let part = corner_force::<SIDE>(&geo.get(l), law, &peg.get(l), corner, &k.get(l));
         wrench.add(l, &part);
     }
 }
 
 /// Updates the per-phase peaks and the first-contact time from the record at time `t`.
+///
+/// The magnitudes are kept squared and their square roots taken when a phase's peak is stored:
+/// the square root is correctly rounded and monotone, so `sqrt(max(a, b)) == max(sqrt(a),
+/// sqrt(b))` bit for bit, and the per-step work is three square roots lighter.
 #[inline(always)]
 fn record_step(k: &KernelSetup<'_>, b: &mut Block, t: f64) {
-    let soonest = b.phase_end.iter().copied().fold(f64::INFINITY, f64::min);
-    if t >= soonest {
+    if t >= b.soonest_phase_end {
         advance_phases(k, b, t);
     }
     let d = k.sensor_height;
@@ -911,20 +938,31 @@ fn record_step(k: &KernelSetup<'_>, b: &mut Block, t: f64) {
         let msx = d.mul_add(fy, r.mx[l]);
         let msy = (-d).mul_add(fx, r.my[l]);
         let values = [
-            fz.mul_add(fz, lateral2).sqrt(),
+            fz.mul_add(fz, lateral2),
             fz.abs(),
-            lateral2.sqrt(),
+            lateral2,
             r.normal_max[l],
             r.mz[l].abs(),
-            msx.mul_add(msx, msy.mul_add(msy, r.mz[l] * r.mz[l])).sqrt(),
+            msx.mul_add(msx, msy.mul_add(msy, r.mz[l] * r.mz[l])),
         ];
         for (kind, v) in values.into_iter().enumerate() {
             b.peak[kind][l] = crate::trig::max(b.peak[kind][l], v);
         }
-        if b.first_contact[l].is_nan() && r.penetration[l] > 0.0 {
-            b.first_contact[l] = t;
-        }
+        let first = b.first_contact[l].is_nan() & (r.penetration[l] > 0.0);
+        b.first_contact[l] = if first { t } else { b.first_contact[l] };
     }
+}
+
+/// The [`PEAK_KINDS`] kept squared by [`record_step`].
+const SQUARED_KINDS: [bool; N_KINDS] = [true, false, true, false, false, true];
+
+/// The peaks of one lane as reported: the square roots of the kinds kept squared.
+#[inline]
+fn reported_peaks(b: &Block, l: usize) -> [f64; N_KINDS] {
+    std::array::from_fn(|kind| {
+        let v = b.peak[kind][l];
+        if SQUARED_KINDS[kind] { v.sqrt() } else { v }
+    })
 }
 
 /// Moves lanes whose phase has ended at `t` to their next phase, storing the finished peaks.
@@ -934,8 +972,7 @@ fn advance_phases(k: &KernelSetup<'_>, b: &mut Block, t: f64) {
     for l in 0..LANES {
         let ends = k.profiles[b.profile[l]].phase_ends();
         while t >= b.phase_end[l] {
-            b.phase_done
-                .push((l, b.phase[l], std::array::from_fn(|kind| b.peak[kind][l])));
+            b.phase_done.push((l, b.phase[l], reported_peaks(b, l)));
             for kind in 0..N_KINDS {
                 b.peak[kind][l] = 0.0;
             }
@@ -943,23 +980,25 @@ fn advance_phases(k: &KernelSetup<'_>, b: &mut Block, t: f64) {
             b.phase_end[l] = ends.get(b.phase[l]).copied().unwrap_or(f64::INFINITY);
         }
     }
+    b.soonest_phase_end = b.phase_end.iter().copied().fold(f64::INFINITY, f64::min);
 }
 
+/// Whether some lane left its bounds (non-bitwise `&` and a lane mask, so that it vectorises).
 #[inline(always)]
 fn out_of_bounds(limits: &[[f64; 2]; 3], b: &Block, y: &State) -> bool {
-    let mut any = false;
+    let mut bad = [false; LANES];
     for l in 0..LANES {
-        let mut ok = y[DEPTH][l].abs() <= MAX_DEPTH && y[DEPTH_RATE][l].abs() <= MAX_DEPTH_RATE;
+        let mut ok = (y[DEPTH][l].abs() <= MAX_DEPTH) & (y[DEPTH_RATE][l].abs() <= MAX_DEPTH_RATE);
         for j in 0..3 {
             let q = y[j][l];
-            ok &= (q - b.q0[j][l]).abs() <= std::f64::consts::PI
-                && y[3 + j][l].abs() <= 1.0e4
-                && q >= limits[j][0]
-                && q <= limits[j][1];
+            ok &= ((q - b.q0[j][l]).abs() <= std::f64::consts::PI)
+                & (y[3 + j][l].abs() <= 1.0e4)
+                & (q >= limits[j][0])
+                & (q <= limits[j][1]);
         }
-        any |= !ok;
+        bad[l] = !ok;
     }
-    any
+    bad.iter().fold(false, |a, &x| a | x)
 }
 
 #[cold]
@@ -1049,12 +1088,7 @@ fn finish(b: &mut Block, out: &mut BlockOut<'_>, y: &State) {
         store(out, l, phase, values);
     }
     for l in 0..LANES {
-        store(
-            out,
-            l,
-            b.phase[l],
-            std::array::from_fn(|kind| b.peak[kind][l]),
-        );
+        store(out, l, b.phase[l], reported_peaks(b, l));
     }
     for l in 0..b.live {
         let ok = b.status[l] == Status::Ok as u8;

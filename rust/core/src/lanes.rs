@@ -12,7 +12,7 @@
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
-/// Trajectories integrated together in one block (two AVX-512 or four AVX2 registers wide).
+/// Trajectories integrated together in one block (one AVX-512 or two AVX2 registers of `f64`).
 pub const LANES: usize = 8;
 
 /// One value per lane.

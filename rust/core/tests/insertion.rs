@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 
 use peginsert_core::ContactLaw;
 use peginsert_core::contact::{
-    ContactWrench, CornerContact, CornerFrame, PairGeometry, PegState, SIDES, contact_wrench,
+    ContactWrench, CornerContact, CornerFrame, PairGeometry, PegState, contact_wrench,
     corner_force, corner_overlap,
 };
 
@@ -42,13 +42,7 @@ fn edge_depth(g: &PairGeometry) -> f64 {
 /// Overlap of corner `corner` with side +x (outward normal (1, 0)) at pose `s`.
 fn overlap(g: &PairGeometry, s: &PegState, corner: usize) -> CornerContact {
     let frame = CornerFrame::new(g, s.psi);
-    corner_overlap(
-        g,
-        s,
-        SIDES[0],
-        frame.corners[corner].0,
-        frame.inv_norm[corner],
-    )
+    corner_overlap::<0>(g, s, frame.corners[corner].0, frame.inv_norm[corner])
 }
 
 fn force(
@@ -59,10 +53,7 @@ fn force(
 ) -> (ContactWrench, CornerContact) {
     let frame = CornerFrame::new(g, s.psi);
     let k = overlap(g, s, corner);
-    (
-        corner_force(g, law, s, SIDES[0], frame.corners[corner], &k),
-        k,
-    )
+    (corner_force::<0>(g, law, s, frame.corners[corner], &k), k)
 }
 
 /// The offset x (m) at which `corner` overlaps side +x by `press` at `s.depth`: the overlap
