@@ -166,7 +166,7 @@ pub struct ContactWrench {
 
 /// One corner-side contact seen along the side: the overlap, the force direction in the
 /// side's `(n, depth)` plane, and where on the peg it acts.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CornerContact {
     /// Overlap (m); a contact when > 0. The face that carries it is the one whose separating
     /// axis gives the least overlap: the top face, the bore wall, the hole's chamfer, or the
@@ -513,6 +513,23 @@ mod tests {
             30f64.to_radians(),
             mu,
         )
+    }
+
+    #[test]
+    fn side_projections_are_the_side_frames_and_inverse() {
+        fn check<const SIDE: usize>() {
+            let (nx, ny) = SIDES[SIDE];
+            let (tx, ty) = (-ny, nx);
+            for (x, y) in [(0.3, -1.7), (-2.5, 0.25), (1e-7, 4e3)] {
+                let (n, t) = to_side::<SIDE>((x, y));
+                assert_eq!((n, t), (nx * x + ny * y, tx * x + ty * y), "side {SIDE}");
+                assert_eq!(from_side::<SIDE>((n, t)), (x, y), "side {SIDE}");
+            }
+        }
+        check::<0>();
+        check::<1>();
+        check::<2>();
+        check::<3>();
     }
 
     #[test]
