@@ -592,11 +592,7 @@ impl Block {
             }
         }
         block.shared_profile = block.profile.iter().all(|&p| p == block.profile[0]);
-        block.soonest_phase_end = block
-            .phase_end
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
+        block.soonest_phase_end = soonest(&block.phase_end);
         block
     }
 
@@ -980,10 +976,16 @@ fn advance_phases(k: &KernelSetup<'_>, b: &mut Block, t: f64) {
             b.phase_end[l] = ends.get(b.phase[l]).copied().unwrap_or(f64::INFINITY);
         }
     }
-    b.soonest_phase_end = b.phase_end.iter().copied().fold(f64::INFINITY, f64::min);
+    b.soonest_phase_end = soonest(&b.phase_end);
 }
 
-/// Whether some lane left its bounds (non-bitwise `&` and a lane mask, so that it vectorises).
+/// The earliest of the lanes' phase ends.
+fn soonest(phase_end: &Lanes) -> f64 {
+    phase_end.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// Whether some lane left its bounds (non-short-circuit `&` and a lane mask, so that it
+/// vectorises).
 #[inline(always)]
 fn out_of_bounds(limits: &[[f64; 2]; 3], b: &Block, y: &State) -> bool {
     let mut bad = [false; LANES];
