@@ -300,3 +300,20 @@ def test_resuming_another_study_exits_2_naming_the_directory(tmp_path: Path) -> 
     assert {p.name: _sha(p) for p in out.iterdir() if p.is_file()} == before
     rc, _, stderr = _main(*small, "--resume")
     assert rc == 0, stderr
+
+
+@pytest.mark.parametrize("command", ["study", "plan", "response"])
+def test_a_plot_that_cannot_be_written_is_refused_before_the_work(
+    command: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "s"
+    extra = ["--n", "64", "--out", str(out), "--no-progress"] if command == "study" else []
+    rc, stdout, stderr = _main(command, *extra, "--plot", tmp_path / "figure.xyz")
+    assert rc == 2 and stdout == "", stderr
+    assert f"--plot = {str(tmp_path / 'figure.xyz')!r}" in stderr and ".png" in stderr, stderr
+    # Without matplotlib: the same refusal, saying how to install it.
+    monkeypatch.setitem(sys.modules, "matplotlib.backends.backend_agg", None)
+    rc, stdout, stderr = _main(command, *extra, "--plot", tmp_path / "figure.png")
+    assert rc == 2 and stdout == "" and "pip install 'peginsert[plot]'" in stderr, stderr
+    assert not out.exists() and not (tmp_path / "figure.png").exists()

@@ -37,6 +37,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     run: Callable[[argparse.Namespace], int] = args.run
     try:
+        if getattr(args, "plot", None):
+            # Before the work, not after it: a study can take hours.
+            from peginsert.plots import check_plot_path
+
+            check_plot_path(args.plot, field="--plot")
         return run(args)
     except PeginsertError as e:
         print(f"peginsert {args.command}: error: {e}", file=sys.stderr)

@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["plot_plan", "plot_response"]
+__all__ = ["check_plot_path", "plot_plan", "plot_response"]
 
 #: Figure width (in) and the default resolution (dots per inch).
 _WIDTH = 11.0
@@ -421,11 +421,25 @@ def _matplotlib() -> tuple[type[Figure], Any]:
     return Figure, FigureCanvasAgg
 
 
+def check_plot_path(path: str | PathLike[str], *, field: str = "path") -> str:
+    """The format a figure written to ``path`` will have (its suffix, ``"png"`` without one),
+    checked before any work is done; ``field`` names the path in the error.
+
+    Raises
+    ------
+    ImportError
+        When matplotlib is not installed.
+    ParameterError
+        On ``field`` for a suffix matplotlib cannot write.
+    """
+    _, canvas_cls = _matplotlib()
+    fmt = Path(fspath(path)).suffix.lower().lstrip(".") or "png"
+    supported = canvas_cls.get_supported_filetypes()
+    if fmt not in supported:
+        raise ParameterError(field, fspath(path), f"a file name ending in one of {', '.join('.' + k for k in sorted(supported))}")
+    return fmt
+
+
 def _save(fig: Figure, path: str | PathLike[str]) -> None:
     """Write ``fig`` in the format of ``path``'s suffix (PNG without one)."""
-    suffix = Path(fspath(path)).suffix.lower().lstrip(".")
-    fmt = suffix or "png"
-    supported = fig.canvas.get_supported_filetypes()
-    if fmt not in supported:
-        raise ParameterError("path", fspath(path), f"a file name ending in one of {', '.join('.' + k for k in sorted(supported))}")
-    fig.savefig(path, format=fmt)
+    fig.savefig(path, format=check_plot_path(path))
