@@ -317,3 +317,62 @@ def test_a_plot_that_cannot_be_written_is_refused_before_the_work(
     rc, stdout, stderr = _main(command, *extra, "--plot", tmp_path / "figure.png")
     assert rc == 2 and stdout == "" and "pip install 'peginsert[plot]'" in stderr, stderr
     assert not out.exists() and not (tmp_path / "figure.png").exists()
+
+
+def _drawn_figure(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
+    """The figures plot_study draws, captured instead of written."""
+    import peginsert.study.plots as study_plots
+
+    drawn: list[Any] = []
+    monkeypatch.setattr(study_plots, "_save", lambda fig, path: drawn.append(fig))
+    return drawn
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_the_plot_draws_every_row_with_or_without_out(keep: bool, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("matplotlib")
+    drawn = _drawn_figure(monkeypatch)
+    out = tmp_path / "s"
+    common = ["study", "--n", "300", "--chunk-size", "64", "--no-worst-case", "--robust", "0", "--json", "--no-progress"]
+    rc, stdout, stderr = _main(*common, *(["--out", out] if keep else []), "--plot", tmp_path / "study.png")
+    assert rc == 0, stderr
+    summary = json.loads(stdout)
+    assert summary["out_dir"] == (str(out) if keep else None)
+    if not keep:  # a reference study to compare the drawn data with
+        assert _main(*common, "--out", out)[0] == 0
+    rows = load_results(out).to_pydict()
+    (fig,) = drawn
+    hist, *scatters = [a for a in fig.axes if a.get_title() != "outcomes"]
+    peaks = np.asarray(rows["peak_force_n"])
+    assert sum(p.get_height() for p in hist.patches) == np.isfinite(peaks).sum() > 0
+    # One scatter per varied quantity, every row, against its peak force.
+    assert len(scatters) == 9
+    for ax in scatters:
+        name = ax.get_xlabel().split(" (")[0]
+        (points,) = ax.collections
+        xy = np.asarray(points.get_offsets())
+        scale = xy[0, 0] / rows[name][0]
+        np.testing.assert_allclose(xy[:, 0], np.asarray(rows[name]) * scale, rtol=1e-12)
+        np.testing.assert_array_equal(xy[:, 1], peaks)
+
+
+def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("matplotlib")
+    from peginsert.study import run_study
+    from peginsert.study.plots import plot_study
+    from peginsert.study.report import study_dict
+
+    drawn = _drawn_figure(monkeypatch)
+    config = StudyConfig.default()
+    evaluator = PlanEvaluator.from_plan(plan_insertion(config.scenario, baseline=False))
+    result = run_study(config.tolerances, evaluator, n=500, seed=3, chunk_size=128, out_dir=tmp_path / "s", progress=False)
+    summary = study_dict(result, plan_cycle_time_s=evaluator.cycle_time, force_limit_n=100.0, worst=None, robust=None)
+    plot_study(result, summary, tmp_path / "x.png", max_points=50)
+    rows = load_results(tmp_path / "s").to_pydict()
+    pick = np.unique(np.linspace(0, 499, 50).astype(int))
+    (fig,) = drawn
+    dx = next(a for a in fig.axes if a.get_xlabel().startswith("dx "))
+    xy = np.asarray(dx.collections[0].get_offsets())
+    assert len(xy) == len(pick) == 50
+    np.testing.assert_array_equal(xy[:, 1], np.asarray(rows["peak_force_n"])[pick])
+    np.testing.assert_allclose(xy[:, 0], np.asarray(rows["dx"])[pick] * (xy[0, 0] / rows["dx"][pick[0]]), rtol=1e-12)

@@ -7,9 +7,11 @@ Exit codes: 0 success; 1 the scenario has no safe outcome (the reason is printed
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -133,6 +135,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run_study(args: argparse.Namespace) -> int:
+    from dataclasses import replace
     from importlib import resources
     from pathlib import Path
 
@@ -170,43 +173,51 @@ def _run_study(args: argparse.Namespace) -> int:
     chunk_size: int | None = config.chunk_size
     if args.resume and args.chunk_size is None and (Path(args.out) / MANIFEST_NAME).is_file():
         chunk_size = None  # the chunk size of the study being resumed (the rows do not depend on it)
-    try:
-        result = run_study(
-            config.tolerances,
-            evaluator,
-            n=config.n,
-            sampler=config.sampler,  # type: ignore[arg-type]
-            seed=config.seed,
-            chunk_size=chunk_size,
-            out_dir=args.out,
-            resume=args.resume,
-            executor=executor,
-            scheduler=args.scheduler,
-            scheduler_file=args.scheduler_file,
-            progress=not args.no_progress,
-        )
-    except StudyInterrupted as e:
-        done = f"interrupted with {e.chunks_done} of {e.n_chunks} chunks done"
-        if e.out_dir is None:
-            print(f"peginsert study: {done}; nothing was kept (no --out DIR was given)", file=sys.stderr)
-        else:
-            print(
-                f"peginsert study: {done}; the rows so far are in {e.out_dir}: run the same command "
-                "with --resume to continue the study",
-                file=sys.stderr,
+    with contextlib.ExitStack() as scope:
+        out_dir = args.out
+        if out_dir is None and args.plot:
+            # The figure needs the rows: without --out they stay in a scratch directory until it is drawn.
+            out_dir = scope.enter_context(tempfile.TemporaryDirectory(prefix="peginsert-study-"))
+        try:
+            result = run_study(
+                config.tolerances,
+                evaluator,
+                n=config.n,
+                sampler=config.sampler,  # type: ignore[arg-type]
+                seed=config.seed,
+                chunk_size=chunk_size,
+                out_dir=out_dir,
+                resume=args.resume,
+                executor=executor,
+                scheduler=args.scheduler,
+                scheduler_file=args.scheduler_file,
+                progress=not args.no_progress,
             )
-        return 130
-    worst = None if args.no_worst_case else find_worst_case(config.tolerances, evaluator, seed=config.seed)
-    robust = find_robust_plan(config) if config.robust_probability > 0 else None
-    summary = study_dict(result, plan_cycle_time_s=motion.cycle_time, force_limit_n=config.scenario.force_limit, worst=worst, robust=robust)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(study_report(summary))
-    if args.plot:
-        from peginsert.study.plots import plot_study
+        except StudyInterrupted as e:
+            done = f"interrupted with {e.chunks_done} of {e.n_chunks} chunks done"
+            if args.out is None:
+                print(f"peginsert study: {done}; nothing was kept (no --out DIR was given)", file=sys.stderr)
+            else:
+                print(
+                    f"peginsert study: {done}; the rows so far are in {e.out_dir}: run the same command "
+                    "with --resume to continue the study",
+                    file=sys.stderr,
+                )
+            return 130
+        worst = None if args.no_worst_case else find_worst_case(config.tolerances, evaluator, seed=config.seed)
+        robust = find_robust_plan(config) if config.robust_probability > 0 else None
+        kept = result if args.out else replace(result, out_dir=None)  # the scratch directory does not stay
+        summary = study_dict(
+            kept, plan_cycle_time_s=motion.cycle_time, force_limit_n=config.scenario.force_limit, worst=worst, robust=robust
+        )
+        if args.json:
+            print(json.dumps(summary, indent=2))
+        else:
+            print(study_report(summary))
+        if args.plot:
+            from peginsert.study.plots import plot_study
 
-        plot_study(result, summary, args.plot)
+            plot_study(result, summary, args.plot)
     return 0
 
 

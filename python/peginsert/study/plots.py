@@ -12,7 +12,7 @@ import numpy as np
 from peginsert.plots import _matplotlib, _save
 from peginsert.study.report import _UNITS
 from peginsert.study.runner import StudyResult
-from peginsert.study.storage import load_results
+from peginsert.study.storage import iter_chunks, read_column, read_manifest
 
 __all__ = ["plot_study"]
 
@@ -20,14 +20,12 @@ __all__ = ["plot_study"]
 def plot_study(result: StudyResult, summary: dict[str, Any], path: str | PathLike[str], *, max_points: int = 20000) -> None:
     """Draw a finished study: a histogram of the peak force with the limit, the outcome counts,
     and scatter plots of peak force against each varied quantity (at most ``max_points``
-    points). Needs the study's rows, so the study must have been run with an output
-    directory; otherwise only the summary panels are drawn."""
+    points, spread evenly over the indices). Needs the study's rows, read from
+    ``result.out_dir`` at most 8 bytes a row (``peginsert study --plot`` keeps them in a scratch
+    directory when no ``--out`` is given); without them only the summary panels are drawn."""
     figure_cls, canvas_cls = _matplotlib()
-    rows = None
-    if result.out_dir is not None:
-        rows = load_results(result.out_dir).to_pydict()
-    outputs = {"index", "status", "captured", "peak_force_n", "cycle_time_s"}
-    varied = [] if rows is None else [k for k in rows if k not in outputs and np.ptp(np.asarray(rows[k], dtype=float)) > 0]
+    rows = None if result.out_dir is None else _plot_rows(result.out_dir, max_points)
+    varied = [] if rows is None else [k for k in rows["sample"] if np.ptp(rows["sample"][k]) > 0]
     n_scatter = len(varied)
     cols = 3
     n_rows = 1 + (n_scatter + cols - 1) // cols
@@ -36,9 +34,8 @@ def plot_study(result: StudyResult, summary: dict[str, Any], path: str | PathLik
     ax = fig.add_subplot(n_rows, cols, (1, 2))
     limit = summary["force_limit_n"]
     if rows is not None:
-        peak = np.asarray(rows["peak_force_n"], dtype=float)
-        peak = peak[np.isfinite(peak)]
-        ax.hist(peak, bins=80, color="tab:blue", alpha=0.8)
+        peak = rows["peak_force_n"]
+        ax.hist(peak[np.isfinite(peak)], bins=80, color="tab:blue", alpha=0.8)
     pk = summary["peak_force_n"]
     ax.axvline(limit, color="tab:red", ls="--", label=f"limit {limit:g} N")
     for q in ("p50", "p99"):
@@ -54,18 +51,31 @@ def plot_study(result: StudyResult, summary: dict[str, Any], path: str | PathLik
     ax2.set_xlabel("cases")
     ax2.set_title("outcomes")
     if rows is not None:
-        peak_all = np.asarray(rows["peak_force_n"], dtype=float)
-        pick = np.arange(len(peak_all))
-        if len(pick) > max_points:
-            pick = np.linspace(0, len(pick) - 1, max_points).astype(int)
         for i, name in enumerate(varied):
             a = fig.add_subplot(n_rows, cols, cols + 1 + i)
             unit, scale = _UNITS.get(name, ("", 1.0))
-            x = np.asarray(rows[name], dtype=float)[pick] * scale
-            a.scatter(x, peak_all[pick], s=2, alpha=0.3, color="tab:blue")
+            a.scatter(rows["sample"][name] * scale, rows["sample_peak"], s=2, alpha=0.3, color="tab:blue")
             a.axhline(limit, color="tab:red", ls="--", lw=1)
             a.ticklabel_format(axis="x", useOffset=False)
+            a.locator_params(axis="x", nbins=3)  # long tick labels (19.9925 mm) stay apart
             a.set_xlabel(f"{name} ({unit})" if unit else name)
             a.set_ylabel("peak force (N)")
     fig.tight_layout()
     _save(fig, path)
+
+
+def _plot_rows(out_dir: str, max_points: int) -> dict[str, Any]:
+    """What the figure needs from a study directory, in one pass over its chunks and at most 8
+    bytes a row: every peak force, and the sampled quantities of at most ``max_points`` rows
+    spread evenly over the indices (with their peak forces)."""
+    quantities = list(read_manifest(out_dir)["quantities"])
+    peak = read_column(out_dir, "peak_force_n")
+    pick = np.unique(np.linspace(0, len(peak) - 1, min(len(peak), max_points)).astype(np.int64))
+    parts: dict[str, list[np.ndarray]] = {q: [] for q in quantities}
+    for table in iter_chunks(out_dir, ["index", *quantities]):
+        index = table.column("index").to_numpy()
+        keep = np.isin(index, pick, assume_unique=True)
+        for q in quantities:
+            parts[q].append(table.column(q).to_numpy()[keep])
+    sample = {q: np.concatenate(v) if v else np.empty(0) for q, v in parts.items()}
+    return {"peak_force_n": peak, "sample": sample, "sample_peak": peak[pick]}
