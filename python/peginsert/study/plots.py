@@ -12,7 +12,7 @@ import numpy as np
 from peginsert.plots import _matplotlib, _save
 from peginsert.study.report import _UNITS
 from peginsert.study.runner import StudyResult
-from peginsert.study.storage import iter_chunks, read_column, read_manifest
+from peginsert.study.storage import iter_chunks, read_manifest
 
 __all__ = ["plot_study"]
 
@@ -68,14 +68,19 @@ def _plot_rows(out_dir: str, max_points: int) -> dict[str, Any]:
     """What the figure needs from a study directory, in one pass over its chunks and at most 8
     bytes a row: every peak force, and the sampled quantities of at most ``max_points`` rows
     spread evenly over the indices (with their peak forces)."""
-    quantities = list(read_manifest(out_dir)["quantities"])
-    peak = read_column(out_dir, "peak_force_n")
-    pick = np.unique(np.linspace(0, len(peak) - 1, min(len(peak), max_points)).astype(np.int64))
-    parts: dict[str, list[np.ndarray]] = {q: [] for q in quantities}
-    for table in iter_chunks(out_dir, ["index", *quantities]):
-        index = table.column("index").to_numpy()
-        keep = np.isin(index, pick, assume_unique=True)
-        for q in quantities:
-            parts[q].append(table.column(q).to_numpy()[keep])
+    manifest = read_manifest(out_dir)
+    quantities, n = list(manifest["quantities"]), int(manifest["n"])
+    pick = np.unique(np.linspace(0, n - 1, min(n, max_points)).astype(np.int64))
+    peaks: list[np.ndarray] = []
+    parts: dict[str, list[np.ndarray]] = {q: [] for q in ["peak_force_n", *quantities]}
+    for table in iter_chunks(out_dir, ["index", *parts]):
+        keep = np.isin(table.column("index").to_numpy(), pick, assume_unique=True)
+        peaks.append(table.column("peak_force_n").to_numpy())
+        for q, part in parts.items():
+            part.append(table.column(q).to_numpy()[keep])
     sample = {q: np.concatenate(v) if v else np.empty(0) for q, v in parts.items()}
-    return {"peak_force_n": peak, "sample": sample, "sample_peak": peak[pick]}
+    return {
+        "peak_force_n": np.concatenate(peaks) if peaks else np.empty(0),
+        "sample_peak": sample.pop("peak_force_n"),
+        "sample": sample,
+    }
