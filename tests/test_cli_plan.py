@@ -178,3 +178,14 @@ def test_no_files_are_written_without_a_plan(capsys: pytest.CaptureFixture[str],
     code, _, _ = run_main(capsys, "--config", str(config), "--csv", str(csv_path), "--vplus", str(vplus_path))
     assert code == 1
     assert not csv_path.exists() and not vplus_path.exists()
+
+
+def test_a_closed_output_pipe_ends_quietly() -> None:
+    """`peginsert response | head -1`: the reader goes away; no traceback, exit code 141."""
+    code = "import sys; from peginsert.cli import main; sys.exit(main(['response', '--json']))"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # before the child writes anything
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141, stderr
+    assert stderr == ""

@@ -111,3 +111,32 @@ def test_dask_resume_of_a_partial_local_run(cluster: Any, tmp_path: Path) -> Non
     )
     assert result.chunks_evaluated == len(range(1, -(-N // CHUNK), 2))
     assert_tables_identical(load_results(out), load_results(tmp_path / "local"))
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])  # nothing listens once the socket is closed
+
+
+@pytest.mark.parametrize("where", ["scheduler", "scheduler_file", "dead scheduler_file"])
+def test_an_unreachable_scheduler_is_refused_before_the_disk_is_touched(tmp_path: Path, where: str) -> None:
+    import dask
+    from peginsert.errors import ParameterError
+
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    kwargs: dict[str, Any] = {"scheduler": address}
+    if where != "scheduler":
+        path = tmp_path / "scheduler.json"
+        if where == "dead scheduler_file":
+            path.write_text(json.dumps({"type": "Scheduler", "address": address}))
+        kwargs = {"scheduler_file": path}
+    field = "scheduler_file" if where != "scheduler" else "scheduler"
+    out = tmp_path / "s"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), pytest.raises(ParameterError) as e:
+        # A missing scheduler file used to hang: Dask waits for it to appear.
+        run_study(example_spec(), ClosedFormEvaluator(), n=N, out_dir=out, progress=False, **kwargs)
+    assert e.value.field == field and str(kwargs[field]) in str(e.value)
+    assert not out.exists()

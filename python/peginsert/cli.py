@@ -1,7 +1,8 @@
 """The ``peginsert`` command line.
 
 Exit codes: 0 success; 1 the scenario has no safe outcome (the reason is printed); 2 bad input
-(a malformed config or argument, named in the message).
+(a malformed config or argument, named in the message); 130 interrupted (Ctrl-C); 141 the
+reader of the output went away (``peginsert study | head``), without a traceback.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import argparse
 import contextlib
 import json
 import math
+import os
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
@@ -44,7 +46,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             from peginsert.plots import check_plot_path
 
             check_plot_path(args.plot, field="--plot")
-        return run(args)
+        code = run(args)
+        sys.stdout.flush()  # a closed pipe shows here rather than at exit
+        return code
+    except BrokenPipeError:
+        # What remains buffered for the gone reader goes nowhere, not into a traceback at exit.
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except PeginsertError as e:
         print(f"peginsert {args.command}: error: {e}", file=sys.stderr)
         return 2

@@ -260,7 +260,8 @@ def run_study(
     StudyDirectoryError
         ``out_dir`` holds another study, or this one without ``resume``.
     ParameterError, ConfigError
-        An invalid argument or specification.
+        An invalid argument or specification; on ``scheduler`` or ``scheduler_file``, a Dask
+        scheduler that cannot be reached (checked before ``out_dir`` is touched).
     """
     t0 = time.monotonic()
     spec = ToleranceSpec.coerce(spec)
@@ -280,6 +281,10 @@ def run_study(
     sample_inputs(spec, sampler=sampler, seed=seed, n=n_int, start=0, stop=0)
     config, config_hash = study_config(spec, evaluator, sampler=sampler, seed=seed, n=n_int)
     kind = _executor_kind(executor, scheduler, scheduler_file)
+    client: Any = None
+    own_client = False
+    if kind == "dask":
+        client, own_client = _dask_client(executor, scheduler, scheduler_file, evaluator)
 
     tmp: tempfile.TemporaryDirectory[str] | None = None
     if out_dir is None:
@@ -306,9 +311,7 @@ def run_study(
             with _progress_bar(progress, n_int, store.rows_done()) as bar:
                 results = _results(
                     kind,
-                    executor,
-                    scheduler,
-                    scheduler_file,
+                    client,
                     workers,
                     todo,
                     store,
@@ -346,6 +349,8 @@ def run_study(
     finally:
         if tmp is not None:
             tmp.cleanup()
+        if own_client:
+            client.close()
 
 
 def _write_all(
@@ -419,9 +424,7 @@ def _is_client(obj: Any) -> bool:
 
 def _results(
     kind: str,
-    executor: Any,
-    scheduler: str | None,
-    scheduler_file: str | os.PathLike[str] | None,
+    client: Any,
     workers: int | None,
     todo: list[int],
     store: StudyStore,
@@ -442,7 +445,7 @@ def _results(
         return (task(c) for c in todo)
     if kind == "threads":
         return _threaded(task, todo, workers or os.cpu_count() or 1)
-    return _dask(executor, scheduler, scheduler_file, todo, ranges, spec, evaluator, sampler, seed, n)
+    return _dask(client, todo, ranges, spec, evaluator, sampler, seed, n)
 
 
 def _threaded(task: Callable[[int], ChunkResult], todo: list[int], workers: int) -> Generator[ChunkResult, None, None]:
@@ -467,18 +470,12 @@ def _threaded(task: Callable[[int], ChunkResult], todo: list[int], workers: int)
         pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _dask(
-    executor: Any,
-    scheduler: str | None,
-    scheduler_file: str | os.PathLike[str] | None,
-    todo: list[int],
-    ranges: Mapping[int, tuple[int, int]],
-    spec: ToleranceSpec,
-    evaluator: Evaluator,
-    sampler: Sampler,
-    seed: int,
-    n: int,
-) -> Generator[ChunkResult, None, None]:
+def _dask_client(
+    executor: Any, scheduler: str | None, scheduler_file: str | os.PathLike[str] | None, evaluator: Evaluator
+) -> tuple[Any, bool]:
+    """The Dask client of a study and whether the study owns it (then it closes it), checked
+    before the study touches the disk: Dask installed, the evaluator picklable, the scheduler
+    reachable (within Dask's connect timeout, ``distributed.comm.timeouts.connect``)."""
     try:
         distributed: Any = importlib.import_module("distributed")
     except ImportError:  # pragma: no cover - depends on the environment
@@ -489,44 +486,60 @@ def _dask(
         pickle.dumps(evaluator)
     except Exception as e:  # noqa: BLE001
         raise ParameterError("evaluator", type(evaluator).__name__, f"a picklable object for Dask ({e})") from None
-    own = False
     if _is_client(executor):
-        client = executor
+        return executor, False
+    if scheduler_file is not None:
+        # Dask waits for a missing scheduler file to appear, without end.
+        if not Path(scheduler_file).is_file():
+            raise ParameterError(
+                "scheduler_file", os.fspath(scheduler_file), "the file a running `dask scheduler --scheduler-file` wrote"
+            )
+        field, value, connect = "scheduler_file", os.fspath(scheduler_file), {"scheduler_file": os.fspath(scheduler_file)}
     else:
-        own = True
-        if scheduler_file is not None:
-            client = distributed.Client(scheduler_file=os.fspath(scheduler_file))
-        else:
-            client = distributed.Client(scheduler if scheduler is not None else executor)
+        address = scheduler if scheduler is not None else executor
+        field, value, connect = "scheduler", address, {"address": address}
     try:
-        nthreads = sum(client.nthreads().values()) or 1
-        window = max(2, 2 * nthreads)
-        queue = iter(todo)
-        futures = distributed.as_completed()
-        submitted: list[Any] = []
+        return distributed.Client(**connect), True
+    except (OSError, TimeoutError, ValueError) as e:
+        raise ParameterError(field, value, f"a running Dask scheduler's address or file (connecting failed: {e})") from None
 
-        def submit(chunk: int) -> None:
-            a, b = ranges[chunk]
-            f = client.submit(_dask_task, chunk, evaluator, spec, sampler, seed, n, a, b, pure=False)
-            submitted.append(f)
-            futures.add(f)
 
-        for chunk in queue:
-            submit(chunk)
-            if len(submitted) >= window:
-                break
-        try:
-            for future in futures:
-                result: ChunkResult = future.result()
-                future.release()
-                yield result
-                nxt = next(queue, None)
-                if nxt is not None:
-                    submit(nxt)
-        finally:
-            pending = [f for f in submitted if not f.done()]
-            if pending:
-                client.cancel(pending)
+def _dask(
+    client: Any,
+    todo: list[int],
+    ranges: Mapping[int, tuple[int, int]],
+    spec: ToleranceSpec,
+    evaluator: Evaluator,
+    sampler: Sampler,
+    seed: int,
+    n: int,
+) -> Generator[ChunkResult, None, None]:
+    distributed: Any = importlib.import_module("distributed")
+    nthreads = sum(client.nthreads().values()) or 1
+    window = max(2, 2 * nthreads)
+    queue = iter(todo)
+    futures = distributed.as_completed()
+    submitted: list[Any] = []
+
+    def submit(chunk: int) -> None:
+        a, b = ranges[chunk]
+        f = client.submit(_dask_task, chunk, evaluator, spec, sampler, seed, n, a, b, pure=False)
+        submitted.append(f)
+        futures.add(f)
+
+    for chunk in queue:
+        submit(chunk)
+        if len(submitted) >= window:
+            break
+    try:
+        for future in futures:
+            result: ChunkResult = future.result()
+            future.release()
+            yield result
+            nxt = next(queue, None)
+            if nxt is not None:
+                submit(nxt)
     finally:
-        if own:
-            client.close()
+        pending = [f for f in submitted if not f.done()]
+        if pending:
+            client.cancel(pending)
