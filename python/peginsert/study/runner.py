@@ -494,14 +494,15 @@ def _dask_client(
             raise ParameterError(
                 "scheduler_file", os.fspath(scheduler_file), "the file a running `dask scheduler --scheduler-file` wrote"
             )
-        field, value, connect = "scheduler_file", os.fspath(scheduler_file), {"scheduler_file": os.fspath(scheduler_file)}
+        field, value, what = "scheduler_file", os.fspath(scheduler_file), "the scheduler file"
+        connect = {"scheduler_file": value}
     else:
-        address = scheduler if scheduler is not None else executor
-        field, value, connect = "scheduler", address, {"address": address}
+        field, value, what = "scheduler", scheduler if scheduler is not None else executor, "the address"
+        connect = {"address": value}
     try:
         return distributed.Client(**connect), True
     except (OSError, TimeoutError, ValueError) as e:
-        raise ParameterError(field, value, f"a running Dask scheduler's address or file (connecting failed: {e})") from None
+        raise ParameterError(field, value, f"{what} of a running Dask scheduler (connecting failed: {e})") from None
 
 
 def _dask(
