@@ -94,6 +94,27 @@ def _write_config(path: Path, **changes: str) -> Path:
     return path
 
 
+def test_the_written_config_documents_every_quantity_and_form(tmp_path: Path) -> None:
+    from peginsert.study.quantities import QUANTITIES
+    from peginsert.study.tolerances import DISTRIBUTIONS
+
+    text = _write_config(tmp_path / "study.toml").read_text()
+    comments = "\n".join(line for line in text.splitlines() if line.startswith("#"))
+    for name in QUANTITIES:
+        assert re.search(rf"\b{name}\b", comments), name
+    for form in DISTRIBUTIONS:
+        assert f'distribution = "{form}"' in comments, form
+    # Each documented form parses as written.
+    forms = ['{ distribution = "normal", mean = 0.1, sigma = 0.01 }', '{ distribution = "uniform", bounds = [0.08, 0.15] }',
+             '{ distribution = "fixed", value = 0.3 }', "0.3"]  # fmt: skip
+    line = 'friction = { distribution = "uniform", bounds = [0.08, 0.15] }'
+    assert line in text
+    for form, kind in zip(forms, ["normal", "uniform", "fixed", "fixed"]):
+        path = tmp_path / "f.toml"
+        path.write_text(text.replace(line, f"friction = {form}"))
+        assert StudyConfig.from_toml(path).tolerances["friction"].distribution == kind
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     """The crash tests' study, uninterrupted."""
