@@ -397,3 +397,13 @@ def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(tmp_path: Pat
     assert len(xy) == len(pick) == 50
     np.testing.assert_array_equal(xy[:, 1], np.asarray(rows["peak_force_n"])[pick])
     np.testing.assert_allclose(xy[:, 0], np.asarray(rows["dx"])[pick] * (xy[0, 0] / rows["dx"][pick[0]]), rtol=1e-12)
+
+
+def test_a_redone_chunk_is_reported_as_one_line_naming_the_command(tmp_path: Path) -> None:
+    out = tmp_path / "s"
+    small = ["study", "--n", "96", "--chunk-size", "32", "--out", str(out), "--no-worst-case", "--robust", "0", "--no-progress"]
+    assert _main(*small)[0] == 0
+    (out / "chunk-000001.parquet").write_bytes(b"garbage")
+    rc, _, stderr = _main(*small, "--resume")
+    assert rc == 0, stderr
+    assert stderr == f"peginsert study: warning: {out}: chunk 1 is corrupt (its sha256 does not match the manifest); redoing it\n"

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import math
 import os
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -40,6 +42,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     run: Callable[[argparse.Namespace], int] = args.run
+    with warnings.catch_warnings():
+        warnings.showwarning = functools.partial(_show_warning, args.command)
+        return _run_command(run, args)
+
+
+def _show_warning(command: str, message: Warning | str, category: type[Warning], *_: object, **__: object) -> None:
+    """A warning as one line naming the command, not as a source location."""
+    print(f"peginsert {command}: warning: {message}", file=sys.stderr)
+
+
+def _run_command(run: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
     try:
         if getattr(args, "plot", None):
             # Before the work, not after it: a study can take hours.
