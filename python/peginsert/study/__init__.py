@@ -7,12 +7,9 @@ Parquet chunks with a manifest (resumable after any crash), and summarises captu
 probabilities with exact intervals and force and cycle-time percentiles. :func:`find_worst_case`
 searches the tolerance box for the largest peak contact force.
 
-Example
--------
->>> from peginsert.study import ToleranceSpec, run_study          # doctest: +SKIP
->>> spec = ToleranceSpec.from_toml("tolerances.toml")              # doctest: +SKIP
->>> result = run_study(spec, evaluator, n=100_000, out_dir="study") # doctest: +SKIP
->>> print(result.to_json())                                        # doctest: +SKIP
+The real evaluator is :class:`PlanEvaluator` (a plan verified per sample); a whole study as
+``peginsert study`` runs it is a :class:`StudyConfig`, and :func:`find_robust_plan` finds the
+fastest plan inserting with a requested probability. The README has a worked example.
 """
 
 from __future__ import annotations
@@ -24,7 +21,10 @@ from peginsert.study.evaluator import (
     check_outputs,
     evaluator_config,
 )
+from peginsert.study.config import StudyConfig
+from peginsert.study.plan_evaluator import PlanEvaluator
 from peginsert.study.quantities import QUANTITIES, Quantity
+from peginsert.study.robust import RobustCandidate, RobustPlan, find_robust_plan
 from peginsert.study.runner import (
     DEFAULT_CHUNK_SIZE,
     StudyInterrupted,
@@ -72,8 +72,12 @@ __all__ = [
     "EvaluatorError",
     "Outcome",
     "Percentiles",
+    "PlanEvaluator",
     "Quantity",
+    "RobustCandidate",
+    "RobustPlan",
     "Sampler",
+    "StudyConfig",
     "StudyDirectoryError",
     "StudyInterrupted",
     "StudyResult",
@@ -86,6 +90,7 @@ __all__ = [
     "clopper_pearson",
     "evaluate_chunk",
     "evaluator_config",
+    "find_robust_plan",
     "find_worst_case",
     "iter_chunks",
     "load_results",
