@@ -1,4 +1,4 @@
-"""The verifying simulation (rust/core/src/contact.rs and insertion.rs through
+"""The verifying simulation (rust/core/src/contact.rs and insertion/ through
 :func:`peginsert.insertion.simulate_insertion`): the quasi-static chamfer forces, no force without
 contact, friction against the slip, the force across the chamfer-to-bore edge, batch against
 single runs bit for bit (threads, order, SIMD instruction sets), and the statuses.

@@ -1,0 +1,55 @@
+//! The bounds a run must stay in, and what happens to a lane that leaves them.
+
+use crate::lanes::LANES;
+use crate::status::Status;
+
+use super::block::{Block, DEPTH, DEPTH_RATE, State, park};
+
+/// A depth beyond this (m) or a depth rate beyond this (m/s) means the run has diverged.
+pub(super) const MAX_DEPTH: f64 = 1.0;
+const MAX_DEPTH_RATE: f64 = 100.0;
+
+/// Whether some lane left its bounds (non-short-circuit `&` and a lane mask, so that it
+/// vectorises).
+#[inline(always)]
+pub(super) fn out_of_bounds(limits: &[[f64; 2]; 3], b: &Block, y: &State) -> bool {
+    let mut bad = [false; LANES];
+    for l in 0..LANES {
+        let mut ok = (y[DEPTH][l].abs() <= MAX_DEPTH) & (y[DEPTH_RATE][l].abs() <= MAX_DEPTH_RATE);
+        for j in 0..3 {
+            let q = y[j][l];
+            ok &= ((q - b.q0[j][l]).abs() <= std::f64::consts::PI)
+                & (y[3 + j][l].abs() <= 1.0e4)
+                & (q >= limits[j][0])
+                & (q <= limits[j][1]);
+        }
+        bad[l] = !ok;
+    }
+    bad.iter().fold(false, |a, &x| a | x)
+}
+
+#[cold]
+#[inline(never)]
+pub(super) fn mark_failures(limits: &[[f64; 2]; 3], b: &mut Block, y: &mut State) {
+    for l in 0..LANES {
+        let mut diverged =
+            !(y[DEPTH][l].abs() <= MAX_DEPTH && y[DEPTH_RATE][l].abs() <= MAX_DEPTH_RATE);
+        let mut limit = false;
+        for j in 0..3 {
+            let q = y[j][l];
+            diverged |=
+                !((q - b.q0[j][l]).abs() <= std::f64::consts::PI && y[3 + j][l].abs() <= 1.0e4);
+            limit |= !(q >= limits[j][0] && q <= limits[j][1]);
+        }
+        if diverged || limit {
+            if b.status[l] == Status::Ok as u8 {
+                b.status[l] = if diverged {
+                    Status::Diverged
+                } else {
+                    Status::JointLimit
+                } as u8;
+            }
+            park(b, y, l);
+        }
+    }
+}

@@ -1,0 +1,277 @@
+//! The verifying simulation: a closed-loop insertion with contact, batched over scenarios.
+//!
+//! The planar arm's servo holds the insertion pose `q0` (where the controller believes the hole
+//! is); the quill servo follows a commanded depth profile; the hole actually sits off by the
+//! scenario's misalignment `(dx, dy, dyaw)`. Penalty contact between peg and hole
+//! ([`contact`](crate::contact)) pushes the compliant arm sideways and the quill back, through
+//! `tau = J_0^T F` on the arm (eq 8) and `m_z z'' = k_z (z_cmd - z) + c_z (z_cmd' - z') - F_z`
+//! on the quill. Classic RK4, fixed step.
+//!
+//! Per case the kernel records, every step, the peak of several force measures in each phase of
+//! the command profile, and at the sampled steps the contact wrench in the hand frame, the
+//! moments a wrist sensor at `sensor_height` above the tip reads (eq 11 corrected), the peg's pose
+//! in the hole frame, its depth and the commanded depth.
+//!
+//! The parts: this module holds the batch's entry point and its validation; `kernel` the RK4
+//! loop and right-hand side of one block of lanes, with the corner-side contact pairs; `block`
+//! the block's inputs, state and output slices; `soa` the per-lane mirrors of the contact types;
+//! `record` the per-step peaks, the samples and the summaries; `bounds` the divergence and
+//! joint-limit checks; `rate_bound` the per-case step check.
+
+mod block;
+mod bounds;
+mod kernel;
+mod rate_bound;
+mod record;
+mod soa;
+
+use rayon::prelude::*;
+
+use crate::contact::ContactLaw;
+use crate::error::{Error, Result, check};
+use crate::grid::TimeGrid;
+use crate::lanes::LANES;
+use crate::model::Scara;
+use crate::profile::Profile;
+use crate::scenario::{N_COLUMNS, Scenario};
+
+use block::{Block, BlockOut, KernelSetup};
+use kernel::insertion_block;
+use rate_bound::RateBound;
+
+/// The force measures whose peaks are recorded per phase, in output order.
+pub const PEAK_KINDS: [&str; 6] = [
+    "resultant",     // |F| (N)
+    "axial",         // |F_z| (N)
+    "lateral",       // |(F_x, F_y)| (N)
+    "normal",        // the largest normal force of any single contact (N)
+    "yaw_torque",    // |tau_z| (N m)
+    "sensor_moment", // |M| at the wrist sensor (N m)
+];
+const N_KINDS: usize = PEAK_KINDS.len();
+
+/// What every case of a batch shares.
+#[derive(Debug, Clone, Copy)]
+pub struct InsertionSetup<'a> {
+    /// The robot (its servo gains are scaled per case by the scenario).
+    pub robot: &'a Scara,
+    /// Servo setpoint of the arm: the pose at which the controller believes the tool is centred
+    /// and aligned over the hole (rad).
+    pub q0: [f64; 3],
+    /// Contact force law.
+    pub law: ContactLaw,
+    /// Height of the wrist force sensor above the peg's tip (m), >= 0.
+    pub sensor_height: f64,
+    /// A force level (N) for the dt check: the friction regularisation acts like a viscous
+    /// coefficient `mu * N / friction_velocity`; `force_scale` stands for N (the force limit).
+    pub force_scale: f64,
+    /// Time grid.
+    pub grid: TimeGrid,
+    /// Command profiles; each case uses one, all have the same number of phases.
+    pub profiles: &'a [Profile],
+}
+
+/// Output arrays of `N` cases, `S = grid.n_samples()` samples (or none), `P` phases, row-major.
+/// The per-sample arrays may all be empty, to record only the per-case summaries.
+#[derive(Debug)]
+pub struct InsertionBuffers<'a> {
+    /// Contact force on the peg in the hand frame `(Fx, Fy, Fz)`, z up, `(N, S, 3)` (N).
+    pub force_hand: &'a mut [f64],
+    /// Contact moment about the tip centre in the hand frame, `(N, S, 3)` (N m).
+    pub moment_hand: &'a mut [f64],
+    /// Moments the wrist sensor reads, hand frame, `(N, S, 3)` (N m).
+    pub sensor_moment: &'a mut [f64],
+    /// Peg pose in the hole frame `(x, y, psi)`, `(N, S, 3)` (m, m, rad).
+    pub pose_hole: &'a mut [f64],
+    /// Tip depth below the hole's top face, `(N, S)` (m).
+    pub depth: &'a mut [f64],
+    /// Commanded depth, `(N, S)` (m).
+    pub depth_cmd: &'a mut [f64],
+    /// Largest penetration of any contact, `(N, S)` (m).
+    pub penetration: &'a mut [f64],
+    /// Peak of each [`PEAK_KINDS`] measure per phase, `(N, P, 6)`; NaN for a phase not reached
+    /// or a case that did not run to the end.
+    pub peaks: &'a mut [f64],
+    /// Tip depth at the end, `(N,)` (m).
+    pub final_depth: &'a mut [f64],
+    /// Time of first contact, `(N,)` (s), NaN if none.
+    pub first_contact: &'a mut [f64],
+    /// [`Status`](crate::Status) code per case, `(N,)`.
+    pub status: &'a mut [u8],
+}
+
+/// Simulates case `i` = scenario row `scenarios[i]` following `profiles[profile_ids[i]]`.
+/// Runs on the current rayon pool; each case depends only on its own inputs, so it is bit for
+/// bit the same as the case run alone.
+pub fn simulate_insertion_batch(
+    setup: &InsertionSetup<'_>,
+    scenarios: &[[f64; N_COLUMNS]],
+    profile_ids: &[usize],
+    out: InsertionBuffers<'_>,
+) -> Result<()> {
+    let n = scenarios.len();
+    validate(setup, scenarios, profile_ids, &out)?;
+    if n == 0 {
+        return Ok(());
+    }
+    let robot = setup.robot;
+    let rates = RateBound::at(robot, setup);
+    let dt = setup.grid.dt();
+    let rows: Vec<Scenario> = scenarios.iter().map(Scenario::from_row).collect();
+    let ns = if out.depth.is_empty() {
+        0
+    } else {
+        setup.grid.n_samples()
+    };
+    let n_phases = setup.profiles[0].n_phases();
+
+    // Per-block output slices.
+    let blocks = n.div_ceil(LANES);
+    let mut outs: Vec<BlockOut<'_>> = Vec::with_capacity(blocks);
+    let (c3, c1) = (LANES * ns * 3, LANES * ns);
+    let mut fh = chunks(out.force_hand, c3, blocks);
+    let mut mh = chunks(out.moment_hand, c3, blocks);
+    let mut sm = chunks(out.sensor_moment, c3, blocks);
+    let mut ph = chunks(out.pose_hole, c3, blocks);
+    let mut de = chunks(out.depth, c1, blocks);
+    let mut dc = chunks(out.depth_cmd, c1, blocks);
+    let mut pe = chunks(out.penetration, c1, blocks);
+    let mut pk = chunks(out.peaks, LANES * n_phases * N_KINDS, blocks);
+    let mut fd = chunks(out.final_depth, LANES, blocks);
+    let mut fc = chunks(out.first_contact, LANES, blocks);
+    let mut st = chunks(out.status, LANES, blocks);
+    for _ in 0..blocks {
+        outs.push(BlockOut {
+            force_hand: fh.next().expect("one per block"),
+            moment_hand: mh.next().expect("one per block"),
+            sensor_moment: sm.next().expect("one per block"),
+            pose_hole: ph.next().expect("one per block"),
+            depth: de.next().expect("one per block"),
+            depth_cmd: dc.next().expect("one per block"),
+            penetration: pe.next().expect("one per block"),
+            peaks: pk.next().expect("one per block"),
+            final_depth: fd.next().expect("one per block"),
+            first_contact: fc.next().expect("one per block"),
+            status: st.next().expect("one per block"),
+            ns,
+            n_phases,
+        });
+    }
+    let kernel = KernelSetup {
+        c: *robot.consts(),
+        limits: robot.params().joint_limits,
+        quill: [
+            robot.params().quill_mass,
+            robot.params().quill_stiffness,
+            robot.params().quill_damping,
+        ],
+        law: setup.law,
+        sensor_height: setup.sensor_height,
+        grid: setup.grid,
+        profiles: setup.profiles,
+    };
+    outs.into_par_iter()
+        .enumerate()
+        .for_each(|(b, mut block_out)| {
+            let mut block = Block::gather(b, n, &kernel, setup.q0, &rows, profile_ids, |s| {
+                rates.resolves(s, dt)
+            });
+            insertion_block(&kernel, &mut block, &mut block_out);
+        });
+    Ok(())
+}
+
+fn chunks<T>(buf: &mut [T], size: usize, blocks: usize) -> impl Iterator<Item = &mut [T]> {
+    let real: Vec<&mut [T]> = if size == 0 {
+        Vec::new()
+    } else {
+        buf.chunks_mut(size).collect()
+    };
+    let missing = blocks.saturating_sub(real.len());
+    real.into_iter()
+        .chain(std::iter::repeat_with(|| &mut [][..]).take(missing))
+}
+
+fn validate(
+    setup: &InsertionSetup<'_>,
+    scenarios: &[[f64; N_COLUMNS]],
+    profile_ids: &[usize],
+    out: &InsertionBuffers<'_>,
+) -> Result<()> {
+    let n = scenarios.len();
+    setup.robot.check_pose("q0", setup.q0)?;
+    check::positive("contact.stiffness", setup.law.stiffness, "N/m")?;
+    check::non_negative("contact.damping", setup.law.damping, "N s/m")?;
+    check::positive(
+        "contact.friction_velocity",
+        setup.law.friction_velocity,
+        "m/s",
+    )?;
+    check::non_negative("sensor_height", setup.sensor_height, "m")?;
+    check::non_negative("force_scale", setup.force_scale, "N")?;
+    let Some(first) = setup.profiles.first() else {
+        return Err(Error::shape("profiles", "[]", "at least one profile"));
+    };
+    for (i, p) in setup.profiles.iter().enumerate() {
+        if p.n_phases() != first.n_phases() {
+            return Err(Error::shape(
+                format!("profiles[{i}].phase_ends"),
+                format!("[{}]", p.phase_ends().len()),
+                format!("[{}], like profiles[0]", first.phase_ends().len()),
+            ));
+        }
+    }
+    for (i, row) in scenarios.iter().enumerate() {
+        Scenario::validate(row, &format!("scenarios[{i}]"))?;
+    }
+    if profile_ids.len() != n {
+        return Err(Error::shape(
+            "profile_ids",
+            format!("({},)", profile_ids.len()),
+            format!("({n},), one per scenario"),
+        ));
+    }
+    if let Some((i, &p)) = profile_ids
+        .iter()
+        .enumerate()
+        .find(|&(_, &p)| p >= setup.profiles.len())
+    {
+        return Err(Error::parameter(
+            format!("profile_ids[{i}]"),
+            p as f64,
+            format!("< {} (the number of profiles)", setup.profiles.len()),
+        ));
+    }
+    let s = setup.grid.n_samples();
+    let with_samples = !out.depth.is_empty();
+    let per_sample = if with_samples { s } else { 0 };
+    for (name, len, width) in [
+        ("force_hand", out.force_hand.len(), 3),
+        ("moment_hand", out.moment_hand.len(), 3),
+        ("sensor_moment", out.sensor_moment.len(), 3),
+        ("pose_hole", out.pose_hole.len(), 3),
+        ("depth", out.depth.len(), 1),
+        ("depth_cmd", out.depth_cmd.len(), 1),
+        ("penetration", out.penetration.len(), 1),
+    ] {
+        if len != n * per_sample * width {
+            return Err(Error::shape(
+                name,
+                format!("[{len}]"),
+                format!("[{}] = N x S x {width}", n * per_sample * width),
+            ));
+        }
+    }
+    let p = first.n_phases();
+    for (name, len, want) in [
+        ("peaks", out.peaks.len(), n * p * N_KINDS),
+        ("final_depth", out.final_depth.len(), n),
+        ("first_contact", out.first_contact.len(), n),
+        ("status", out.status.len(), n),
+    ] {
+        if len != want {
+            return Err(Error::shape(name, format!("[{len}]"), format!("[{want}]")));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,87 @@
+//! The step check of the closed loop: whether `dt` resolves a case's fastest linearised mode,
+//! bounded cheaply per case from eigenvalues shared by the batch.
+
+use crate::contact::ContactLaw;
+use crate::model::Scara;
+use crate::scenario::Scenario;
+
+use super::InsertionSetup;
+
+/// Contacts assumed engaged at once when checking that `dt` resolves the contact modes.
+const CONTACTS_FOR_DT_CHECK: f64 = 4.0;
+
+/// Cheap upper bounds, per case, of the closed loop's linearised rates, from eigenvalues shared
+/// by all cases at `q0` (Weyl's inequality for sums of symmetric matrices): the oscillation
+/// bound `sqrt(lambda_max(M^-1 K))` against `MAX_RATE_DT` and the decay bound
+/// `lambda_max(M^-1 D)` against `MAX_DECAY_DT` (for a damped system every
+/// `|lambda| <= max` of the two). K and D hold the servo (scaled per case), joint friction, four
+/// corners of contact stiffness and damping, and the friction regularisation with a total normal
+/// force of `force_scale`; the quill likewise. Integral action is not included.
+pub(super) struct RateBound {
+    servo_k: f64,
+    servo_d: f64,
+    joint_friction_d: f64,
+    tool_xy: f64,
+    tool_yaw: f64,
+    law: ContactLaw,
+    force_scale: f64,
+    quill: [f64; 3],
+}
+
+impl RateBound {
+    pub(super) fn at(robot: &Scara, setup: &InsertionSetup<'_>) -> Self {
+        use nalgebra::{Matrix3, SymmetricEigen};
+        let c = robot.consts();
+        let m = Matrix3::from_fn(|r, s| robot.mass_matrix(setup.q0)[r][s]);
+        let l_inv = m
+            .cholesky()
+            .expect("M is positive definite")
+            .l()
+            .try_inverse()
+            .expect("invertible");
+        let lmax = |x: Matrix3<f64>| {
+            let s = l_inv * x * l_inv.transpose();
+            SymmetricEigen::new((s + s.transpose()) * 0.5)
+                .eigenvalues
+                .max()
+                .max(0.0)
+        };
+        let j = Matrix3::from_fn(|r, s| robot.jacobian_base(setup.q0)[r][s]);
+        let sel_xy = Matrix3::from_diagonal(&[1.0, 1.0, 0.0].into());
+        let sel_yaw = Matrix3::from_diagonal(&[0.0, 0.0, 1.0].into());
+        let p = robot.params();
+        Self {
+            servo_k: lmax(Matrix3::from_diagonal(&c.kp.into())),
+            servo_d: lmax(Matrix3::from_diagonal(&c.kd.into())),
+            joint_friction_d: lmax(Matrix3::from_fn(|r, s| {
+                if r == s {
+                    c.fv[r] + c.fc[r] / c.eps
+                } else {
+                    0.0
+                }
+            })),
+            tool_xy: lmax(j.transpose() * sel_xy * j),
+            tool_yaw: lmax(j.transpose() * sel_yaw * j),
+            law: setup.law,
+            force_scale: setup.force_scale,
+            quill: [p.quill_mass, p.quill_stiffness, p.quill_damping],
+        }
+    }
+
+    pub(super) fn resolves(&self, s: &Scenario, dt: f64) -> bool {
+        let n = CONTACTS_FOR_DT_CHECK;
+        // Corner lever arm about the peg axis: half the diagonal.
+        let lever2 = 0.5 * s.peg_width * s.peg_width;
+        let k_c = n * self.law.stiffness;
+        // Friction below the regularisation speed is viscous, `mu N / eps` with N the total
+        // normal force, of the order of `force_scale`.
+        let d_c = n * self.law.damping + s.friction * self.force_scale / self.law.friction_velocity;
+        let tool = self.tool_xy + lever2 * self.tool_yaw;
+        let arm_k = s.servo_stiffness_scale * self.servo_k + k_c * tool;
+        let arm_d = s.servo_damping_scale * self.servo_d + self.joint_friction_d + d_c * tool;
+        let [mz, kz, cz] = self.quill;
+        let oscillation = arm_k.sqrt().max(((kz + k_c) / mz).sqrt());
+        let decay = arm_d.max((cz + d_c) / mz);
+        oscillation * dt <= crate::modes::MAX_RATE_DT && decay * dt <= crate::modes::MAX_DECAY_DT
+    }
+}
