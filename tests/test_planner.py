@@ -40,6 +40,7 @@ VARIANTS = {
     "sharp_peg_chamfered_hole": DEFAULT.replace(peg=Peg(0.020), hole=Hole(0.02005, 0.001, math.radians(45))),
     "axial_limit": DEFAULT.replace(force_limit_kind="axial", force_limit=80.0),
     "other_misalignment": DEFAULT.replace(misalignment=Misalignment(0.0003, 0.0001, -0.0017)),
+    "high_limit": DEFAULT.replace(force_limit=200.0),
 }
 INFEASIBLE = {
     "not_captured": DEFAULT.replace(misalignment=Misalignment(-0.0012, -0.0001, 0.0017)),
@@ -66,6 +67,19 @@ def base_speed(m: Motion) -> float:
 
 
 # -- verified plans ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("limit", [130.0, 200.0, 400.0])
+def test_a_higher_limit_never_loses_the_varying_plan_or_slows_it(plans: dict[str, Plan], limit: float) -> None:
+    """Far above the floor force, every step wrench of the designs deflects the arm past the
+    clearance window; the wrenches up to the largest that still crosses keep a varying plan."""
+    plan = plan_insertion(DEFAULT.replace(force_limit=limit), baseline=False)
+    assert plan.varying is not None, plan.verdict
+    assert plan.recommended_form == "varying"
+    # Within the bore-speed search's resolution (1e-6 s here).
+    assert plan.varying.cycle_time <= plans["default"].varying.cycle_time + 1e-6  # type: ignore[union-attr]
+    assert reverify(plan.scenario, plan.varying) <= limit
+
 
 
 def reverify(s: Scenario, m: Motion) -> float:

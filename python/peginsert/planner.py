@@ -50,6 +50,12 @@ _HOLD = 0.03
 #: limit allows by the quasi-static estimate (beyond 1: more than the estimate allows; the
 #: verifier decides).
 _DESIGNS = (0.3, 0.5, 0.7, 0.85, 1.0, 1.25, 1.6, 2.0)
+#: Also tried: these fractions of the way from the floor wrench to the largest one whose step
+#: response still brings the peg into the bore. A wrench much above the floor deflects the arm
+#: past the clearance window, so with a limit far above the floor force every design may miss.
+_CROSSING_DESIGNS = (0.25, 0.5, 0.75, 1.0)
+#: Bisection steps for that largest crossing wrench.
+_CROSSING_STEPS = 12
 
 
 @dataclass(frozen=True)
@@ -612,6 +618,26 @@ def segments_profile(
 # -- the planner -------------------------------------------------------------------------------
 
 
+def _largest_crossing_scale(s: Scenario, floor_wrench: NDArray[np.float64], settle: float, hi: float) -> float:
+    """The largest multiple, at most ``hi``, of the floor wrench whose step response brings the
+    peg into the bore (:func:`crossing_profile`), by bisection on the responses alone; 1 if
+    none above the floor does."""
+
+    def crosses(scale: float) -> bool:
+        batch = simulate_response_batch(
+            s.robot, s.q0[None, :], (floor_wrench * scale)[None, :], duration=settle, dt=s.dt, wrench_frame="hand"
+        )
+        return math.isfinite(crossing_profile(s, batch[0])[2])
+
+    if hi <= 1.0 or crosses(hi):
+        return max(hi, 1.0)
+    lo = 1.0
+    for _ in range(_CROSSING_STEPS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if crosses(mid) else (lo, mid)
+    return lo
+
+
 def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
     """Plan, verify and compare (DESIGN.md section 5).
 
@@ -641,7 +667,9 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
     z_cross = crossing_depth(s.peg, s.hole)
 
     # Step responses to every candidate wrench, in one batched call.
-    scales = np.array([1.0 + d * max(scale_max - 1.0, 0.0) for d in _DESIGNS])
+    designs = [1.0 + d * max(scale_max - 1.0, 0.0) for d in _DESIGNS]
+    top = _largest_crossing_scale(s, feas.floor_wrench, settle, max(designs))
+    scales = np.unique([*designs, *(1.0 + f * (top - 1.0) for f in _CROSSING_DESIGNS)])
     wrenches = feas.floor_wrench[None, :] * scales[:, None]
     responses = simulate_response_batch(
         s.robot, np.tile(s.q0, (len(scales), 1)), wrenches, duration=settle, dt=s.dt, wrench_frame="hand"
