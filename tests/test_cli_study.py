@@ -407,3 +407,17 @@ def test_a_redone_chunk_is_reported_as_one_line_naming_the_command(tmp_path: Pat
     rc, _, stderr = _main(*small, "--resume")
     assert rc == 0, stderr
     assert stderr == f"peginsert study: warning: {out}: chunk 1 is corrupt (its sha256 does not match the manifest); redoing it\n"
+
+
+@pytest.mark.parametrize("form", ["varying", "segments", "baseline"])
+def test_the_summary_names_the_form_of_the_plan_studied(tmp_path: Path, form: str) -> None:
+    cfg = _write_config(tmp_path / "study.toml", n="n = 64", plan=f'plan = "{form}"', robust_probability="robust_probability = 0.0")
+    common = ["study", "--config", cfg, "--no-worst-case", "--no-progress"]
+    rc, stdout, stderr = _main(*common, "--json")
+    assert rc == 0, stderr
+    d = json.loads(stdout)
+    motion = getattr(plan_insertion(StudyConfig.default().scenario, baseline=form == "baseline"), form)
+    assert d["plan_form"] == form and d["plan_cycle_time_s"] == motion.cycle_time
+    rc, stdout, _ = _main(*common)
+    named = {"varying": "varying speed", "segments": "constant-speed segments", "baseline": "safe constant speed"}[form]
+    assert f"plan studied     the nominal plan, {named}: cycle {motion.cycle_time:.3f} s" in stdout

@@ -230,7 +230,12 @@ def _run_study(args: argparse.Namespace) -> int:
         robust = find_robust_plan(config) if config.robust_probability > 0 else None
         kept = result if args.out else replace(result, out_dir=None)  # the scratch directory does not stay
         summary = study_dict(
-            kept, plan_cycle_time_s=motion.cycle_time, force_limit_n=config.scenario.force_limit, worst=worst, robust=robust
+            kept,
+            plan_cycle_time_s=motion.cycle_time,
+            force_limit_n=config.scenario.force_limit,
+            worst=worst,
+            robust=robust,
+            plan_form=config.plan,
         )
         if args.json:
             print(json.dumps(summary, indent=2))

@@ -16,15 +16,27 @@ _UNITS = {"dx": ("mm", 1e3), "dy": ("mm", 1e3), "dyaw": ("deg", 180 / math.pi), 
           "hole_chamfer_width": ("mm", 1e3), "hole_chamfer_angle": ("deg", 180 / math.pi)}
 
 
+#: How the summary names each form of the nominal plan.
+_FORMS = {"varying": "varying speed", "segments": "constant-speed segments", "baseline": "safe constant speed"}
+
+
 def study_dict(
-    result: StudyResult, *, plan_cycle_time_s: float, force_limit_n: float, worst: WorstCaseResult | None, robust: RobustPlan | None
+    result: StudyResult,
+    *,
+    plan_cycle_time_s: float,
+    force_limit_n: float,
+    worst: WorstCaseResult | None,
+    robust: RobustPlan | None,
+    plan_form: str = "varying",
 ) -> dict[str, Any]:
     """One JSON-ready object: the summary statistics (``n``, ``capture_probability``,
     ``capture_ci``, ``success_probability``, ``success_ci``, ``peak_force_n`` with ``p50``,
     ``p99``, ``max``, ``cycle_time_s``, ``counts``), the run (sampler, seed, config hash, output
-    directory, elapsed time), the plan studied, the ``worst_case`` (its inputs and outcome) and
-    the ``robust_plan``."""
+    directory, elapsed time), the plan studied (``plan_form``: ``"varying"``, ``"segments"`` or
+    ``"baseline"``, and its cycle time), the ``worst_case`` (its inputs and outcome) and the
+    ``robust_plan``."""
     out = result.to_dict()
+    out["plan_form"] = plan_form
     out["plan_cycle_time_s"] = plan_cycle_time_s
     out["force_limit_n"] = force_limit_n
     out["worst_case"] = None if worst is None else {
@@ -49,7 +61,8 @@ def study_report(d: dict[str, Any]) -> str:
     lines = [
         f"peginsert study: {d['n']} cases ({d['sampler']}, seed {d['seed']}) in {d['elapsed_s']:.1f} s"
         + (f", rows in {d['out_dir']}" if d.get("out_dir") else ""),
-        f"  plan studied     the nominal plan, cycle {d['plan_cycle_time_s']:.3f} s; force limit {d['force_limit_n']:g} N",
+        f"  plan studied     the nominal plan, {_FORMS[d['plan_form']]}: "
+        f"cycle {d['plan_cycle_time_s']:.3f} s; force limit {d['force_limit_n']:g} N",
         f"  captured         {100 * d['capture_probability']:.2f} % ({conf:.0f} % CI {100 * ci[0]:.2f} - {100 * ci[1]:.2f} %)",
         f"  inserted safely  {100 * d['success_probability']:.2f} % ({conf:.0f} % CI {100 * sci[0]:.2f} - {100 * sci[1]:.2f} %)",
         "  outcomes         " + ", ".join(f"{k} {v}" for k, v in d["counts"].items()),
