@@ -38,7 +38,7 @@ from peginsert.study import (
 from peginsert.study.config import StudyConfig
 from peginsert.study.plan_evaluator import PlanEvaluator
 from peginsert.study.report import study_dict, study_report
-from peginsert.study.robust import _GENTLE, find_robust_plan
+from peginsert.study.robust import _CROSSING_FRACTIONS, _GENTLE, _SLOWEST, find_robust_plan
 from peginsert.study.sampling import sample_inputs
 from study_double import assert_tables_identical
 
@@ -345,8 +345,8 @@ def test_robust_plan_meets_the_request_and_nothing_faster_tried_did(config: Stud
     assert r.cycle_time_s == r.motion.cycle_time
     assert r.n_samples == small.robust_samples
 
-    # The search: the constant crossing speed with a gentle bore, then the bore speed; the last
-    # candidate is the chosen plan evaluated whole.
+    # The search: the constant crossing speed with a gentle bore; then, for that crossing speed
+    # and slower ones, the bore speed; the last candidate is the chosen plan evaluated whole.
     v_full = s.robot.quill_full_speed
     gentle = _GENTLE * v_full
     *tried, last = r.candidates
@@ -356,19 +356,44 @@ def test_robust_plan_meets_the_request_and_nothing_faster_tried_did(config: Stud
         r.success_probability,
     )
     split = next(i for i, c in enumerate(tried) if c.bore_speed_mps != gentle)
-    crossing, bore = tried[:split], tried[split:]
-    assert crossing and bore
+    crossing, bores = tried[:split], tried[split:]
+    assert crossing and bores
     assert all(c.bore_speed_mps == gentle for c in crossing)
-    assert all(c.crossing_speed_mps == r.crossing_speed_mps for c in bore)
-    # What a bisection proves: the chosen speed met the request, every faster speed tried failed it
-    # (and unless the chosen is full speed, one was tried).
-    for search, speed, v in ((crossing, "crossing_speed_mps", r.crossing_speed_mps), (bore, "bore_speed_mps", r.bore_speed_mps)):
+    # One bore search per crossing speed, in the order of _CROSSING_FRACTIONS.
+    blocks: dict[float, list[Any]] = {}
+    for c in bores:
+        blocks.setdefault(c.crossing_speed_mps, []).append(c)
+    assert [c.crossing_speed_mps for c in bores] == [v for v, b in blocks.items() for _ in b]
+    v_cross_max = bores[0].crossing_speed_mps
+    expected = [max(v_cross_max * f, _SLOWEST * v_full) for f in _CROSSING_FRACTIONS]
+    assert list(blocks) == expected[: len(blocks)]
+
+    def bisected(search: list[Any], speed: str, v: float | None) -> None:
+        """What a bisection proves: the speed found met the request, every faster speed tried
+        failed it (and unless it is full speed, one was tried); None: even the slowest failed."""
+        if v is None:
+            assert all(c.success_probability < p for c in search)
+            return
         assert any(getattr(c, speed) == v and c.success_probability >= p for c in search)
         faster = [c for c in search if getattr(c, speed) > v]
         assert all(c.success_probability < p for c in faster), faster
         assert faster or v == v_full
-    # Hence, cycle times falling with either speed: no plan tried that is faster than the chosen
-    # one met the request.
+
+    met = [c.crossing_speed_mps for c in crossing if c.success_probability >= p]
+    bisected(crossing, "crossing_speed_mps", v_cross_max)
+    assert max(met) == v_cross_max
+    found = {}
+    for v_cross, block in blocks.items():
+        passed = [c.bore_speed_mps for c in block if c.success_probability >= p]
+        v_bore = max(passed) if passed else None
+        bisected(block, "bore_speed_mps", v_bore)
+        if v_bore is not None:
+            found[v_cross] = next(c.cycle_time_s for c in block if c.bore_speed_mps == v_bore)
+    # The search stops after a bore at full speed (a slower crossing would only add time).
+    assert len(blocks) == len(expected) or max(b.bore_speed_mps for b in list(blocks.values())[-1]) == v_full
+    # The chosen pair has the least cycle time of those found, so no plan tried that is faster
+    # than the chosen one met the request.
+    assert r.cycle_time_s == min(found.values()) and found[r.crossing_speed_mps] == r.cycle_time_s
     assert all(c.success_probability < p for c in tried if c.cycle_time_s < r.cycle_time_s)
 
 

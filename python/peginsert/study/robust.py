@@ -7,9 +7,11 @@ presses parts that meet the chamfer earlier or leave it later by the quill stiff
 difference: at 2e6 N/m, 25 um is 50 N. A constant-speed crossing does not depend on where the
 contact happens. The robust plan is therefore the paper's experimental form, as a V+ program sets
 it: the full-speed approach to the stand-off and stop, a constant crossing speed through the
-deepest chamfer end of the population, and a constant bore speed. The crossing speed is the
-fastest at which the success fraction of a sample of the population (with a gentle bore) meets
-the request; then the bore speed likewise.
+deepest chamfer end of the population, and a constant bore speed. The search: the fastest
+crossing speed at which the success fraction of a sample of the population (with a gentle bore)
+meets the request; then, for that speed and a few slower ones (a slower crossing leaves the arm
+better centred, so the bore may go faster), the fastest bore speed that still meets it; the pair
+of least cycle time wins.
 """
 
 from __future__ import annotations
@@ -40,6 +42,9 @@ _INTO_BORE = 2e-3
 #: of full speed.
 _SLOWEST = 1e-3
 _GENTLE = 2e-3
+#: The crossing speeds tried, as fractions of the fastest whose crossing alone meets the
+#: request: a slower crossing may allow a faster bore.
+_CROSSING_FRACTIONS = (1.0, 0.7, 0.5, 0.35, 0.25)
 
 
 @dataclass(frozen=True)
@@ -188,12 +193,24 @@ def find_robust_plan(config: StudyConfig, *, probability: float | None = None, s
     failed = RobustPlan(p, False, None, math.nan, math.nan, margin, math.nan, (math.nan, math.nan), captured_fraction, m, tried)
     if not check_feasibility(s).feasible or captured_fraction < p:
         return failed
-    v_cross = fastest(0.0, which="cross")
-    if v_cross is None:
+    v_cross_max = fastest(0.0, which="cross")
+    if v_cross_max is None:
         return failed
-    v_bore = fastest(v_cross, which="bore")
-    if v_bore is None:
+    # A slower crossing leaves the arm better centred, so the bore may go faster: the fastest
+    # bore speed for each of a few crossing speeds, and the pair of least cycle time.
+    best: tuple[float, float, float] | None = None
+    for fraction in _CROSSING_FRACTIONS:
+        v_cross = max(v_cross_max * fraction, _SLOWEST * v_full)
+        v_bore = fastest(v_cross, which="bore")
+        if v_bore is not None:
+            cycle = segments_profile(s, v_cross, v_bore, margin)[2]
+            if best is None or cycle < best[0]:
+                best = (cycle, v_cross, v_bore)
+            if v_bore >= v_full:
+                break  # the bore at full speed already: a slower crossing only adds time
+    if best is None:
         return failed
+    _, v_cross, v_bore = best
     achieved = success(v_cross, v_bore, whole=True)
     motion = _motion(s, *segments_profile(s, v_cross, v_bore, margin))
     k = round(achieved * m)
