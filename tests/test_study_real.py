@@ -365,7 +365,7 @@ def test_robust_plan_meets_the_request_and_nothing_faster_tried_did(config: Stud
         blocks.setdefault(c.crossing_speed_mps, []).append(c)
     assert [c.crossing_speed_mps for c in bores] == [v for v, b in blocks.items() for _ in b]
     v_cross_max = bores[0].crossing_speed_mps
-    expected = [max(v_cross_max * f, _SLOWEST * v_full) for f in _CROSSING_FRACTIONS]
+    expected = list(dict.fromkeys(max(v_cross_max * f, _SLOWEST * v_full) for f in _CROSSING_FRACTIONS))
     assert list(blocks) == expected[: len(blocks)]
 
     def bisected(search: list[Any], speed: str, v: float | None) -> None:

@@ -199,8 +199,8 @@ def find_robust_plan(config: StudyConfig, *, probability: float | None = None, s
     # A slower crossing leaves the arm better centred, so the bore may go faster: the fastest
     # bore speed for each of a few crossing speeds, and the pair of least cycle time.
     best: tuple[float, float, float] | None = None
-    for fraction in _CROSSING_FRACTIONS:
-        v_cross = max(v_cross_max * fraction, _SLOWEST * v_full)
+    crossing_speeds = dict.fromkeys(max(v_cross_max * f, _SLOWEST * v_full) for f in _CROSSING_FRACTIONS)
+    for v_cross in crossing_speeds:
         v_bore = fastest(v_cross, which="bore")
         if v_bore is not None:
             cycle = segments_profile(s, v_cross, v_bore, margin)[2]
