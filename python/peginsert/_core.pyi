@@ -179,9 +179,11 @@ def simulate_response(
     dt: float,
     wrench_frame: str,
     sample_every: int,
+    tolerances: tuple[float, float, float] | None = None,
     threads: int | None = None,
-) -> tuple[_F64, _F64, _F64, _F64, _F64, NDArray[np.uint8]]:
-    """Batched step response: ``(t, q, qd, deflection, deflection_rate, status)``."""
+) -> tuple[_F64, _F64, _F64, _F64, _F64, NDArray[np.uint8], NDArray[np.uint32], NDArray[np.uint32]]:
+    """Batched step response: ``(t, q, qd, deflection, deflection_rate, status, steps, rejected)``;
+    ``tolerances`` ``(rtol, atol, force_tol)`` takes error-controlled steps."""
 
 _Profile = tuple[NDArray[np.float64], list[float]]
 _Reaction = tuple[float, float, _Profile, tuple[float, float, float, float]]
@@ -203,6 +205,7 @@ def simulate_insertion(
     dt: float,
     sensor_: tuple[float, float, float, str, float] | None = None,
     abort: tuple[int, float] | None = None,
+    tolerances: tuple[float, float, float] | None = None,
     sample_every: int | None = None,
     threads: int | None = None,
 ) -> dict[str, NDArray[Any]]:
@@ -212,10 +215,12 @@ def simulate_insertion(
     ``(arm_from, arm_until, crossing profile, (finish start, speed, acceleration, target))``;
     ``command_ids`` (N,) picks one per case and ``case_keys`` (N,) keys its sensor noise;
     ``sensor_`` is ``(sample_period, noise_n, threshold_n, measure, latency)``; ``abort`` is
-    ``(PEAK_KINDS index, level)``. Returns ``t``, ``force_hand``, ``moment_hand``,
-    ``sensor_moment``, ``pose_hole`` (N, S, 3), ``depth``, ``depth_cmd``, ``penetration`` (N, S),
-    ``peaks`` (N, P, len(PEAK_KINDS)), ``final_depth``, ``first_contact``, ``detect_time``,
-    ``status`` (N,); the per-sample arrays have S = 0 when ``sample_every`` is None."""
+    ``(PEAK_KINDS index, level)``; ``tolerances`` ``(rtol, atol, force_tol)`` takes
+    error-controlled steps. Returns ``t``, ``force_hand``, ``moment_hand``, ``sensor_moment``,
+    ``pose_hole`` (N, S, 3), ``depth``, ``depth_cmd``, ``penetration`` (N, S), ``peaks``
+    (N, P, len(PEAK_KINDS)), ``final_depth``, ``first_contact``, ``detect_time``, ``steps``,
+    ``rejected``, ``status`` (N,); the per-sample arrays have S = 0 when ``sample_every`` is
+    None."""
 
 def simd_isa() -> str:
     """The SIMD instruction set the kernels run on."""

@@ -240,6 +240,7 @@ def _run_study(args: argparse.Namespace) -> int:
             robust=robust,
             plan_form=config.plan,
             touch_triggered=motion.touch_triggered,
+            simulation=config.scenario.simulation_table(),
         )
         if args.json:
             print(json.dumps(summary, indent=2))

@@ -92,8 +92,9 @@ class InsertionBatch:
     ``P`` phases ``phase_names`` (NaN for a phase not reached or a case not ok);
     ``final_depth`` (N,) (m); ``first_contact`` (N,) (s, NaN if none); ``detect_time`` (N,)
     (s), the sensor sample that detected the touch a touch-triggered command reacted to (NaN if
-    none; the reaction is the sensor's latency later); ``status`` (N,) codes. Times are from the
-    start of the simulation.
+    none; the reaction is the sensor's latency later); ``steps`` and ``rejected`` (N,), the
+    integration steps each case took and (error-controlled) rejected; ``status`` (N,) codes.
+    Times are from the start of the simulation.
     """
 
     t: NDArray[np.float64]
@@ -108,6 +109,8 @@ class InsertionBatch:
     final_depth: NDArray[np.float64]
     first_contact: NDArray[np.float64]
     detect_time: NDArray[np.float64]
+    steps: NDArray[np.uint32]
+    rejected: NDArray[np.uint32]
     status: NDArray[np.uint8]
     phase_names: tuple[str, ...]
 
@@ -133,6 +136,8 @@ class InsertionBatch:
             float(self.final_depth[i]),
             float(self.first_contact[i]),
             float(self.detect_time[i]),
+            int(self.steps[i]),
+            int(self.rejected[i]),
             Status(int(self.status[i])),
             self.phase_names,
         )
@@ -162,6 +167,8 @@ class Insertion:
     final_depth: float
     first_contact: float
     detect_time: float
+    steps: int
+    rejected: int
     status: Status
     phase_names: tuple[str, ...]
 
@@ -257,6 +264,7 @@ def simulate_insertion_batch(
     sample_every: int | None = None,
     force_scale: float = 100.0,
     abort_above: tuple[str, float] | None = None,
+    tolerances: tuple[float, float, float] | None = None,
     threads: int | None = None,
 ) -> InsertionBatch:
     """Verify ``N`` insertions in one Rust call, GIL released: case ``i`` is scenario row
@@ -270,6 +278,9 @@ def simulate_insertion_batch(
     identical, bit for bit, to the case run alone. ``abort_above = (kind, level)`` stops a case as
     soon as its peak of that :data:`PEAK_KINDS` measure passes ``level`` (status
     ``Status.OVER_LIMIT``, its peaks so far kept): for searches that need only the verdict.
+    ``tolerances = (rtol, atol, force_tol)`` takes error-controlled steps
+    (:class:`~peginsert.integrator.ErrorControl`; ``dt`` is then the first step and the base of
+    the samples); None: the fixed step ``dt``.
     """
     if not isinstance(robot, _core.Scara):
         raise ParameterError("robot", type(robot).__name__, "a peginsert.Scara")
@@ -313,6 +324,7 @@ def simulate_insertion_batch(
         dt=float(dt),
         sensor_=None if sensor is None else sensor.as_core(),
         abort=abort,
+        tolerances=tolerances,
         sample_every=sample_every,
         threads=threads,
     )

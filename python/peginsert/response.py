@@ -1,7 +1,8 @@
 """The arm's compliant response to a step wrench (the paper's eqs 8-10 and Fig. 3).
 
 The servo holds pose ``q0`` and the arm starts there at rest; from ``t = 0`` a constant wrench
-``(Fx, Fy, tau_z)`` acts on the tool. Integration is classic fixed-step RK4 in the Rust core.
+``(Fx, Fy, tau_z)`` acts on the tool. Integration is classic RK4 in the Rust core, at a fixed
+step or, with :class:`~peginsert.integrator.ErrorControl`, error-controlled steps.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from peginsert import _core
 from peginsert._arrays import as_rows, as_vector
 from peginsert.errors import ParameterError
+from peginsert.integrator import ErrorControl
 from peginsert.status import Status
 
 __all__ = ["Response", "ResponseBatch", "simulate_response", "simulate_response_batch"]
@@ -39,6 +41,9 @@ class Response:
         Its time derivative (m/s, m/s, rad/s).
     status : Status
         ``Status.OK``, or why the samples from some time on are NaN.
+    steps, rejected : int
+        Steps taken (the grid's for the fixed step; 0 when not run) and steps rejected by the
+        error control (0 for the fixed step).
     """
 
     t: NDArray[np.float64]
@@ -47,6 +52,8 @@ class Response:
     deflection: NDArray[np.float64]
     deflection_rate: NDArray[np.float64]
     status: Status
+    steps: int = 0
+    rejected: int = 0
 
     @property
     def ok(self) -> bool:
@@ -72,7 +79,8 @@ class Response:
 @dataclass(frozen=True)
 class ResponseBatch:
     """``N`` responses on a common time grid: the fields of :class:`Response` with a leading
-    ``N`` axis (``t`` is shared), and ``status`` an integer array of :class:`Status` codes."""
+    ``N`` axis (``t`` is shared), ``status`` an integer array of :class:`Status` codes, and
+    ``steps``, ``rejected`` arrays of shape (N,)."""
 
     t: NDArray[np.float64]
     q: NDArray[np.float64]
@@ -80,13 +88,16 @@ class ResponseBatch:
     deflection: NDArray[np.float64]
     deflection_rate: NDArray[np.float64]
     status: NDArray[np.uint8]
+    steps: NDArray[np.uint32]
+    rejected: NDArray[np.uint32]
 
     def __len__(self) -> int:
         return int(self.status.shape[0])
 
     def __getitem__(self, i: int) -> Response:
         return Response(
-            self.t, self.q[i], self.qd[i], self.deflection[i], self.deflection_rate[i], Status(int(self.status[i]))
+            self.t, self.q[i], self.qd[i], self.deflection[i], self.deflection_rate[i], Status(int(self.status[i])),
+            int(self.steps[i]), int(self.rejected[i]),
         )
 
     @property
@@ -104,6 +115,7 @@ def simulate_response(
     dt: float = 1e-4,
     wrench_frame: WrenchFrame = "hand",
     sample_every: int = 1,
+    error_control: ErrorControl | None = None,
 ) -> Response:
     """Response of ``robot`` holding pose ``q0`` to a step ``wrench``.
 
@@ -125,6 +137,9 @@ def simulate_response(
         (``tau = J_H(q)^T F``); ``"world"``: it is fixed in the base frame (``tau = J_0(q)^T F``).
     sample_every : int, default 1
         Steps between samples (the first and last step are always sampled).
+    error_control : ErrorControl, optional
+        Tolerances of error-controlled steps (``dt`` is then the first step and the sampling
+        base); None: the fixed step ``dt``.
 
     Returns
     -------
@@ -136,7 +151,8 @@ def simulate_response(
     q0s = as_vector(q0, "q0", 3)[None, :]
     wrenches = as_vector(wrench, "wrench", 3)[None, :]
     return simulate_response_batch(
-        robot, q0s, wrenches, duration=duration, dt=dt, wrench_frame=wrench_frame, sample_every=sample_every
+        robot, q0s, wrenches, duration=duration, dt=dt, wrench_frame=wrench_frame, sample_every=sample_every,
+        error_control=error_control,
     )[0]
 
 
@@ -149,6 +165,7 @@ def simulate_response_batch(
     dt: float = 1e-4,
     wrench_frame: WrenchFrame = "hand",
     sample_every: int = 1,
+    error_control: ErrorControl | None = None,
     threads: int | None = None,
 ) -> ResponseBatch:
     """Responses of ``N`` cases in one call: case ``i`` holds ``q0s[i]`` under ``wrenches[i]``.
@@ -170,7 +187,7 @@ def simulate_response_batch(
         _check_count("threads", threads)
     q0s_a = as_rows(q0s, "q0s", 3)
     wrenches_a = as_rows(wrenches, "wrenches", 3)
-    t, q, qd, d, r, status = _core.simulate_response(
+    t, q, qd, d, r, status, steps, rejected = _core.simulate_response(
         robot,
         q0s_a,
         wrenches_a,
@@ -178,9 +195,10 @@ def simulate_response_batch(
         dt=_number("dt", dt),
         wrench_frame=wrench_frame,
         sample_every=sample_every,
+        tolerances=None if error_control is None else error_control.as_core(),
         threads=threads,
     )
-    return ResponseBatch(t, q, qd, d, r, status)
+    return ResponseBatch(t, q, qd, d, r, status, steps, rejected)
 
 
 def _check_count(field: str, value: Any) -> None:

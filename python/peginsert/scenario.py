@@ -27,6 +27,7 @@ from peginsert.contact import ContactModel
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.geometry import Hole, Misalignment, Peg, chamfer_depth, crossing_depth
 from peginsert.insertion import PEAK_KINDS, scenario_rows
+from peginsert.integrator import INTEGRATORS, ErrorControl
 from peginsert.robot import Scara
 from peginsert.sensor import SENSOR_KINDS, WristSensor
 
@@ -74,7 +75,12 @@ class Scenario:
     settle_time : float, default 0.05
         Simulated time after the command stops (s).
     dt : float, default 1e-4
-        RK4 step of the simulations (s).
+        RK4 step of the simulations (s): the fixed step, or the error-controlled step's first and
+        the base of its samples.
+    error_control : ErrorControl or None, default None
+        With tolerances, the simulations take error-controlled steps (``[simulation] integrator
+        = "rk4-adaptive"``, ``rtol``, ``atol``, ``force_tol``); None: the fixed step
+        (``integrator = "rk4"``).
     sensor : WristSensor or None, default None
         The wrist force sensor (the ``[sensor]`` table, ``kind = "wrist"``): with one, the
         planner plans touch-triggered motions; None (``kind = "none"`` or no table): unguarded
@@ -100,6 +106,7 @@ class Scenario:
     insertion_depth: float = 0.010
     settle_time: float = 0.05
     dt: float = 1e-4
+    error_control: ErrorControl | None = None
     sensor: WristSensor | None = None
     guard_speed: float | None = None
 
@@ -133,6 +140,8 @@ class Scenario:
         dz_max = float(_core.MAX_ABS_DZ)
         if not abs(float(self.misalignment.dz)) <= dz_max:
             raise ParameterError("misalignment.dz", float(self.misalignment.dz), f"in [-{dz_max:g}, {dz_max:g}] (m)")
+        if self.error_control is not None and not isinstance(self.error_control, ErrorControl):
+            raise ParameterError("error_control", type(self.error_control).__name__, "a peginsert.integrator.ErrorControl or None")
         if self.sensor is not None:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
@@ -146,6 +155,23 @@ class Scenario:
     def q0(self) -> NDArray[np.float64]:
         """The insertion pose as an array (rad)."""
         return np.asarray(self.insertion_pose, dtype=np.float64)
+
+    @property
+    def integrator(self) -> str:
+        """``"rk4"`` (the fixed step) or ``"rk4-adaptive"``."""
+        return INTEGRATORS[0] if self.error_control is None else INTEGRATORS[1]
+
+    @property
+    def step_tolerances(self) -> tuple[float, float, float] | None:
+        """The error-controlled step's ``(rtol, atol, force_tol)`` the core takes, or None."""
+        return None if self.error_control is None else self.error_control.as_core()
+
+    def simulation_table(self) -> dict[str, Any]:
+        """The ``[simulation]`` table: ``dt``, ``integrator`` and, for ``"rk4-adaptive"``, the
+        tolerances (what a study records beside its rows)."""
+        return {"dt": self.dt, "integrator": self.integrator} | (
+            {} if self.error_control is None else self.error_control.to_dict()
+        )
 
     @property
     def standoff_depth(self) -> float:
@@ -207,7 +233,7 @@ class Scenario:
         contact = r.table("contact", {"friction", "stiffness", "damping", "friction_velocity", "sensor_height"})
         limits = r.table("limits", {"force", "force_kind", "moment"}, required={"force"})
         motion = r.table("motion", {"start_height", "standoff", "insertion_depth", "settle_time", "guard_speed"})
-        sim = r.table("simulation", {"dt"})
+        sim = r.table("simulation", _SIMULATION_KEYS)
         sensor = r.table("sensor", {"kind", *WristSensor.__dataclass_fields__})
         defaults = cls.__dataclass_fields__
         kwargs: dict[str, Any] = {"robot": robot}
@@ -228,8 +254,7 @@ class Scenario:
             kwargs["moment_limit"] = r.number("limits.moment", limits["moment"])
         for k, v in motion.items():
             kwargs[k] = r.number(f"motion.{k}", v)
-        if "dt" in sim:
-            kwargs["dt"] = r.number("simulation.dt", sim["dt"])
+        kwargs |= _read_simulation(r, sim)
         kwargs["sensor"] = _read_sensor(r, sensor)
         assert set(kwargs) <= set(defaults)
         try:
@@ -261,7 +286,7 @@ class Scenario:
                 "settle_time": self.settle_time,
             }
             | ({} if self.guard_speed is None else {"guard_speed": self.guard_speed}),
-            "simulation": {"dt": self.dt},
+            "simulation": self.simulation_table(),
         }
         if self.sensor is not None:
             data["sensor"] = self.sensor.to_dict()
@@ -289,6 +314,44 @@ def _check(name: str, value: Any, lo: float, hi: float, allowed: str, *, closed:
     ok = math.isfinite(v) and v <= hi and (v >= lo if closed else v > lo)
     if not ok:
         raise ParameterError(name, v, allowed)
+
+
+#: The keys of a ``[simulation]`` table.
+_SIMULATION_KEYS = {"dt", "integrator", *ErrorControl.__dataclass_fields__}
+
+
+def read_simulation_table(table: Any, source: str | None) -> dict[str, Any]:
+    """A ``[simulation]`` table (of a scenario or a study file) as :class:`Scenario` fields:
+    ``dt`` when given and ``error_control`` (None for ``integrator = "rk4"``, the default).
+    Errors are :class:`~peginsert.ConfigError` naming the key and ``source``."""
+    r = _Reader({"simulation": table}, source)
+    return _read_simulation(r, r.table("simulation", _SIMULATION_KEYS))
+
+
+def _read_simulation(r: _Reader, sim: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``[simulation]`` table's fields (see :func:`read_simulation_table`)."""
+    out: dict[str, Any] = {"error_control": _read_integrator(r, sim)}
+    if "dt" in sim:
+        out["dt"] = r.number("simulation.dt", sim["dt"])
+    return out
+
+
+def _read_integrator(r: _Reader, sim: Mapping[str, Any]) -> ErrorControl | None:
+    """``[simulation] integrator``: ``"rk4"`` (default; no tolerances) or ``"rk4-adaptive"``
+    with ``rtol``, ``atol``, ``force_tol`` (their defaults where absent)."""
+    name = r.string("simulation.integrator", sim.get("integrator", INTEGRATORS[0]))
+    if name not in INTEGRATORS:
+        raise ConfigError("simulation.integrator", name, f"one of {', '.join(INTEGRATORS)}", r.source)
+    given = {k: v for k, v in sim.items() if k in ErrorControl.__dataclass_fields__}
+    if name == INTEGRATORS[0]:
+        if given:
+            key = sorted(given)[0]
+            raise ConfigError(f"simulation.{key}", given[key], f'no tolerance with integrator = "{INTEGRATORS[0]}"', r.source)
+        return None
+    try:
+        return ErrorControl(**{k: r.number(f"simulation.{k}", v) for k, v in given.items()})
+    except ParameterError as e:
+        raise ConfigError(e.field, e.value, e.allowed, r.source) from None
 
 
 def read_sensor_table(table: Any, source: str | None) -> WristSensor | None:

@@ -24,6 +24,9 @@ class Status(enum.IntEnum):
     """A force peak passed the batch's abort level (``abort_above``, set by searches that only
     need a verdict): the run stopped there, its peaks so far are kept, its samples from then on
     are NaN."""
+    TOLERANCE_UNMET = 5
+    """The error-controlled step could not meet its tolerance above its smallest step (or within
+    its budget of steps): the run stopped there; its samples from then on are NaN."""
 
     @property
     def label(self) -> str:

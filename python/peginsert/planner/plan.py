@@ -33,7 +33,8 @@ def _largest_crossing_scale(s: Scenario, floor_wrench: NDArray[np.float64], sett
 
     def crosses(scale: float) -> bool:
         batch = simulate_response_batch(
-            s.robot, s.q0[None, :], (floor_wrench * scale)[None, :], duration=settle, dt=s.dt, wrench_frame="hand"
+            s.robot, s.q0[None, :], (floor_wrench * scale)[None, :], duration=settle, dt=s.dt, wrench_frame="hand",
+            error_control=s.error_control,
         )
         return math.isfinite(crossing_profile(s, batch[0])[2])
 
@@ -84,7 +85,8 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
     scales = np.unique([*designs, *(1.0 + f * (top - 1.0) for f in SETTINGS.crossing_designs)])
     wrenches = feas.floor_wrench[None, :] * scales[:, None]
     responses = simulate_response_batch(
-        s.robot, np.tile(s.q0, (len(scales), 1)), wrenches, duration=settle, dt=s.dt, wrench_frame="hand"
+        s.robot, np.tile(s.q0, (len(scales), 1)), wrenches, duration=settle, dt=s.dt, wrench_frame="hand",
+        error_control=s.error_control,
     )
     candidates = []
     for i, scale in enumerate(scales):

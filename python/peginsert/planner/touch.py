@@ -232,7 +232,7 @@ def measure_margin(
     latest = command.arm_until + s.sensor.latency + crossing.end_time
     batch = simulate_insertion_batch(
         s.robot, s.q0, rows, [command.window(start)], s.contact, sensor=s.sensor, case_keys=keys,
-        duration=latest - start + 1e-3, dt=s.dt, sample_every=10, force_scale=s.force_limit,
+        duration=latest - start + 1e-3, dt=s.dt, sample_every=10, force_scale=s.force_limit, tolerances=s.step_tolerances,
     )
     force = np.linalg.norm(batch.force_hand, axis=2) if s.force_limit_kind == "resultant" else _kind_force(batch, s)
     _, end = contact_depths(rows)

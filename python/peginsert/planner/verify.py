@@ -57,6 +57,7 @@ def verify_batch(
         dt=scenario.dt,
         sample_every=10 if samples else None,
         force_scale=scenario.force_limit,
+        tolerances=scenario.step_tolerances,
     )
 
 
@@ -176,6 +177,7 @@ def verify_rows(
         sample_every=None,
         force_scale=s.force_limit,
         abort_above=(s.force_limit_kind, s.force_limit) if abort else None,
+        tolerances=s.step_tolerances,
         threads=threads,
     )
     detect = batch.detect_time + window_start

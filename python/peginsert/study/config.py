@@ -13,7 +13,7 @@ from typing import Any
 
 from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
-from peginsert.scenario import Scenario, read_sensor_table
+from peginsert.scenario import Scenario, read_simulation_table, read_sensor_table
 from peginsert.sensor import WristSensor
 from peginsert.study.sampling import SAMPLERS
 from peginsert.study.tolerances import ToleranceSpec
@@ -104,16 +104,19 @@ class StudyConfig:
 
     @classmethod
     def from_toml(cls, path: str | PathLike[str]) -> StudyConfig:
-        """Read a study file: a ``[study]`` table and a ``[tolerances]`` table."""
+        """Read a study file: a ``[study]`` table and a ``[tolerances]`` table; optionally a
+        ``[sensor]`` table and a ``[simulation]`` table, which sets the scenario's integrator
+        (``integrator``, default ``"rk4"``; ``rtol``, ``atol``, ``force_tol``) and, when given,
+        its ``dt``."""
         data, source = read_toml(path, "study")
         return cls.from_mapping(data, source=source, base=Path(path).parent)
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None, base: Path | None = None) -> StudyConfig:
         """Build from a parsed TOML document."""
-        unknown = sorted(set(data) - {"study", "tolerances", "sensor"})
+        unknown = sorted(set(data) - {"study", "tolerances", "sensor", "simulation"})
         if unknown:
-            raise ConfigError(unknown[0], data[unknown[0]], "one of the sections study, tolerances, sensor", source)
+            raise ConfigError(unknown[0], data[unknown[0]], "one of the sections study, tolerances, sensor, simulation", source)
         study = data.get("study", {})
         if not isinstance(study, Mapping):
             raise ConfigError("study", study, "a table", source)
@@ -133,6 +136,12 @@ class StudyConfig:
             if base is not None and not path.is_absolute():
                 path = base / path
             scenario = Scenario.from_toml(path)
+        if "simulation" in data:  # the study's own [simulation] table replaces the scenario's
+            simulation = read_simulation_table(data["simulation"], source)
+            try:
+                scenario = scenario.replace(**simulation)
+            except ParameterError as e:
+                raise ConfigError(f"simulation.{e.field}", e.value, e.allowed, source) from None
         kwargs: dict[str, Any] = {}
         for key, kind in (("n", int), ("sampler", str), ("seed", int), ("chunk_size", int), ("plan", str),
                           ("robust_probability", float), ("robust_samples", int), ("robust_heldout", int)):

@@ -10,7 +10,8 @@ call per chunk, all cores, GIL released), and the outcome:
 - ``not_captured``: the peg's leading face misses the entry opening (decided geometrically);
 - ``diverged``: the simulation did not run to the end (non-finite state or a joint limit);
 - ``dt_too_coarse``: the scenario's step does not resolve this sample's stiffest mode (high
-  friction makes the regularised friction stiff), so it was not run: use a finer ``dt``;
+  friction makes the regularised friction stiff), so it was not run: use a finer ``dt``; or the
+  error-controlled step could not meet its tolerance;
 - ``over_force_limit``: the verified peak force of the limit's kind exceeds the limit (or the
   sensor moment its limit);
 - ``stalled``: under the limits, but the tip did not reach the final depth (held up, jammed);
@@ -226,13 +227,18 @@ class PlanEvaluator:
             )
             code = {name: np.int8(i) for i, name in enumerate(STUDY_STATUSES)}
             status = np.select(
-                [~captured, v.status == Status.DT_TOO_COARSE, v.failed_to_run, v.over_limit, v.stalled],
+                [~captured, np.isin(v.status, _UNRESOLVED), v.failed_to_run, v.over_limit, v.stalled],
                 [code["not_captured"], code["dt_too_coarse"], code["diverged"], code["over_force_limit"], code["stalled"]],
                 default=code["inserted"],
             ).astype(np.int8)
             peak, cycle = v.peak_force_n, v.cycle_time_s
         cycle = np.where(status == STUDY_STATUSES.index("inserted"), cycle, math.nan)
         return {"status": status, "captured": captured, "peak_force_n": peak, "cycle_time_s": cycle}
+
+
+#: The simulation statuses a study counts as ``dt_too_coarse``: the step did not resolve the
+#: case (the fixed step is too coarse, or the error-controlled one could not meet its tolerance).
+_UNRESOLVED = (Status.DT_TOO_COARSE, Status.TOLERANCE_UNMET)
 
 
 def scenario_rows_of(scenario: Scenario, inputs: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:

@@ -118,6 +118,7 @@ def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: fl
             s.robot, s.q0, rows, [command.window(plan.window_start)], s.contact,
             sensor=sensor if isinstance(command, TouchTriggered) else None, case_keys=keys,
             duration=end - plan.window_start + 0.01, dt=s.dt, sample_every=10, force_scale=s.force_limit,
+            tolerances=s.step_tolerances,
         )
         force = np.linalg.norm(batch.force_hand, axis=2)
         for i in range(len(rows)):

@@ -29,6 +29,7 @@ def study_dict(
     robust: RobustForms | None,
     plan_form: str = "varying",
     touch_triggered: bool = False,
+    simulation: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One JSON-ready object: the summary statistics (``n``, ``capture_probability``,
     ``capture_ci``, ``success_probability``, ``success_ci``, ``peak_force_n`` with ``p50``,
@@ -40,8 +41,11 @@ def study_dict(
     ``design_samples``, ``heldout_samples``, the design's parameters and candidates; see
     :meth:`~peginsert.study.robust.RobustPlan.to_dict`) and ``robust_plan``, the request and
     its answer (``probability``, ``design_target``, ``capture_probability``, ``recommended``
-    form, ``speedup`` over the robust safe constant speed)."""
+    form, ``speedup`` over the robust safe constant speed), and ``simulation``: how its rows were
+    simulated (the scenario's ``[simulation]`` table: ``integrator``, ``dt`` and, for
+    ``"rk4-adaptive"``, ``rtol``, ``atol``, ``force_tol``), None when not given."""
     out = result.to_dict()
+    out["simulation"] = None if simulation is None else dict(simulation)
     out["plan_form"] = plan_form
     out["plan_touch_triggered"] = touch_triggered
     out["plan_cycle_time_s"] = plan_cycle_time_s
@@ -81,6 +85,9 @@ def study_report(d: dict[str, Any]) -> str:
         f"  peak force (N)   p50 {_f(pk['p50'])}, p90 {_f(pk['p90'])}, p99 {_f(pk['p99'])}, max {_f(pk['max'])}",
         f"  cycle time (s)   p50 {_f(ct['p50'], 3)}, max {_f(ct['max'], 3)} (inserted cases)",
     ]
+    sim = d.get("simulation")
+    if sim:
+        lines.append(f"  simulated with   {_simulation(sim)}")
     w = d.get("worst_case")
     if w:
         o = w["outcome"]
@@ -134,6 +141,13 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
             f"speed against {best['cycle_time_s']:.3f} s ({FORM_NAMES[best['form']]})"
         )
     return lines
+
+
+def _simulation(sim: dict[str, Any]) -> str:
+    if sim["integrator"] == "rk4":
+        return f"rk4 at a fixed step of {sim['dt']:g} s"
+    return (f"{sim['integrator']}: rtol {sim['rtol']:g}, atol {sim['atol']:g} m, force_tol {sim['force_tol']:g} N "
+            f"(first step {sim['dt']:g} s)")
 
 
 def _f(x: float | None, digits: int = 1) -> str:

@@ -144,6 +144,8 @@ struct Outputs {
     deflection: Vec<f64>,
     rate: Vec<f64>,
     status: Vec<u8>,
+    steps: Vec<u32>,
+    rejected: Vec<u32>,
 }
 
 impl Outputs {
@@ -155,6 +157,8 @@ impl Outputs {
             deflection: vec![0.0; len],
             rate: vec![0.0; len],
             status: vec![0; n],
+            steps: vec![0; n],
+            rejected: vec![0; n],
         }
     }
 
@@ -167,6 +171,8 @@ impl Outputs {
             deflection: self.deflection[..len].to_vec(),
             rate: self.rate[..len].to_vec(),
             status: self.status[..k].to_vec(),
+            steps: self.steps[..k].to_vec(),
+            rejected: self.rejected[..k].to_vec(),
         }
     }
 
@@ -180,6 +186,8 @@ impl Outputs {
             && same(&self.deflection, &other.deflection)
             && same(&self.rate, &other.rate)
             && self.status == other.status
+            && self.steps == other.steps
+            && self.rejected == other.rejected
     }
 }
 
@@ -198,12 +206,15 @@ fn run(
             wrenches,
             WrenchFrame::Hand,
             grid,
+            peginsert_core::Integrator::Fixed,
             ResponseBuffers {
                 q: &mut out.q,
                 qd: &mut out.qd,
                 deflection: &mut out.deflection,
                 deflection_rate: &mut out.rate,
                 status: &mut out.status,
+                steps: &mut out.steps,
+                rejected: &mut out.rejected,
             },
         )
     })

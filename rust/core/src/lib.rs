@@ -20,6 +20,7 @@ pub mod dynamics;
 pub mod error;
 pub mod grid;
 pub mod insertion;
+pub mod integrator;
 pub mod kinematics;
 pub mod lanes;
 pub mod model;
@@ -39,6 +40,7 @@ pub use grid::TimeGrid;
 pub use insertion::{
     Abort, InsertionBuffers, InsertionSetup, PEAK_KINDS, simulate_insertion_batch,
 };
+pub use integrator::{Integrator, Tolerances};
 pub use kinematics::Mat3;
 pub use model::{Scara, ScaraParams};
 pub use profile::Profile;

@@ -109,6 +109,29 @@ impl Profile {
     pub fn eval(&self, t: f64) -> (f64, f64) {
         self.eval_from(&mut 0, t)
     }
+
+    /// The times of the knots at which the commanded speed jumps by more than `v_jump` (m/s),
+    /// increasing: the discontinuities an error-controlled step must not pass (a sampled
+    /// profile's small changes of slope from piece to piece are not among them).
+    #[must_use]
+    pub fn jump_times(&self, v_jump: f64) -> Vec<f64> {
+        self.knots
+            .windows(2)
+            .filter(|w| {
+                let (_, v_before) = eval_segment(&w[0], w[1][0]);
+                (w[1][2] - v_before).abs() > v_jump
+            })
+            .map(|w| w[1][0])
+            .collect()
+    }
+}
+
+/// The first of increasing `times` after `t` (infinite if none).
+#[inline]
+#[must_use]
+pub fn next_after(times: &[f64], t: f64) -> f64 {
+    let i = times.partition_point(|&x| x <= t);
+    times.get(i).copied().unwrap_or(f64::INFINITY)
 }
 
 /// The knots of a move that starts at time `t0`, depth `z0` and speed `v0` (m/s, >= 0), reaches

@@ -13,10 +13,11 @@ use rayon::prelude::*;
 use crate::dynamics::{acceleration, servo_torque};
 use crate::error::{Error, Result, check};
 use crate::grid::TimeGrid;
+use crate::integrator::{Integrator, LaneSteps, MAX_STABLE_RATE_DT, Tolerances, Verdict};
 use crate::lanes::{LANES, Lanes, case_of_lane};
 use crate::model::{ArmConsts, Scara};
 use crate::modes::ExtraImpedance;
-use crate::rk4::{BlockRhs, Rk4, Stage};
+use crate::rk4::{BlockRhs, LaneRhs, Rk4, Rk4Fsal, Stage};
 use crate::status::Status;
 use crate::trig::sincos;
 
@@ -42,6 +43,11 @@ pub struct ResponseBuffers<'a> {
     pub deflection_rate: &'a mut [f64],
     /// [`Status`] code per case, `(N,)`.
     pub status: &'a mut [u8],
+    /// Accepted steps per case, `(N,)`: the grid's steps for the fixed step, 0 for a case that
+    /// was not run.
+    pub steps: &'a mut [u32],
+    /// Rejected steps per case, `(N,)` (0 for the fixed step).
+    pub rejected: &'a mut [u32],
 }
 
 /// A joint farther than this from its setpoint (rad) means the run has diverged.
@@ -59,6 +65,7 @@ pub fn simulate_response_batch(
     wrenches: &[[f64; 3]],
     frame: WrenchFrame,
     grid: &TimeGrid,
+    integrator: Integrator,
     out: ResponseBuffers<'_>,
 ) -> Result<()> {
     let n = q0s.len();
@@ -94,23 +101,30 @@ pub fn simulate_response_batch(
             ));
         }
     }
-    if out.status.len() != n {
-        return Err(Error::shape(
-            "status",
-            format!("[{}]", out.status.len()),
-            format!("[{n}]"),
-        ));
+    for (name, len) in [
+        ("status", out.status.len()),
+        ("steps", out.steps.len()),
+        ("rejected", out.rejected.len()),
+    ] {
+        if len != n {
+            return Err(Error::shape(name, format!("[{len}]"), format!("[{n}]")));
+        }
+    }
+    if let Integrator::Adaptive(t) = integrator {
+        t.validate()?;
     }
     if n == 0 {
         return Ok(());
     }
 
     let dt = grid.dt();
+    let adaptive = matches!(integrator, Integrator::Adaptive(_));
     out.status
         .par_iter_mut()
         .zip(q0s.par_iter())
         .for_each(|(s, q0)| {
-            *s = if robot.resolves(*q0, dt, &ExtraImpedance::default()) {
+            // The error-controlled step resolves every mode (its step stays within stability).
+            *s = if adaptive || robot.resolves(*q0, dt, &ExtraImpedance::default()) {
                 Status::Ok as u8
             } else {
                 Status::DtTooCoarse as u8
@@ -126,26 +140,40 @@ pub fn simulate_response_batch(
         .zip(out.deflection.par_chunks_mut(chunk))
         .zip(out.deflection_rate.par_chunks_mut(chunk))
         .zip(out.status.par_chunks_mut(LANES))
+        .zip(out.steps.par_chunks_mut(LANES))
+        .zip(out.rejected.par_chunks_mut(LANES))
         .enumerate()
-        .for_each(|(b, ((((q, qd), deflection), rate), status))| {
-            let mut cases = BlockCases::gather(b, n, q0s, wrenches, status);
-            let mut block_out = BlockOut {
-                q,
-                qd,
-                deflection,
-                rate,
-                per_case,
-            };
-            response_block(
-                robot.consts(),
-                &limits,
-                hand,
-                grid,
-                &mut cases,
-                &mut block_out,
-            );
-            status.copy_from_slice(&cases.status[..status.len()]);
-        });
+        .for_each(
+            |(b, ((((((q, qd), deflection), rate), status), steps), rejected))| {
+                let mut cases = BlockCases::gather(b, n, q0s, wrenches, status);
+                if adaptive {
+                    for l in 0..LANES {
+                        let q0 = [cases.q0[0][l], cases.q0[1][l], cases.q0[2][l]];
+                        let rate = robot.fastest_rate(q0, &ExtraImpedance::default());
+                        cases.h_stable[l] = MAX_STABLE_RATE_DT / rate;
+                    }
+                }
+                let mut block_out = BlockOut {
+                    q,
+                    qd,
+                    deflection,
+                    rate,
+                    per_case,
+                };
+                response_block(
+                    robot.consts(),
+                    &limits,
+                    hand,
+                    grid,
+                    integrator,
+                    &mut cases,
+                    &mut block_out,
+                );
+                status.copy_from_slice(&cases.status[..status.len()]);
+                steps.copy_from_slice(&cases.steps[..steps.len()]);
+                rejected.copy_from_slice(&cases.rejected[..rejected.len()]);
+            },
+        );
     Ok(())
 }
 
@@ -155,6 +183,11 @@ struct BlockCases {
     wrench: [Lanes; 3],
     status: [u8; LANES],
     live: usize,
+    /// The error-controlled step's stability bound (s).
+    h_stable: Lanes,
+    /// Accepted and rejected steps.
+    steps: [u32; LANES],
+    rejected: [u32; LANES],
 }
 
 impl BlockCases {
@@ -164,6 +197,9 @@ impl BlockCases {
             wrench: [[0.0; LANES]; 3],
             status: [Status::Ok as u8; LANES],
             live: status.len(),
+            h_stable: [f64::INFINITY; LANES],
+            steps: [0; LANES],
+            rejected: [0; LANES],
         };
         for l in 0..LANES {
             let i = case_of_lane(b, l, n);
@@ -199,11 +235,25 @@ crate::multiversion! {
         limits: &[[f64; 2]; 3],
         hand: bool,
         grid: &TimeGrid,
+        integrator: Integrator,
         cases: &mut BlockCases,
         out: &mut BlockOut<'_>,
     ) {
         let integral = c.ki.iter().any(|&k| k > 0.0);
         let coulomb = c.fc.iter().any(|&f| f > 0.0);
+        if let Integrator::Adaptive(tol) = integrator {
+            match (hand, integral, coulomb) {
+                (true, false, false) => run_adaptive::<true, false, false>(c, limits, grid, tol, cases, out),
+                (true, false, true) => run_adaptive::<true, false, true>(c, limits, grid, tol, cases, out),
+                (true, true, false) => run_adaptive::<true, true, false>(c, limits, grid, tol, cases, out),
+                (true, true, true) => run_adaptive::<true, true, true>(c, limits, grid, tol, cases, out),
+                (false, false, false) => run_adaptive::<false, false, false>(c, limits, grid, tol, cases, out),
+                (false, false, true) => run_adaptive::<false, false, true>(c, limits, grid, tol, cases, out),
+                (false, true, false) => run_adaptive::<false, true, false>(c, limits, grid, tol, cases, out),
+                (false, true, true) => run_adaptive::<false, true, true>(c, limits, grid, tol, cases, out),
+            }
+            return;
+        }
         match (hand, integral, coulomb) {
             (true, false, false) => run::<true, false, false>(c, limits, grid, cases, out),
             (true, false, true) => run::<true, false, true>(c, limits, grid, cases, out),
@@ -244,6 +294,170 @@ fn run<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
             write_sample(c, &origin, &y, cases, out, sample);
             sample += 1;
         }
+    }
+    for l in 0..LANES {
+        if cases.status[l] != Status::DtTooCoarse as u8 {
+            cases.steps[l] = grid.n_steps() as u32;
+        }
+    }
+}
+
+/// The error-controlled step ([`crate::integrator`]) of one block: every lane with its own time
+/// and step, landing on the grid's sample times.
+#[inline(always)]
+fn run_adaptive<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
+    c: &ArmConsts,
+    limits: &[[f64; 2]; 3],
+    grid: &TimeGrid,
+    tol: Tolerances,
+    cases: &mut BlockCases,
+    out: &mut BlockOut<'_>,
+) {
+    let dt = grid.dt();
+    let samples = grid.sample_steps();
+    let t_end = grid.n_steps() as f64 * dt;
+    // The angle tolerances of the closed loop's state, its rates and integrals.
+    let per_state = tol.per_state();
+    let (mut atol, mut rtol) = ([0.0; 9], [0.0; 9]);
+    atol[..6].copy_from_slice(&per_state.atol[..6]);
+    atol[6..].copy_from_slice(&per_state.atol[8..]);
+    rtol[..6].copy_from_slice(&per_state.rtol[..6]);
+    rtol[6..].copy_from_slice(&per_state.rtol[8..]);
+    let mut y: State = [[0.0; LANES]; 9];
+    y[..3].copy_from_slice(&cases.q0);
+    let origin = Origin::at(c, &cases.q0);
+    write_sample(c, &origin, &y, cases, out, 0);
+    let mut t = [0.0; LANES];
+    let mut control = LaneSteps::new(dt, grid.n_steps());
+    let mut next = [1usize; LANES];
+    let mut k1: State = [[0.0; LANES]; 9];
+    let (mut k5, mut y_new): (State, State) = ([[0.0; LANES]; 9], [[0.0; LANES]; 9]);
+    StepWrench::<HAND, INTEGRAL, COULOMB> { c, cases }.eval(Stage::First, &y, &mut k1);
+    let mut stepper = Rk4Fsal::<9>::default();
+    loop {
+        let mut done = [true; LANES];
+        let mut hs = [0.0; LANES];
+        let mut target = [0.0; LANES];
+        for l in 0..cases.live {
+            if cases.status[l] != Status::Ok as u8 || next[l] >= samples.len() {
+                continue;
+            }
+            done[l] = false;
+            // Samples are written from the step's dense output, so only the end is an event.
+            (hs[l], target[l]) = control.propose(l, t[l], cases.h_stable[l], t_end);
+        }
+        if done.iter().all(|&d| d) {
+            break;
+        }
+        let error = stepper.attempt(
+            &mut Autonomous(StepWrench::<HAND, INTEGRAL, COULOMB> { c, cases }),
+            &t,
+            &hs,
+            &y,
+            &k1,
+            &atol,
+            &rtol,
+            &mut y_new,
+            &mut k5,
+        );
+        let (y_start, k_start, t_start) = (y, k1, t);
+        let mut accepted = [false; LANES];
+        for l in 0..LANES {
+            accepted[l] = !done[l] & (error[l] <= 1.0);
+        }
+        for v in 0..9 {
+            for l in 0..LANES {
+                y[v][l] = if accepted[l] { y_new[v][l] } else { y[v][l] };
+                k1[v][l] = if accepted[l] { k5[v][l] } else { k1[v][l] };
+            }
+        }
+        for l in 0..LANES {
+            if done[l] {
+                continue;
+            }
+            match control.conclude(l, hs[l], error[l]) {
+                Verdict::Accepted => {
+                    t[l] = target[l];
+                    cases.steps[l] += 1;
+                }
+                Verdict::Rejected => cases.rejected[l] += 1,
+                Verdict::Unmet => {
+                    cases.status[l] = Status::ToleranceUnmet as u8;
+                    cases.wrench.iter_mut().for_each(|w| w[l] = 0.0);
+                }
+            }
+        }
+        if any_out_of_bounds(limits, &cases.q0, &y) {
+            mark_failures(limits, cases, &mut y);
+        }
+        // Lanes that reached a sample time write it (every other lane's slot is left as is).
+        let mut dense: State = [[0.0; LANES]; 9];
+        for l in 0..cases.live {
+            if !(accepted[l] && t[l] > t_start[l]) {
+                continue;
+            }
+            while next[l] < samples.len() {
+                let ts = samples[next[l]] as f64 * dt;
+                if ts >= t[l] {
+                    if ts > t[l] {
+                        break;
+                    }
+                    write_lane_sample(c, &origin, &y, cases, out, next[l], l);
+                } else {
+                    let theta = (ts - t_start[l]) / hs[l];
+                    hermite(&y_start, &k_start, &y_new, &k5, l, hs[l], theta, &mut dense);
+                    write_lane_sample(c, &origin, &dense, cases, out, next[l], l);
+                }
+                next[l] += 1;
+            }
+        }
+    }
+    // A lane that stopped (a tolerance not met, or it failed) has NaN from there on.
+    for l in 0..cases.live {
+        for s in next[l]..samples.len() {
+            write_lane_sample(c, &origin, &y, cases, out, s, l);
+        }
+    }
+}
+
+/// Lane `l` of the cubic Hermite interpolant of one step of length `h`, at `theta` in [0, 1]:
+/// from the state `y0` and its rate `f0` at the step's start to `y1`, `f1` at its end (the
+/// FSAL stages, so the dense output costs no evaluation). Its error is O(h^4), the order of
+/// the embedded estimate the step was accepted on.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn hermite(
+    y0: &State,
+    f0: &State,
+    y1: &State,
+    f1: &State,
+    l: usize,
+    h: f64,
+    theta: f64,
+    out: &mut State,
+) {
+    let (t2, t3) = (theta * theta, theta * theta * theta);
+    let h00 = 2.0f64.mul_add(t3, -3.0 * t2) + 1.0;
+    let h10 = t3 - 2.0 * t2 + theta;
+    let h01 = (-2.0f64).mul_add(t3, 3.0 * t2);
+    let h11 = t3 - t2;
+    for v in 0..9 {
+        out[v][l] = h00 * y0[v][l] + h * (h10 * f0[v][l] + h11 * f1[v][l]) + h01 * y1[v][l];
+    }
+}
+
+/// A time-independent right-hand side at every lane's own time.
+struct Autonomous<R>(R);
+
+impl<R: BlockRhs<9>> LaneRhs<9> for Autonomous<R> {
+    #[inline(always)]
+    fn active(&self) -> usize {
+        self.0.active()
+    }
+
+    #[inline(always)]
+    fn eval_at(&mut self, _: usize, _: &Lanes, y: &State, dy: &mut State) {
+        self.0.eval(Stage::First, y, dy);
     }
 }
 
@@ -399,33 +613,46 @@ fn write_sample(
     out: &mut BlockOut<'_>,
     sample: usize,
 ) {
-    let mut d = [[0.0; LANES]; 6];
-    for l in 0..LANES {
-        let (q1, q12) = (y[0][l], y[0][l] + y[1][l]);
-        let (s1, c1) = sincos(q1);
-        let (s12, c12) = sincos(q12);
-        let dpx = c.a1.mul_add(c1, c.a2 * c12) - o.x[l];
-        let dpy = c.a1.mul_add(s1, c.a2 * s12) - o.y[l];
-        let (w1, w2, w4) = (y[3][l], y[4][l], y[5][l]);
-        let vx = -c.a1.mul_add(s1, c.a2 * s12) * w1 - c.a2 * s12 * w2;
-        let vy = c.a1.mul_add(c1, c.a2 * c12) * w1 + c.a2 * c12 * w2;
-        let (cp, sp) = (o.cos_phi[l], o.sin_phi[l]);
-        d[0][l] = cp.mul_add(dpx, sp * dpy);
-        d[1][l] = cp.mul_add(dpy, -(sp * dpx));
-        d[2][l] = (q12 + y[2][l]) - o.phi[l];
-        d[3][l] = cp.mul_add(vx, sp * vy);
-        d[4][l] = cp.mul_add(vy, -(sp * vx));
-        d[5][l] = w1 + w2 + w4;
-    }
     for l in 0..cases.live {
-        let base = l * out.per_case + sample * 3;
-        let ok = cases.status[l] == Status::Ok as u8;
-        for j in 0..3 {
-            let nan_unless = |v: f64| if ok { v } else { f64::NAN };
-            out.q[base + j] = nan_unless(y[j][l]);
-            out.qd[base + j] = nan_unless(y[3 + j][l]);
-            out.deflection[base + j] = nan_unless(d[j][l]);
-            out.rate[base + j] = nan_unless(d[3 + j][l]);
-        }
+        write_lane_sample(c, o, y, cases, out, sample, l);
+    }
+}
+
+/// Stores lane `l`'s outputs at sample index `sample` (NaN if its status is not ok).
+#[inline(always)]
+fn write_lane_sample(
+    c: &ArmConsts,
+    o: &Origin,
+    y: &State,
+    cases: &BlockCases,
+    out: &mut BlockOut<'_>,
+    sample: usize,
+    l: usize,
+) {
+    let (q1, q12) = (y[0][l], y[0][l] + y[1][l]);
+    let (s1, c1) = sincos(q1);
+    let (s12, c12) = sincos(q12);
+    let dpx = c.a1.mul_add(c1, c.a2 * c12) - o.x[l];
+    let dpy = c.a1.mul_add(s1, c.a2 * s12) - o.y[l];
+    let (w1, w2, w4) = (y[3][l], y[4][l], y[5][l]);
+    let vx = -c.a1.mul_add(s1, c.a2 * s12) * w1 - c.a2 * s12 * w2;
+    let vy = c.a1.mul_add(c1, c.a2 * c12) * w1 + c.a2 * c12 * w2;
+    let (cp, sp) = (o.cos_phi[l], o.sin_phi[l]);
+    let d = [
+        cp.mul_add(dpx, sp * dpy),
+        cp.mul_add(dpy, -(sp * dpx)),
+        (q12 + y[2][l]) - o.phi[l],
+        cp.mul_add(vx, sp * vy),
+        cp.mul_add(vy, -(sp * vx)),
+        w1 + w2 + w4,
+    ];
+    let base = l * out.per_case + sample * 3;
+    let ok = cases.status[l] == Status::Ok as u8;
+    for j in 0..3 {
+        let nan_unless = |v: f64| if ok { v } else { f64::NAN };
+        out.q[base + j] = nan_unless(y[j][l]);
+        out.qd[base + j] = nan_unless(y[3 + j][l]);
+        out.deflection[base + j] = nan_unless(d[j]);
+        out.rate[base + j] = nan_unless(d[3 + j]);
     }
 }

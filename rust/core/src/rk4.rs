@@ -84,6 +84,102 @@ impl<const N: usize> Rk4<N> {
     }
 }
 
+/// A right-hand side whose lanes each have their own time (the error-controlled step).
+pub trait LaneRhs<const N: usize> {
+    /// Number of state variables integrated.
+    fn active(&self) -> usize;
+    /// Writes the derivative at `y`, lane `l` at time `t[l]`. `stage` numbers the evaluations
+    /// of a step after its first: 2 and 3 at the middle, 4 at the end, 5 at the new state.
+    fn eval_at(&mut self, stage: usize, t: &Lanes, y: &[Lanes; N], dy: &mut [Lanes; N]);
+}
+
+/// Scratch memory of the error-controlled RK4 step (owned by the thread running the block).
+pub struct Rk4Fsal<const N: usize> {
+    k2: [Lanes; N],
+    k3: [Lanes; N],
+    k4: [Lanes; N],
+    tmp: [Lanes; N],
+}
+
+impl<const N: usize> Default for Rk4Fsal<N> {
+    fn default() -> Self {
+        let z = [[0.0; LANES]; N];
+        Self {
+            k2: z,
+            k3: z,
+            k4: z,
+            tmp: z,
+        }
+    }
+}
+
+impl<const N: usize> Rk4Fsal<N> {
+    /// One attempted step of classic RK4 with every lane's own step `h` from `(t, y)`, its first
+    /// stage `k1` given: writes the new state `y_new` and the derivative there `k5` (the next
+    /// step's first stage), and returns each lane's error norm, the largest over the variables
+    /// of `|h (k4 - k5)/6| / (atol[v] + rtol[v] max(|y|, |y_new|))` (the difference from the
+    /// third-order solution `y + h (k1/6 + k2/3 + k3/3 + k5/6)`; 1 is at the tolerance).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn attempt<R: LaneRhs<N>>(
+        &mut self,
+        rhs: &mut R,
+        t: &Lanes,
+        h: &Lanes,
+        y: &[Lanes; N],
+        k1: &[Lanes; N],
+        atol: &[f64; N],
+        rtol: &[f64; N],
+        y_new: &mut [Lanes; N],
+        k5: &mut [Lanes; N],
+    ) -> Lanes {
+        let nv = rhs.active();
+        let Self { k2, k3, k4, tmp } = self;
+        let mut mid = [0.0; LANES];
+        let mut end = [0.0; LANES];
+        for l in 0..LANES {
+            mid[l] = 0.5f64.mul_add(h[l], t[l]);
+            end[l] = t[l] + h[l];
+        }
+        *tmp = *y;
+        for v in 0..nv {
+            for l in 0..LANES {
+                tmp[v][l] = k1[v][l].mul_add(0.5 * h[l], y[v][l]);
+            }
+        }
+        rhs.eval_at(2, &mid, tmp, k2);
+        for v in 0..nv {
+            for l in 0..LANES {
+                tmp[v][l] = k2[v][l].mul_add(0.5 * h[l], y[v][l]);
+            }
+        }
+        rhs.eval_at(3, &mid, tmp, k3);
+        for v in 0..nv {
+            for l in 0..LANES {
+                tmp[v][l] = k3[v][l].mul_add(h[l], y[v][l]);
+            }
+        }
+        rhs.eval_at(4, &end, tmp, k4);
+        *y_new = *y;
+        for v in 0..nv {
+            for l in 0..LANES {
+                let sum = k2[v][l].mul_add(2.0, k1[v][l]) + k3[v][l].mul_add(2.0, k4[v][l]);
+                y_new[v][l] = sum.mul_add(h[l] / 6.0, y[v][l]);
+            }
+        }
+        rhs.eval_at(5, &end, y_new, k5);
+        let mut error = [0.0; LANES];
+        for v in 0..nv {
+            for l in 0..LANES {
+                let scale = rtol[v].mul_add(y[v][l].abs().max(y_new[v][l].abs()), atol[v]);
+                let e = (h[l] / 6.0 * (k4[v][l] - k5[v][l])).abs() / scale;
+                error[l] = crate::trig::max(error[l], e);
+            }
+        }
+        error
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

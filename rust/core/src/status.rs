@@ -18,16 +18,20 @@ pub enum Status {
     /// A force peak passed the batch's abort level (searches that only need a verdict set one):
     /// the run stopped there; its peaks so far are kept, its later samples are NaN.
     OverLimit = 4,
+    /// The error-controlled step could not meet its tolerance above its smallest step (or
+    /// within its budget of steps): the run stopped there; its samples from then on are NaN.
+    ToleranceUnmet = 5,
 }
 
 impl Status {
     /// All statuses, in code order.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 6] = [
         Self::Ok,
         Self::Diverged,
         Self::DtTooCoarse,
         Self::JointLimit,
         Self::OverLimit,
+        Self::ToleranceUnmet,
     ];
 
     /// The status with code `code`.
@@ -45,6 +49,7 @@ impl Status {
             Self::DtTooCoarse => "dt_too_coarse",
             Self::JointLimit => "joint_limit",
             Self::OverLimit => "over_limit",
+            Self::ToleranceUnmet => "tolerance_unmet",
         }
     }
 }

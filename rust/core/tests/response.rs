@@ -284,18 +284,22 @@ fn bad_arguments_name_the_field() {
             vec![0.0; len],
         );
         let mut status = vec![0u8; q0s.len()];
+        let (mut steps, mut rejected) = (vec![0u32; q0s.len()], vec![0u32; q0s.len()]);
         simulate_response_batch(
             &robot,
             q0s,
             wrenches,
             WrenchFrame::Hand,
             &g,
+            peginsert_core::Integrator::Fixed,
             ResponseBuffers {
                 q: &mut q,
                 qd: &mut qd,
                 deflection: &mut d,
                 deflection_rate: &mut r,
                 status: &mut status,
+                steps: &mut steps,
+                rejected: &mut rejected,
             },
         )
     };

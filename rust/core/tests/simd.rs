@@ -3,9 +3,9 @@
 
 mod common;
 
-use common::{POSE, Rng, adept_params, grid, simulate};
+use common::{POSE, Rng, adept_params, grid, simulate, simulate_with};
 use peginsert_core::lanes::Isa;
-use peginsert_core::{Scara, WrenchFrame};
+use peginsert_core::{Integrator, Scara, Tolerances, WrenchFrame};
 
 #[test]
 fn portable_and_detected_instruction_sets_give_identical_bits() {
@@ -33,20 +33,28 @@ fn portable_and_detected_instruction_sets_give_identical_bits() {
     if best == Isa::Avx512 {
         isas.push(Isa::Avx2);
     }
-    let runs: Vec<_> = isas
-        .iter()
-        .map(|&isa| {
-            assert_eq!(Isa::select(isa), isa);
-            assert_eq!(Isa::current(), isa);
-            robots
-                .iter()
-                .flat_map(|r| {
-                    [WrenchFrame::Hand, WrenchFrame::Base]
-                        .map(|f| simulate(r, &q0s, &wrenches, f, &g))
-                })
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let runs: Vec<_> =
+        isas.iter()
+            .map(|&isa| {
+                assert_eq!(Isa::select(isa), isa);
+                assert_eq!(Isa::current(), isa);
+                let adaptive = Integrator::Adaptive(Tolerances {
+                    rtol: 1e-6,
+                    atol: 1e-9,
+                    force_tol: 0.5,
+                });
+                robots
+                    .iter()
+                    .flat_map(|r| {
+                        [WrenchFrame::Hand, WrenchFrame::Base]
+                            .map(|f| simulate(r, &q0s, &wrenches, f, &g))
+                    })
+                    .chain(robots.iter().map(|r| {
+                        simulate_with(r, &q0s, &wrenches, WrenchFrame::Hand, &g, adaptive)
+                    }))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
     Isa::select(best);
     for (isa, run) in isas.iter().zip(&runs).skip(1) {
         for (a, b) in runs[0].iter().zip(run) {

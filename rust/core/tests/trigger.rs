@@ -9,8 +9,8 @@ mod common;
 
 use common::adept;
 use peginsert_core::{
-    Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Measure, Profile, Reaction,
-    TimeGrid, WristSensor, simulate_insertion_batch,
+    Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure, Profile,
+    Reaction, TimeGrid, WristSensor, simulate_insertion_batch,
 };
 
 const DT: f64 = 1e-4;
@@ -118,12 +118,14 @@ fn run(
         commands,
         sensor: Some(s),
         abort: None,
+        integrator: Integrator::Fixed,
     };
     let mut buf: Vec<Vec<f64>> = (0..4).map(|_| vec![0.0; n * ns * 3]).collect();
     let mut per: Vec<Vec<f64>> = (0..3).map(|_| vec![0.0; n * ns]).collect();
     let mut peaks = vec![0.0; n * 5 * 6];
     let (mut fd, mut fc, mut det, mut status) =
         (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0u8; n]);
+    let (mut steps, mut rejected) = (vec![0u32; n], vec![0u32; n]);
     let [fh, mh, sm, ph] = &mut buf[..] else {
         unreachable!()
     };
@@ -147,6 +149,8 @@ fn run(
             final_depth: &mut fd,
             first_contact: &mut fc,
             detect_time: &mut det,
+            steps: &mut steps,
+            rejected: &mut rejected,
             status: &mut status,
         },
     )
@@ -196,7 +200,11 @@ fn detection_is_the_first_sample_over_the_threshold_and_the_reaction_comes_laten
         let after = react + 1; // braking lasts v / A >= 2 steps
         let tau = DT;
         let braking = z_r + v * tau - 0.5 * A * tau * tau;
-        assert!((r.depth_cmd[after] - braking).abs() < 1e-15, "v = {v}: {} against {braking}", r.depth_cmd[after]);
+        assert!(
+            (r.depth_cmd[after] - braking).abs() < 1e-15,
+            "v = {v}: {} against {braking}",
+            r.depth_cmd[after]
+        );
     }
 }
 

@@ -3,8 +3,9 @@
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use peginsert_core::scenario::N_COLUMNS;
 use peginsert_core::{
-    Abort, Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Measure, PEAK_KINDS,
-    Profile, Reaction, TimeGrid, WristSensor, batch, simulate_insertion_batch,
+    Abort, Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure,
+    PEAK_KINDS, Profile, Reaction, TimeGrid, Tolerances, WristSensor, batch,
+    simulate_insertion_batch,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -92,6 +93,17 @@ fn commands(
         .collect()
 }
 
+/// The integrator of a `(rtol, atol, force_tol)` spec: error-controlled; None: the fixed step.
+pub(crate) fn integrator(tolerances: Option<(f64, f64, f64)>) -> Integrator {
+    tolerances.map_or(Integrator::Fixed, |(rtol, atol, force_tol)| {
+        Integrator::Adaptive(Tolerances {
+            rtol,
+            atol,
+            force_tol,
+        })
+    })
+}
+
 /// The sensor of a spec (its values are checked by the core).
 fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSensor>> {
     let Some((sample_period, noise_rms, threshold, measure, latency)) = spec else {
@@ -118,7 +130,7 @@ fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSens
 #[pyo3(signature = (
     robot, q0, scenarios, commands_, command_ids, case_keys, *,
     contact_stiffness, contact_damping, friction_velocity, sensor_height, force_scale,
-    duration, dt, sensor_ = None, abort = None, sample_every = None, threads = None,
+    duration, dt, sensor_ = None, abort = None, tolerances = None, sample_every = None, threads = None,
 ))]
 pub fn simulate_insertion<'py>(
     py: Python<'py>,
@@ -137,6 +149,7 @@ pub fn simulate_insertion<'py>(
     dt: f64,
     sensor_: Option<SensorSpec>,
     abort: Option<(usize, f64)>,
+    tolerances: Option<(f64, f64, f64)>,
     sample_every: Option<usize>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -202,6 +215,8 @@ pub fn simulate_insertion<'py>(
         let mut final_depth = vec![0.0; n];
         let mut first_contact = vec![0.0; n];
         let mut detect_time = vec![0.0; n];
+        let mut steps = vec![0u32; n];
+        let mut rejected = vec![0u32; n];
         let mut status = vec![0u8; n];
         let setup = InsertionSetup {
             robot: model,
@@ -213,6 +228,7 @@ pub fn simulate_insertion<'py>(
             commands: &commands,
             sensor,
             abort: abort.map(|(kind, level)| Abort { kind, level }),
+            integrator: integrator(tolerances),
         };
         let [
             force_hand,
@@ -241,6 +257,8 @@ pub fn simulate_insertion<'py>(
                     final_depth: &mut final_depth,
                     first_contact: &mut first_contact,
                     detect_time: &mut detect_time,
+                    steps: &mut steps,
+                    rejected: &mut rejected,
                     status: &mut status,
                 },
             )
@@ -253,11 +271,12 @@ pub fn simulate_insertion<'py>(
                 final_depth,
                 first_contact,
                 detect_time,
+                (steps, rejected),
                 status,
             )
         })
     });
-    let (per_sample, peaks, final_depth, first_contact, detect_time, status) =
+    let (per_sample, peaks, final_depth, first_contact, detect_time, (steps, rejected), status) =
         computed.into_py_result(py)?;
     let out = PyDict::new(py);
     let t = if ns > 0 {
@@ -290,6 +309,8 @@ pub fn simulate_insertion<'py>(
     out.set_item("final_depth", PyArray1::from_vec(py, final_depth))?;
     out.set_item("first_contact", PyArray1::from_vec(py, first_contact))?;
     out.set_item("detect_time", PyArray1::from_vec(py, detect_time))?;
+    out.set_item("steps", PyArray1::from_vec(py, steps))?;
+    out.set_item("rejected", PyArray1::from_vec(py, rejected))?;
     out.set_item("status", PyArray1::from_vec(py, status))?;
     Ok(out)
 }

@@ -8,7 +8,8 @@ use crate::convert::rows;
 use crate::errors::{IntoPyResult, raise};
 use crate::robot::PyScara;
 
-/// Output arrays of a response batch: `(t, q, qd, deflection, deflection_rate, status)`.
+/// Output arrays of a response batch: `(t, q, qd, deflection, deflection_rate, status, steps,
+/// rejected)`.
 type ResponseArrays<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray3<f64>>,
@@ -16,10 +17,12 @@ type ResponseArrays<'py> = (
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<u32>>,
+    Bound<'py, PyArray1<u32>>,
 );
 
 #[pyfunction]
-#[pyo3(signature = (robot, q0s, wrenches, *, duration, dt, wrench_frame, sample_every, threads = None))]
+#[pyo3(signature = (robot, q0s, wrenches, *, duration, dt, wrench_frame, sample_every, tolerances = None, threads = None))]
 pub fn simulate_response<'py>(
     py: Python<'py>,
     robot: &PyScara,
@@ -29,8 +32,10 @@ pub fn simulate_response<'py>(
     dt: f64,
     wrench_frame: &str,
     sample_every: usize,
+    tolerances: Option<(f64, f64, f64)>,
     threads: Option<usize>,
 ) -> PyResult<ResponseArrays<'py>> {
+    let integrator = crate::insertion::integrator(tolerances);
     let frame = match wrench_frame {
         "hand" => WrenchFrame::Hand,
         "base" | "world" => WrenchFrame::Base,
@@ -51,6 +56,7 @@ pub fn simulate_response<'py>(
     let computed = py.detach(|| {
         let mut bufs: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; n * ns * 3]);
         let mut status = vec![0u8; n];
+        let (mut steps, mut rejected) = (vec![0u32; n], vec![0u32; n]);
         let [q, qd, deflection, deflection_rate] = &mut bufs;
         batch::install(threads, || {
             simulate_response_batch(
@@ -59,19 +65,22 @@ pub fn simulate_response<'py>(
                 &wrenches,
                 frame,
                 &grid,
+                integrator,
                 ResponseBuffers {
                     q,
                     qd,
                     deflection,
                     deflection_rate,
                     status: &mut status,
+                    steps: &mut steps,
+                    rejected: &mut rejected,
                 },
             )
         })
         .and_then(|r| r)
-        .map(|()| (bufs, status))
+        .map(|()| (bufs, status, steps, rejected))
     });
-    let (bufs, status) = computed.into_py_result(py)?;
+    let (bufs, status, steps, rejected) = computed.into_py_result(py)?;
     let [q, qd, deflection, rate] = bufs.map(|b| PyArray1::from_vec(py, b).reshape([n, ns, 3]));
     Ok((
         PyArray1::from_vec(py, grid.sample_times()),
@@ -80,5 +89,7 @@ pub fn simulate_response<'py>(
         deflection?,
         rate?,
         PyArray1::from_vec(py, status),
+        PyArray1::from_vec(py, steps),
+        PyArray1::from_vec(py, rejected),
     ))
 }

@@ -5,9 +5,10 @@
 use crate::command::Command;
 use crate::contact::ContactLaw;
 use crate::grid::TimeGrid;
+use crate::integrator::Integrator;
 use crate::lanes::{LANES, Lanes, case_of_lane};
 use crate::model::ArmConsts;
-use crate::profile::{Knot, eval_segment};
+use crate::profile::{Knot, eval_segment, next_after};
 use crate::scenario::Scenario;
 use crate::sensor::WristSensor;
 use crate::status::Status;
@@ -32,6 +33,11 @@ pub(super) struct KernelSetup<'a> {
     pub(super) sensor: Option<(WristSensor, usize)>,
     /// The abort level: a kind and its level as the peaks are kept (squared for some kinds).
     pub(super) abort: Option<(usize, f64)>,
+    /// How to step.
+    pub(super) integrator: Integrator,
+    /// Per command, the times of its profile's and its crossing's speed jumps (the crossing's
+    /// from the reaction) that an error-controlled step stops at (empty for the fixed step).
+    pub(super) jumps: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
 /// What the first RK4 stage saw, per lane: the contact wrench (hole axes) and the peg's pose.
@@ -50,6 +56,15 @@ pub(super) struct Record {
     pub(super) psi: Lanes,
     pub(super) depth: Lanes,
     pub(super) depth_cmd: Lanes,
+}
+
+/// What the step check says of one case: whether the fixed step resolves it, and the
+/// error-controlled step's stability bounds (s) in contact and clear of it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct CaseSteps {
+    pub(super) resolves: bool,
+    pub(super) h_contact: f64,
+    pub(super) h_free: f64,
 }
 
 /// Inputs and per-case state of one block.
@@ -91,6 +106,12 @@ pub(super) struct Block {
     pub(super) finish_end: Lanes,
     /// Whether some lane has reacted.
     pub(super) any_reacted: bool,
+    /// Steps each lane took (accepted) and rejected.
+    pub(super) steps: [u32; LANES],
+    pub(super) rejected: [u32; LANES],
+    /// The error-controlled step's stability bounds (s): in contact, and clear of it.
+    pub(super) h_contact: Lanes,
+    pub(super) h_free: Lanes,
     /// Lanes that do not run (not resolved, or failed): held at rest far above the hole.
     pub(super) parked: [bool; LANES],
     /// Whether some lane is parked.
@@ -118,7 +139,7 @@ impl Block {
         rows: &[Scenario],
         command_ids: &[usize],
         case_keys: &[u64],
-        resolves: impl Fn(&Scenario) -> bool,
+        per_case: impl Fn(&Scenario) -> CaseSteps,
     ) -> Self {
         let c = &k.c;
         let z = [0.0; LANES];
@@ -149,6 +170,10 @@ impl Block {
             finish_from: [f64::INFINITY; LANES],
             finish_end: [f64::INFINITY; LANES],
             any_reacted: false,
+            steps: [0; LANES],
+            rejected: [0; LANES],
+            h_contact: z,
+            h_free: z,
             parked: [false; LANES],
             parked_any: false,
             cmd_z: [z; 3],
@@ -192,9 +217,12 @@ impl Block {
                 .first()
                 .copied()
                 .unwrap_or(f64::INFINITY);
-            if !resolves(s) {
+            let steps = per_case(s);
+            if !steps.resolves {
                 block.status[l] = Status::DtTooCoarse as u8;
             }
+            block.h_contact[l] = steps.h_contact;
+            block.h_free[l] = steps.h_free;
         }
         block.shared_command = block.command.iter().all(|&p| p == block.command[0]);
         block.soonest_phase_end = soonest(&block.phase_end);
@@ -225,22 +253,60 @@ impl Block {
                 }
                 continue;
             }
-            let c = &commands[self.command[l]];
             for (stage, tau) in taus.into_iter().enumerate() {
-                let ts = t + tau;
-                let (z, v) = match c.reaction() {
-                    Some(_) if ts >= self.finish_from[l] => self.finish_at(l, ts),
-                    Some(r) if ts >= self.react_at[l] => {
-                        let (z, v) = r
-                            .crossing
-                            .eval_from(&mut self.crossing_segment[l], ts - self.react_at[l]);
-                        (self.react_z[l] + z, v)
-                    }
-                    _ => c.profile().eval_from(&mut self.segment[l], ts),
-                };
+                let (z, v) = self.command_of(commands, l, t + tau);
                 self.cmd_z[stage][l] = z;
                 self.cmd_v[stage][l] = v;
             }
+        }
+    }
+
+    /// Commanded depth and speed of every running lane at its own time `times[l]`, into the first
+    /// stage's slots (the error-controlled step). The segment cursors move forward: restore them
+    /// (see [`Cursors`]) before evaluating at an earlier time again.
+    #[inline(always)]
+    pub(super) fn command_lanes(&mut self, commands: &[Command], times: &Lanes) {
+        for l in 0..LANES {
+            let (z, v) = if self.parked[l] {
+                (PARKED_DEPTH, 0.0)
+            } else {
+                self.command_of(commands, l, times[l])
+            };
+            self.cmd_z[0][l] = z;
+            self.cmd_v[0][l] = v;
+        }
+    }
+
+    /// Lane `l`'s command at `ts`.
+    #[inline(always)]
+    fn command_of(&mut self, commands: &[Command], l: usize, ts: f64) -> (f64, f64) {
+        let c = &commands[self.command[l]];
+        match c.reaction() {
+            Some(_) if ts >= self.finish_from[l] => self.finish_at(l, ts),
+            Some(r) if ts >= self.react_at[l] => {
+                let (z, v) = r
+                    .crossing
+                    .eval_from(&mut self.crossing_segment[l], ts - self.react_at[l]);
+                (self.react_z[l] + z, v)
+            }
+            _ => c.profile().eval_from(&mut self.segment[l], ts),
+        }
+    }
+
+    /// The command's next discontinuity after `t` of lane `l` (s; infinite if none): a knot at
+    /// which its speed jumps by more than the batch's threshold ([`KernelSetup::jumps`]), the
+    /// reaction, the start of the finish. The finish itself is a trapezoid whose speed does not
+    /// jump.
+    pub(super) fn next_jump(&self, k: &KernelSetup<'_>, l: usize, t: f64) -> f64 {
+        let c = &k.commands[self.command[l]];
+        let (profile, crossing) = &k.jumps[self.command[l]];
+        match c.reaction() {
+            Some(_) if t >= self.finish_from[l] => f64::INFINITY,
+            Some(_) if t >= self.react_at[l] => (self.react_at[l]
+                + next_after(crossing, t - self.react_at[l]))
+            .min(self.finish_from[l]),
+            Some(_) => next_after(profile, t).min(self.react_at[l]),
+            None => next_after(profile, t),
         }
     }
 
@@ -312,6 +378,32 @@ impl Block {
     }
 }
 
+/// The command's segment cursors of every lane, saved before a step's stages so that a rejected
+/// step starts again from them.
+#[derive(Clone, Copy)]
+pub(super) struct Cursors {
+    segment: [usize; LANES],
+    crossing: [usize; LANES],
+    finish: [usize; LANES],
+}
+
+impl Cursors {
+    pub(super) fn save(b: &Block) -> Self {
+        Self {
+            segment: b.segment,
+            crossing: b.crossing_segment,
+            finish: b.finish_segment,
+        }
+    }
+
+    /// Puts lane `l`'s cursors back.
+    pub(super) fn restore(&self, b: &mut Block, l: usize) {
+        b.segment[l] = self.segment[l];
+        b.crossing_segment[l] = self.crossing[l];
+        b.finish_segment[l] = self.finish[l];
+    }
+}
+
 /// Output slices of one block.
 pub(super) struct BlockOut<'a> {
     pub(super) force_hand: &'a mut [f64],
@@ -325,6 +417,8 @@ pub(super) struct BlockOut<'a> {
     pub(super) final_depth: &'a mut [f64],
     pub(super) first_contact: &'a mut [f64],
     pub(super) detect_time: &'a mut [f64],
+    pub(super) steps: &'a mut [u32],
+    pub(super) rejected: &'a mut [u32],
     pub(super) status: &'a mut [u8],
     pub(super) ns: usize,
     pub(super) n_phases: usize,

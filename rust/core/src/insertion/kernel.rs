@@ -6,12 +6,16 @@ use crate::contact::{
     least_candidate, to_side,
 };
 use crate::dynamics::{acceleration, servo_torque};
+use crate::integrator::Integrator;
 use crate::lanes::LANES;
 use crate::rk4::{BlockRhs, Rk4, Stage};
 use crate::status::Status;
 use crate::trig::sincos;
 
-use super::block::{Block, BlockOut, DEPTH, DEPTH_RATE, INTEGRAL0, KernelSetup, State, park};
+use super::adaptive::run_adaptive;
+use super::block::{
+    Block, BlockOut, DEPTH, DEPTH_RATE, INTEGRAL0, KernelSetup, Record, State, park,
+};
 use super::bounds::{all_stopped, mark_failures, mark_over_limit, out_of_bounds};
 use super::record::{fill_stopped, finish, over_abort, record_step, write_sample};
 use super::soa::{ContactLanes, FrameLanes, GeometryLanes, PegLanes, WrenchLanes};
@@ -21,11 +25,15 @@ crate::multiversion! {
     pub(super) fn insertion_block(k: &KernelSetup<'_>, block: &mut Block, out: &mut BlockOut<'_>) {
         let integral = k.c.ki.iter().any(|&x| x > 0.0);
         let coulomb = k.c.fc.iter().any(|&x| x > 0.0);
-        match (integral, coulomb) {
-            (false, false) => run::<false, false>(k, block, out),
-            (false, true) => run::<false, true>(k, block, out),
-            (true, false) => run::<true, false>(k, block, out),
-            (true, true) => run::<true, true>(k, block, out),
+        match (k.integrator, integral, coulomb) {
+            (Integrator::Fixed, false, false) => run::<false, false>(k, block, out),
+            (Integrator::Fixed, false, true) => run::<false, true>(k, block, out),
+            (Integrator::Fixed, true, false) => run::<true, false>(k, block, out),
+            (Integrator::Fixed, true, true) => run::<true, true>(k, block, out),
+            (Integrator::Adaptive(t), false, false) => run_adaptive::<false, false>(k, block, out, t),
+            (Integrator::Adaptive(t), false, true) => run_adaptive::<false, true>(k, block, out, t),
+            (Integrator::Adaptive(t), true, false) => run_adaptive::<true, false>(k, block, out, t),
+            (Integrator::Adaptive(t), true, true) => run_adaptive::<true, true>(k, block, out, t),
         }
     }
 }
@@ -56,11 +64,27 @@ fn run<const INTEGRAL: bool, const COULOMB: bool>(
         let t = step as f64 * dt;
         block.command_step(k.commands, t, dt);
         if step < n_steps {
-            stepper.step(&mut Closed::<INTEGRAL, COULOMB> { k, b: block }, &mut y, dt);
+            stepper.step(
+                &mut Closed::<INTEGRAL, COULOMB> {
+                    k,
+                    b: block,
+                    keep: None,
+                },
+                &mut y,
+                dt,
+            );
+            for l in 0..LANES {
+                block.steps[l] += u32::from(!block.parked[l]);
+            }
         } else {
             // The last sample: record the final state without stepping.
             let mut scratch = [[0.0; LANES]; 11];
-            Closed::<INTEGRAL, COULOMB> { k, b: block }.eval(Stage::First, &y, &mut scratch);
+            Closed::<INTEGRAL, COULOMB> {
+                k,
+                b: block,
+                keep: None,
+            }
+            .eval(Stage::First, &y, &mut scratch);
         }
         record_step(k, block, t);
         if step % steps_per_sense == 0 {
@@ -88,9 +112,12 @@ fn run<const INTEGRAL: bool, const COULOMB: bool>(
 }
 
 /// The closed loop's right-hand side for one block.
-struct Closed<'a, 'k, const INTEGRAL: bool, const COULOMB: bool> {
-    k: &'a KernelSetup<'k>,
-    b: &'a mut Block,
+pub(super) struct Closed<'a, 'k, const INTEGRAL: bool, const COULOMB: bool> {
+    pub(super) k: &'a KernelSetup<'k>,
+    pub(super) b: &'a mut Block,
+    /// Where the evaluation's contact wrench and pose go (the error-controlled path records
+    /// every evaluation; None: the fixed step records its first stage into the block's record).
+    pub(super) keep: Option<&'a mut Record>,
 }
 
 impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, INTEGRAL, COULOMB> {
@@ -105,7 +132,10 @@ impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, 
         let c = &k.c;
         let [mz, kz, cz] = k.quill;
         let inv_mz = 1.0 / mz;
+        // The fixed step's commands are by stage; the error-controlled path sets the first
+        // before each evaluation, at that lane's own time.
         let si = match stage {
+            _ if self.keep.is_some() => 0,
             Stage::First => 0,
             Stage::Middle => 1,
             Stage::Last => 2,
@@ -202,8 +232,9 @@ impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, 
             dy[DEPTH][l] = vdepth;
             dy[DEPTH_RATE][l] = z_acc;
         }
-        if stage == Stage::First {
-            let r = &mut b.rec;
+        let keep = self.keep.as_deref_mut();
+        if keep.is_some() || stage == Stage::First {
+            let r = keep.unwrap_or(&mut b.rec);
             for l in 0..LANES {
                 let cw = wrench.get(l);
                 r.fx[l] = cw.fx;

@@ -24,6 +24,7 @@
 //! `record` the per-step peaks, the samples and the summaries; `bounds` the divergence and
 //! joint-limit checks; `rate_bound` the per-case step check.
 
+mod adaptive;
 mod block;
 mod bounds;
 mod kernel;
@@ -38,12 +39,13 @@ use crate::command::Command;
 use crate::contact::ContactLaw;
 use crate::error::{Error, Result, check};
 use crate::grid::TimeGrid;
+use crate::integrator::{Integrator, MAX_STABLE_RATE_DT};
 use crate::lanes::LANES;
 use crate::model::Scara;
 use crate::scenario::{N_COLUMNS, Scenario};
 use crate::sensor::WristSensor;
 
-use block::{Block, BlockOut, KernelSetup};
+use block::{Block, BlockOut, CaseSteps, KernelSetup};
 use kernel::insertion_block;
 use rate_bound::RateBound;
 
@@ -84,6 +86,9 @@ pub struct InsertionSetup<'a> {
     /// then [`Status::OverLimit`](crate::Status::OverLimit)): for searches that only need the
     /// verdict. None: every case runs to the end.
     pub abort: Option<Abort>,
+    /// How to step: the grid's fixed step, or error-controlled per case (then the grid's `dt`
+    /// is the first step and the sampling base).
+    pub integrator: Integrator,
 }
 
 /// When to stop a case early: its force peak of one kind past a level.
@@ -124,6 +129,10 @@ pub struct InsertionBuffers<'a> {
     /// `(N,)` (s), NaN if none (no sensor, no reaction, or nothing detected in the armed window).
     /// The reaction follows `latency` later.
     pub detect_time: &'a mut [f64],
+    /// Steps each case took, accepted, `(N,)` (the fixed step: the grid's, until the case ended).
+    pub steps: &'a mut [u32],
+    /// Steps each case tried and rejected, `(N,)` (0 with the fixed step).
+    pub rejected: &'a mut [u32],
     /// [`Status`](crate::Status) code per case, `(N,)`.
     pub status: &'a mut [u8],
 }
@@ -169,6 +178,8 @@ pub fn simulate_insertion_batch(
     let mut fd = chunks(out.final_depth, LANES, blocks);
     let mut fc = chunks(out.first_contact, LANES, blocks);
     let mut det = chunks(out.detect_time, LANES, blocks);
+    let mut stp = chunks(out.steps, LANES, blocks);
+    let mut rej = chunks(out.rejected, LANES, blocks);
     let mut st = chunks(out.status, LANES, blocks);
     for _ in 0..blocks {
         outs.push(BlockOut {
@@ -183,6 +194,8 @@ pub fn simulate_insertion_batch(
             final_depth: fd.next().expect("one per block"),
             first_contact: fc.next().expect("one per block"),
             detect_time: det.next().expect("one per block"),
+            steps: stp.next().expect("one per block"),
+            rejected: rej.next().expect("one per block"),
             status: st.next().expect("one per block"),
             ns,
             n_phases,
@@ -202,6 +215,37 @@ pub fn simulate_insertion_batch(
         commands: setup.commands,
         sensor: setup.sensor.zip(steps_per_sample),
         abort: setup.abort.map(|a| record::abort_level(a.kind, a.level)),
+        integrator: setup.integrator,
+        jumps: match setup.integrator {
+            Integrator::Fixed => vec![(Vec::new(), Vec::new()); setup.commands.len()],
+            Integrator::Adaptive(t) => {
+                // A jump of the commanded speed that the quill's damping turns into less than the
+                // force tolerance is stepped over, as the fixed step steps over every knot.
+                let v_jump = t.force_tol / robot.params().quill_damping.max(f64::MIN_POSITIVE);
+                setup
+                    .commands
+                    .iter()
+                    .map(|c| {
+                        let crossing = c
+                            .reaction()
+                            .map_or_else(Vec::new, |r| r.crossing.jump_times(v_jump));
+                        (c.profile().jump_times(v_jump), crossing)
+                    })
+                    .collect()
+            }
+        },
+    };
+    let adaptive = matches!(setup.integrator, Integrator::Adaptive(_));
+    let per_case = |s: &Scenario| {
+        let bound = |contact: bool| {
+            let (oscillation, decay) = rates.rates(s, contact);
+            MAX_STABLE_RATE_DT / oscillation.max(decay)
+        };
+        CaseSteps {
+            resolves: adaptive || rates.resolves(s, dt),
+            h_contact: bound(true),
+            h_free: bound(false),
+        }
     };
     outs.into_par_iter()
         .enumerate()
@@ -214,7 +258,7 @@ pub fn simulate_insertion_batch(
                 &rows,
                 command_ids,
                 case_keys,
-                |s| rates.resolves(s, dt),
+                per_case,
             );
             insertion_block(&kernel, &mut block, &mut block_out);
         });
@@ -260,6 +304,9 @@ fn validate(
             ));
         }
         check::non_negative("abort.level", a.level, "N")?;
+    }
+    if let Integrator::Adaptive(t) = setup.integrator {
+        t.validate()?;
     }
     let steps_per_sample = setup
         .sensor
@@ -336,6 +383,8 @@ fn validate(
         ("final_depth", out.final_depth.len(), n),
         ("first_contact", out.first_contact.len(), n),
         ("detect_time", out.detect_time.len(), n),
+        ("steps", out.steps.len(), n),
+        ("rejected", out.rejected.len(), n),
         ("status", out.status.len(), n),
     ] {
         if len != want {

@@ -69,19 +69,31 @@ impl RateBound {
     }
 
     pub(super) fn resolves(&self, s: &Scenario, dt: f64) -> bool {
-        let n = CONTACTS_FOR_DT_CHECK;
+        let (oscillation, decay) = self.rates(s, true);
+        oscillation * dt <= crate::modes::MAX_RATE_DT && decay * dt <= crate::modes::MAX_DECAY_DT
+    }
+
+    /// Bounds on the largest oscillation and decay rates (1/s) of case `s`, with four contacts
+    /// engaged or (`contact` false) with none.
+    pub(super) fn rates(&self, s: &Scenario, contact: bool) -> (f64, f64) {
+        let n = if contact { CONTACTS_FOR_DT_CHECK } else { 0.0 };
         // Corner lever arm about the peg axis: half the diagonal.
         let lever2 = 0.5 * s.peg_width * s.peg_width;
         let k_c = n * self.law.stiffness;
         // Friction below the regularisation speed is viscous, `mu N / eps` with N the total
         // normal force, of the order of `force_scale`.
-        let d_c = n * self.law.damping + s.friction * self.force_scale / self.law.friction_velocity;
+        let friction = if contact {
+            s.friction * self.force_scale / self.law.friction_velocity
+        } else {
+            0.0
+        };
+        let d_c = n * self.law.damping + friction;
         let tool = self.tool_xy + lever2 * self.tool_yaw;
         let arm_k = s.servo_stiffness_scale * self.servo_k + k_c * tool;
         let arm_d = s.servo_damping_scale * self.servo_d + self.joint_friction_d + d_c * tool;
         let [mz, kz, cz] = self.quill;
         let oscillation = arm_k.sqrt().max(((kz + k_c) / mz).sqrt());
         let decay = arm_d.max((cz + d_c) / mz);
-        oscillation * dt <= crate::modes::MAX_RATE_DT && decay * dt <= crate::modes::MAX_DECAY_DT
+        (oscillation, decay)
     }
 }

@@ -19,23 +19,40 @@ pub(super) fn sense(k: &KernelSetup<'_>, b: &mut Block, t: f64, sample: u64) {
     };
     let mut detected = false;
     for l in 0..LANES {
-        let c = &k.commands[b.command[l]];
-        let Some(r) = c.reaction() else {
-            continue;
-        };
-        let waiting = b.detect_time[l].is_nan() && !b.parked[l];
-        if !(waiting && t >= r.arm_from && t <= r.arm_until) {
-            continue;
-        }
-        let force = [b.rec.fx[l], b.rec.fy[l], b.rec.fz[l]];
-        if sensor.triggers(force, b.key[l], sample) {
-            b.detect_time[l] = t;
-            b.react(c, l, t + sensor.latency);
-            b.phase_end[l] = b.phase_end_of(k.commands, l);
-            detected = true;
-        }
+        detected |= sense_lane(k, b, l, t, sample);
     }
+    let _ = sensor;
     if detected {
         b.soonest_phase_end = soonest(&b.phase_end);
     }
+}
+
+/// [`sense`] for lane `l` alone; true on a detection (the caller updates the soonest phase end).
+#[inline]
+pub(super) fn sense_lane(
+    k: &KernelSetup<'_>,
+    b: &mut Block,
+    l: usize,
+    t: f64,
+    sample: u64,
+) -> bool {
+    let Some((sensor, _)) = k.sensor else {
+        return false;
+    };
+    let c = &k.commands[b.command[l]];
+    let Some(r) = c.reaction() else {
+        return false;
+    };
+    let waiting = b.detect_time[l].is_nan() && !b.parked[l];
+    if !(waiting && t >= r.arm_from && t <= r.arm_until) {
+        return false;
+    }
+    let force = [b.rec.fx[l], b.rec.fy[l], b.rec.fz[l]];
+    if !sensor.triggers(force, b.key[l], sample) {
+        return false;
+    }
+    b.detect_time[l] = t;
+    b.react(c, l, t + sensor.latency);
+    b.phase_end[l] = b.phase_end_of(k.commands, l);
+    true
 }

@@ -145,6 +145,8 @@ pub struct Run {
     pub deflection: Vec<f64>,
     pub rate: Vec<f64>,
     pub status: Vec<u8>,
+    pub steps: Vec<u32>,
+    pub rejected: Vec<u32>,
 }
 
 impl Run {
@@ -171,6 +173,24 @@ pub fn simulate(
     frame: WrenchFrame,
     grid: &TimeGrid,
 ) -> Run {
+    simulate_with(
+        robot,
+        q0s,
+        wrenches,
+        frame,
+        grid,
+        peginsert_core::Integrator::Fixed,
+    )
+}
+
+pub fn simulate_with(
+    robot: &Scara,
+    q0s: &[[f64; 3]],
+    wrenches: &[[f64; 3]],
+    frame: WrenchFrame,
+    grid: &TimeGrid,
+    integrator: peginsert_core::Integrator,
+) -> Run {
     let (n, s) = (q0s.len(), grid.n_samples());
     let mut run = Run {
         n,
@@ -180,6 +200,8 @@ pub fn simulate(
         deflection: vec![0.0; n * s * 3],
         rate: vec![0.0; n * s * 3],
         status: vec![0; n],
+        steps: vec![0; n],
+        rejected: vec![0; n],
     };
     simulate_response_batch(
         robot,
@@ -187,12 +209,15 @@ pub fn simulate(
         wrenches,
         frame,
         grid,
+        integrator,
         ResponseBuffers {
             q: &mut run.q,
             qd: &mut run.qd,
             deflection: &mut run.deflection,
             deflection_rate: &mut run.rate,
             status: &mut run.status,
+            steps: &mut run.steps,
+            rejected: &mut run.rejected,
         },
     )
     .expect("valid inputs");
