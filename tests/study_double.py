@@ -161,3 +161,40 @@ def assert_tables_identical(a: pa.Table, b: pa.Table) -> None:
             assert np.array_equal(xa.view(np.uint64), ya.view(np.uint64)), name
         else:
             assert x.to_pylist() == y.to_pylist(), name
+
+
+#: The weighted double's quantities: name -> (lower, upper, weight on the fake force in N).
+WEIGHTS: dict[str, tuple[float, float, float]] = {
+    "dx": (-1.0e-4, 1.0e-4, 30.0),
+    "dy": (-1.0e-4, 1.0e-4, 15.0),
+    "friction": (0.1, 0.3, 5.0),
+    "servo_damping_scale": (0.8, 1.2, 0.0),  # no effect
+}
+
+
+@dataclass(frozen=True)
+class WeightedEvaluator:
+    """TEST DOUBLE with known contributors: every quantity of :data:`WEIGHTS` uniform, the fake
+    peak force ``base + sum_i w_i u_i`` with ``u_i`` the quantity scaled to [-1, 1], and the
+    status ``over_force_limit`` above ``limit_n``, else ``inserted`` (always captured). Its
+    first-order shares are known in closed form (force: ``w_i^2 / sum w^2``)."""
+
+    base_n: float = 50.0
+    limit_n: float = 70.0
+
+    def config(self) -> dict[str, Any]:
+        return {"weighted_double": True, "base_n": self.base_n, "limit_n": self.limit_n}
+
+    def evaluate(self, inputs: Mapping[str, NDArray[np.float64]], case_keys: Any = None) -> dict[str, NDArray[Any]]:
+        (n,) = {np.asarray(v).shape[0] for v in inputs.values()}
+        force = np.full(n, self.base_n)
+        for name, (lo, hi, w) in WEIGHTS.items():
+            u = (np.asarray(inputs[name]) - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
+            force = force + w * u
+        status = np.where(force > self.limit_n, OVER_FORCE_LIMIT, INSERTED).astype(np.int8)
+        return {"status": status, "captured": np.ones(n, dtype=bool), "peak_force_n": force, "cycle_time_s": np.full(n, 0.5)}
+
+
+def weighted_spec() -> ToleranceSpec:
+    """The weighted double's specification: every quantity of :data:`WEIGHTS` uniform on its range."""
+    return ToleranceSpec(tuple(Tolerance.uniform(k, lo, hi) for k, (lo, hi, _) in WEIGHTS.items()))

@@ -152,6 +152,16 @@ def _parser() -> argparse.ArgumentParser:
         help="design, per form, the fastest plan inserting with probability P, judged on held-out rows (0 to skip)",
     )
     study.add_argument("--no-worst-case", action="store_true", help="skip the worst-case search")
+    study.add_argument(
+        "--what-if", action="append", metavar="CHANGE",
+        help='also run the same study (seed, sampler, n) with changed tolerances and print both side by side: '
+        '"QUANTITY.FIELD OP VALUE" such as "peg_chamfer_width.sigma*=0.5" (FIELD sigma, mean or bounds; OP =, *=, +=, -=; '
+        'repeat or separate with commas), or a TOML file whose [tolerances] replace those it lists',
+    )
+    study.add_argument(
+        "--analyze", metavar="DIR",
+        help="no simulation: the contributors, failure regions and what-ifs of the study already in DIR",
+    )
     study.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     study.add_argument("--plot", metavar="FILE.png", help="draw the distributions")
     study.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -166,11 +176,14 @@ def _run_study(args: argparse.Namespace) -> int:
 
     from peginsert.planner import plan_insertion
     from peginsert.study.config import StudyConfig
+    from peginsert.study.contributors import DEFAULT_CONTRIBUTOR_SETTINGS, contributors_of
+    from peginsert.study.evaluator import STUDY_STATUSES
     from peginsert.study.plan_evaluator import PlanEvaluator
-    from peginsert.study.report import study_dict, study_report
+    from peginsert.study.report import contributors_lines, study_dict, study_report, what_if_dict
     from peginsert.study.robust import find_robust_plans
     from peginsert.study.runner import StudyInterrupted, run_study
-    from peginsert.study.storage import MANIFEST_NAME
+    from peginsert.study.storage import MANIFEST_NAME, read_column
+    from peginsert.study.what_if import apply_changes, reweighted_success
     from peginsert.study.worst_case import find_worst_case
 
     if args.write_config:
@@ -182,10 +195,25 @@ def _run_study(args: argparse.Namespace) -> int:
     if args.resume and not args.out:
         print("peginsert study: error: --resume needs --out DIR (the study to continue)", file=sys.stderr)
         return 2
+    if args.analyze:
+        p = args.robust if args.robust else None
+        table = contributors_of(args.analyze, probability=p).to_dict()
+        if args.json:
+            print(json.dumps({"contributors": table}, indent=2))
+        else:
+            print("\n".join([f"peginsert study: the {table['n']} rows in {args.analyze}", *contributors_lines(table)]))
+        return 0
     config = StudyConfig.default() if args.config is None else StudyConfig.from_toml(args.config)
     changes = {k: v for k, v in (("n", args.n), ("sampler", args.sampler), ("seed", args.seed),
                                   ("chunk_size", args.chunk_size), ("robust_probability", args.robust)) if v is not None}
     config = config.replace(**changes)
+    what_if = None
+    if args.what_if:  # checked before anything runs
+        change = ",".join(args.what_if)
+        if len(args.what_if) == 1 and (args.what_if[0].endswith(".toml") or Path(args.what_if[0]).is_file()):
+            change = args.what_if[0]
+        changed_spec, changed_names = apply_changes(config.tolerances, change)
+        what_if = (change, changed_spec, changed_names)
     plan = plan_insertion(config.scenario, baseline=config.plan == "baseline")
     motion = getattr(plan, config.plan)
     if motion is None:
@@ -200,8 +228,8 @@ def _run_study(args: argparse.Namespace) -> int:
         chunk_size = None  # the chunk size of the study being resumed (the rows do not depend on it)
     with contextlib.ExitStack() as scope:
         out_dir = args.out
-        if out_dir is None and args.plot:
-            # The figure needs the rows: without --out they stay in a scratch directory until it is drawn.
+        if out_dir is None:
+            # The contributors and the figure need the rows: without --out they stay in a scratch directory.
             out_dir = scope.enter_context(tempfile.TemporaryDirectory(prefix="peginsert-study-"))
         try:
             result = run_study(
@@ -232,6 +260,8 @@ def _run_study(args: argparse.Namespace) -> int:
         worst = None if args.no_worst_case else find_worst_case(config.tolerances, evaluator, seed=config.seed)
         robust = find_robust_plans(config) if config.robust_probability > 0 else None
         kept = result if args.out else replace(result, out_dir=None)  # the scratch directory does not stay
+        probability = config.robust_probability if config.robust_probability > 0 else DEFAULT_CONTRIBUTOR_SETTINGS.probability
+        found = contributors_of(out_dir, probability=probability)
         summary = study_dict(
             kept,
             plan_cycle_time_s=motion.cycle_time,
@@ -241,7 +271,25 @@ def _run_study(args: argparse.Namespace) -> int:
             plan_form=config.plan,
             touch_triggered=motion.touch_triggered,
             simulation=config.scenario.simulation_table(),
+            contributors=found.to_dict(),
         )
+        if what_if is not None:
+            change, changed_spec, changed_names = what_if
+            changed_config = config.replace(tolerances=changed_spec)
+            with tempfile.TemporaryDirectory(prefix="peginsert-what-if-") as scratch:
+                changed = run_study(changed_spec, evaluator, n=config.n, sampler=config.sampler,  # type: ignore[arg-type]
+                                    seed=config.seed, chunk_size=config.chunk_size, out_dir=scratch,
+                                    progress=not args.no_progress)
+            changed_robust = find_robust_plans(changed_config) if config.robust_probability > 0 else None
+            changed_summary = study_dict(replace(changed, out_dir=None), plan_cycle_time_s=motion.cycle_time,
+                                         force_limit_n=config.scenario.force_limit, worst=None, robust=changed_robust)
+            # The studied rows re-weighted to the changed tolerances, beside the simulation.
+            columns = {q: read_column(out_dir, q) for q in changed_names}
+            success = read_column(out_dir, "status") == STUDY_STATUSES.index("inserted")
+            estimate = reweighted_success(config.tolerances, changed_spec, columns, success, change=change,
+                                          min_ess=DEFAULT_CONTRIBUTOR_SETTINGS.min_ess,
+                                          confidence=DEFAULT_CONTRIBUTOR_SETTINGS.confidence)
+            summary["what_if"] = what_if_dict(change, changed_names, summary, changed_summary, estimate.to_dict())
         if args.json:
             print(json.dumps(summary, indent=2))
         else:

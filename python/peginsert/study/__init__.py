@@ -10,7 +10,10 @@ searches the tolerance box for the largest peak contact force.
 The real evaluator is :class:`PlanEvaluator` (a plan verified per sample); a whole study as
 ``peginsert study`` runs it is a :class:`StudyConfig`, and :func:`find_robust_plans` designs,
 per form of plan, the fastest inserting with a requested probability and judges each on parts
-it was not designed on. The README has a worked example.
+it was not designed on. :func:`contributors_of` says what to tighten: each varied quantity's
+share of the peak force and of failure from a study's rows, the success by decile of the
+leading ones, and the success if their spread were halved (:mod:`peginsert.study.what_if`).
+The README has a worked example.
 """
 
 from __future__ import annotations
@@ -23,6 +26,14 @@ from peginsert.study.evaluator import (
     evaluator_config,
 )
 from peginsert.study.config import StudyConfig
+from peginsert.study.contributors import (
+    DEFAULT_CONTRIBUTOR_SETTINGS,
+    ContributorSettings,
+    ContributorsResult,
+    FailureRegion,
+    contributors_of,
+    find_contributors,
+)
 from peginsert.study.plan_evaluator import PlanEvaluator
 from peginsert.study.quantities import QUANTITIES, Quantity
 from peginsert.study.robust import ROBUST_FORMS, RobustForms, RobustPlan, find_robust_plans
@@ -53,6 +64,7 @@ from peginsert.study.storage import (
     read_manifest,
 )
 from peginsert.study.tolerances import Tolerance, ToleranceSpec
+from peginsert.study.what_if import Change, ReweightedEstimate, apply_changes, parse_changes, reweighted_success
 from peginsert.study.worst_case import (
     MISALIGNMENT_TYPES,
     Case,
@@ -64,19 +76,25 @@ from peginsert.study.worst_case import (
 
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
+    "DEFAULT_CONTRIBUTOR_SETTINGS",
     "MISALIGNMENT_TYPES",
     "QUANTITIES",
     "SAMPLERS",
     "STUDY_STATUSES",
     "Case",
+    "Change",
+    "ContributorSettings",
+    "ContributorsResult",
     "Evaluator",
     "EvaluatorError",
+    "FailureRegion",
     "Outcome",
     "Percentiles",
     "PlanEvaluator",
     "Quantity",
     "ROBUST_FORMS",
     "RobustForms",
+    "ReweightedEstimate",
     "RobustPlan",
     "Sampler",
     "StudyConfig",
@@ -88,18 +106,23 @@ __all__ = [
     "Tolerance",
     "ToleranceSpec",
     "WorstCaseResult",
+    "apply_changes",
     "check_outputs",
     "clopper_pearson",
+    "contributors_of",
     "evaluate_chunk",
     "evaluator_config",
+    "find_contributors",
     "find_robust_plans",
     "find_worst_case",
     "iter_chunks",
     "load_results",
+    "parse_changes",
     "percentiles",
     "read_column",
     "read_manifest",
     "replay",
+    "reweighted_success",
     "run_study",
     "sample_inputs",
     "sample_uniforms",

@@ -1,5 +1,6 @@
-"""The distributions of a study: peak force (with the limit), outcomes, and the peak force
-against each sampled quantity. Drawn on an Agg canvas, never through pyplot (see
+"""The distributions of a study: peak force (with the limit), outcomes, the peak force
+against each sampled quantity, and (with the contributors) a tornado chart and the success by
+decile of the leading contributors. Drawn on an Agg canvas, never through pyplot (see
 :mod:`peginsert.plots`)."""
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 from peginsert.insertion import simulate_insertion_batch
 from peginsert.plots import _matplotlib, _save
 from peginsert.study.plan_evaluator import scenario_rows_of
-from peginsert.study.report import _UNITS
+from peginsert.study.report import _UNITS, _trend
 from peginsert.study.runner import StudyResult
 from peginsert.study.sampling import case_keys, sample_inputs
 from peginsert.study.storage import iter_chunks, read_manifest
@@ -53,7 +54,9 @@ def plot_study(
     n_scatter = len(varied)
     cols = 3
     with_robust = robust is not None and config is not None and any(f.achieved for f in robust.forms.values())
-    n_rows = 1 + (n_scatter + cols - 1) // cols + int(with_robust)
+    contrib = summary.get("contributors")
+    with_contrib = bool(contrib and contrib["quantities"])
+    n_rows = 1 + (n_scatter + cols - 1) // cols + int(with_robust) + 2 * int(with_contrib)
     fig = figure_cls(figsize=(11.0, 3.2 * n_rows))
     canvas_cls(fig)
     ax = fig.add_subplot(n_rows, cols, (1, 2))
@@ -85,6 +88,12 @@ def plot_study(
             a.locator_params(axis="x", nbins=3)  # long tick labels (19.9925 mm) stay apart
             a.set_xlabel(f"{name} ({unit})" if unit else name)
             a.set_ylabel("peak force (N)")
+    if with_contrib:
+        assert contrib is not None
+        first = (1 + (n_scatter + cols - 1) // cols) * cols + 1
+        _plot_tornado(fig.add_subplot(n_rows, cols, (first, first + cols - 1)), contrib)
+        for i, region in enumerate(contrib["regions"][:cols]):
+            _plot_bins(fig.add_subplot(n_rows, cols, first + cols + i), region, contrib["confidence"])
     if with_robust:
         assert robust is not None and config is not None
         first = (n_rows - 1) * cols + 1
@@ -92,6 +101,48 @@ def plot_study(
         _plot_tradeoff(fig.add_subplot(n_rows, cols, first + 2), robust)
     fig.tight_layout()
     _save(fig, path)
+
+
+def _plot_tornado(ax: Any, c: dict[str, Any]) -> None:
+    """The contributors as a tornado chart: per quantity (ranked, largest at the top), its share
+    of failure and of the peak force's variance, with their intervals."""
+    qs = c["quantities"]
+    y = np.arange(len(qs))[::-1]
+    for offset, key, colour, label in ((0.2, "failure", "tab:red", "share of failure"),
+                                       (-0.2, "force", "tab:blue", "share of peak-force variance")):
+        v = np.array([np.nan if q[f"{key}_share"] is None else q[f"{key}_share"] for q in qs], dtype=float)
+        lo = np.array([np.nan if q[f"{key}_ci"][0] is None else q[f"{key}_ci"][0] for q in qs], dtype=float)
+        hi = np.array([np.nan if q[f"{key}_ci"][1] is None else q[f"{key}_ci"][1] for q in qs], dtype=float)
+        ax.barh(y + offset, np.nan_to_num(v), height=0.38, color=colour, alpha=0.8, label=label)
+        ax.errorbar(np.nan_to_num(v), y + offset, xerr=[np.nan_to_num(v - lo), np.nan_to_num(hi - v)], fmt="none",
+                    ecolor="0.2", capsize=2, lw=0.8)
+    ax.set_yticks(y)
+    ax.set_yticklabels([f"{q['name']} (more: {_trend(q)})" for q in qs], fontsize=7)
+    ax.axvline(0.0, color="0.3", lw=0.8)
+    ax.set_xlabel(f"first-order share ({100 * c['confidence']:.0f} % CI)")
+    ax.set_title(f"what to tighten: contributors to failure and to peak force ({c['method']})")
+    ax.legend(fontsize=7, loc="lower right")
+
+
+def _plot_bins(ax: Any, r: dict[str, Any], confidence: float) -> None:
+    """Success by decile of one leading contributor with Clopper-Pearson intervals, the requested
+    probability, and the range meeting it when there is one."""
+    unit, scale = _UNITS.get(r["name"], ("", 1.0))
+    edges = np.asarray(r["edges"], dtype=float) * scale
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    s = 100 * np.asarray(r["success"], dtype=float)
+    ci = 100 * np.asarray(r["ci"], dtype=float)
+    ax.errorbar(mid, s, yerr=[s - ci[:, 0], ci[:, 1] - s], fmt="o-", ms=3, capsize=2, color="tab:green")
+    ax.axhline(100 * r["probability"], color="tab:red", ls="--", lw=1, label=f"requested {100 * r['probability']:g} %")
+    if r["success_range"] is not None:
+        ax.axvspan(r["success_range"][0] * scale, r["success_range"][1] * scale, color="tab:green", alpha=0.15,
+                   label="range meeting it")
+    ax.ticklabel_format(axis="x", useOffset=False)
+    ax.locator_params(axis="x", nbins=3)
+    ax.set_xlabel(f"{r['name']} ({unit})" if unit else r["name"])
+    ax.set_ylabel(f"success (%, {100 * confidence:.0f} % CI)")
+    ax.set_title(f"success by decile: {r['name']}", fontsize=8)
+    ax.legend(fontsize=6)
 
 
 def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: float) -> None:

@@ -9,7 +9,7 @@ from peginsert.study.robust import FORM_NAMES, RobustForms
 from peginsert.study.runner import StudyResult
 from peginsert.study.worst_case import WorstCaseResult
 
-__all__ = ["study_dict", "study_report"]
+__all__ = ["contributors_lines", "study_dict", "study_report", "what_if_dict", "what_if_lines"]
 
 _UNITS = {"dx": ("mm", 1e3), "dy": ("mm", 1e3), "dyaw": ("deg", 180 / math.pi), "dz": ("mm", 1e3), "peg_width": ("mm", 1e3),
           "peg_chamfer_width": ("mm", 1e3), "peg_chamfer_angle": ("deg", 180 / math.pi), "hole_width": ("mm", 1e3),
@@ -30,6 +30,7 @@ def study_dict(
     plan_form: str = "varying",
     touch_triggered: bool = False,
     simulation: dict[str, Any] | None = None,
+    contributors: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One JSON-ready object: the summary statistics (``n``, ``capture_probability``,
     ``capture_ci``, ``success_probability``, ``success_ci``, ``peak_force_n`` with ``p50``,
@@ -43,8 +44,11 @@ def study_dict(
     its answer (``probability``, ``design_target``, ``capture_probability``, ``recommended``
     form, ``speedup`` over the robust safe constant speed), and ``simulation``: how its rows were
     simulated (the scenario's ``[simulation]`` table: ``integrator``, ``dt`` and, for
-    ``"rk4-adaptive"``, ``rtol``, ``atol``, ``force_tol``), None when not given."""
+    ``"rk4-adaptive"``, ``rtol``, ``atol``, ``force_tol``), None when not given, and
+    ``contributors``: :meth:`~peginsert.study.contributors.ContributorsResult.to_dict`, None
+    when not computed."""
     out = result.to_dict()
+    out["contributors"] = contributors
     out["simulation"] = None if simulation is None else dict(simulation)
     out["plan_form"] = plan_form
     out["plan_touch_triggered"] = touch_triggered
@@ -77,6 +81,7 @@ def study_report(d: dict[str, Any]) -> str:
     lines = [
         f"peginsert study: {d['n']} cases ({d['sampler']}, seed {d['seed']}) in {d['elapsed_s']:.1f} s"
         + (f", rows in {d['out_dir']}" if d.get("out_dir") else ""),
+        *contributors_lines(d.get("contributors")),
         f"  plan studied     the nominal plan, {'touch-triggered ' if d.get('plan_touch_triggered') else ''}{_FORMS[d['plan_form']]}: "
         f"cycle {d['plan_cycle_time_s']:.3f} s; force limit {d['force_limit_n']:g} N",
         f"  captured         {100 * d['capture_probability']:.2f} % ({conf:.0f} % CI {100 * ci[0]:.2f} - {100 * ci[1]:.2f} %)",
@@ -97,7 +102,123 @@ def study_report(d: dict[str, Any]) -> str:
         )
         lines.append("                   " + ", ".join(_quantity(k, v) for k, v in w["inputs"].items()))
     lines += _robust_lines(d)
+    if d.get("what_if"):
+        lines += what_if_lines(d["what_if"])
     return "\n".join(lines)
+
+
+def _pct(p: float | None, ci: list[float] | None = None) -> str:
+    if p is None:
+        return "-"
+    return f"{100 * p:.2f} %" + ("" if ci is None else f" ({100 * ci[0]:.2f} - {100 * ci[1]:.2f})")
+
+
+def _share(v: float | None, ci: list[float | None]) -> str:
+    if v is None or ci[0] is None or ci[1] is None:
+        return "-"
+    return f"{v:.3f} ({ci[0]:.3f} - {ci[1]:.3f})"
+
+
+def _span(name: str, lo: float, hi: float) -> str:
+    unit, scale = _UNITS.get(name, ("", 1.0))
+    return f"{lo * scale:.5g} - {hi * scale:.5g}{(' ' + unit) if unit else ''}"
+
+
+def _trend(q: dict[str, Any]) -> str:
+    """What more of a quantity does to failure: hurts, helps, either end (a share resolved
+    above 0 without a monotone trend) or no trend."""
+    sign = q["failure_sign"]
+    if sign == "~":
+        lo = q["failure_ci"][0]
+        return "either end" if lo is not None and lo > 0 else "no trend"
+    return {"+": "hurts", "-": "helps"}.get(sign, "-")
+
+
+def contributors_lines(c: dict[str, Any] | None) -> list[str]:
+    """The contributors table (from ``ContributorsResult.to_dict()``): per quantity, ranked,
+    its share of the peak force's variance and of failure with intervals, the signs, and the
+    what-if success of the leading ones; then their failure regions."""
+    if not c:
+        return []
+    conf = 100 * c["confidence"]
+    k = c["spread_scale"]
+    lines = [
+        f"  what to tighten  contributors to failure, ranked ({c['note']})",
+        f"    {'quantity':<22}{f'peak-force share ({conf:.0f} % CI)':<27}{'sign':<6}{'failure share (CI)':<26}"
+        f"{'more of it':<12}{f'success if spread x{k:g} (ESS)'}",
+    ]
+    for q in c["quantities"]:
+        sign = _trend(q)
+        force_sign = q["force_sign"] or "-"
+        w = q["what_if"]
+        if w is None:
+            what = ""
+        elif w["refused"]:
+            what = f"refused: {w['refused']}"
+        else:
+            what = f"{_pct(w['success_probability'], w['success_ci'])} ({w['ess']:.0f})"
+        lines.append(f"    {q['name']:<22}{_share(q['force_share'], q['force_ci']):<27}{force_sign:<6}"
+                     f"{_share(q['failure_share'], q['failure_ci']):<26}{sign:<12}{what}")
+    lines.append(f"    (studied success {_pct(c['success_probability'])}; sign: more of it raises (+) or lowers (-) the "
+                 "peak force, ~ no monotone trend; what-if by re-weighting the rows, same mean)")
+    for r in c["regions"]:
+        bins = " ".join(f"{100 * s:.0f}" if s is not None else "-" for s in r["success"])
+        rng = ("none" if r["success_range"] is None else
+               f"{_span(r['name'], *r['success_range'])} ({_pct(r['range_success'], r['range_ci'])})")
+        lines.append(f"    {r['name']:<22}success by decile (%) {bins}; >= {100 * r['probability']:g} % in: {rng}")
+    return [line.rstrip() for line in lines]
+
+
+def what_if_dict(change: str, quantities: tuple[str, ...], studied: dict[str, Any], changed: dict[str, Any],
+                 reweighted: dict[str, Any] | None) -> dict[str, Any]:
+    """The what-if of ``peginsert study --what-if``: the change, the studied and the changed
+    study side by side (``success_probability``, ``success_ci``, ``peak_force_n``, the robust
+    plan's ``robust_cycle_time_s`` and ``robust_form``), and the re-weighted estimate from the
+    studied rows (:meth:`~peginsert.study.what_if.ReweightedEstimate.to_dict`)."""
+
+    def side(d: dict[str, Any]) -> dict[str, Any]:
+        r = d.get("robust_plan") or {}
+        best = r.get("recommended")
+        return {
+            "success_probability": d["success_probability"],
+            "success_ci": d["success_ci"],
+            "peak_force_n": d["peak_force_n"],
+            "robust_form": best,
+            "robust_cycle_time_s": None if best is None else d["robust"][best]["cycle_time_s"],
+            "config_hash": d["config_hash"],
+        }
+
+    return {"change": change, "quantities": list(quantities), "studied": side(studied), "changed": side(changed),
+            "reweighted": reweighted}
+
+
+def what_if_lines(w: dict[str, Any]) -> list[str]:
+    """The what-if side by side, as text."""
+    a, b = w["studied"], w["changed"]
+
+    def force(s: dict[str, Any]) -> str:
+        p = s["peak_force_n"]
+        return f"{_f(p['p50'])} / {_f(p['p90'])} / {_f(p['p99'])}"
+
+    def robust(s: dict[str, Any]) -> str:
+        if s["robust_cycle_time_s"] is None:
+            return "-"
+        return f"{s['robust_cycle_time_s']:.3f} ({s['robust_form']})"
+
+    lines = [
+        f"  what-if          {w['change']}: the same study (seed, sampler, n) simulated with the changed tolerances",
+        f"    {'':<30}{'studied':<32}{'what-if':<32}",
+        f"    {'inserted safely (95 % CI)':<30}{_pct(a['success_probability'], a['success_ci']):<32}"
+        f"{_pct(b['success_probability'], b['success_ci']):<32}",
+        f"    {'peak force p50/p90/p99 (N)':<30}{force(a):<32}{force(b):<32}",
+        f"    {'robust plan cycle (s)':<30}{robust(a):<32}{robust(b):<32}",
+    ]
+    r = w.get("reweighted")
+    if r:
+        est = f"refused: {r['refused']}" if r["refused"] else (
+            f"{_pct(r['success_probability'], r['success_ci'])}, ESS {r['ess']:.0f} of {r['n']} rows")
+        lines.append(f"    {'re-weighted from the rows':<30}{est}")
+    return [line.rstrip() for line in lines]
 
 
 def _robust_lines(d: dict[str, Any]) -> list[str]:

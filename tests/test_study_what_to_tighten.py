@@ -1,0 +1,125 @@
+"""What to tighten on the real default study (``peginsert study``): the contributors it ranks
+first (a regression guard, with the figures), the re-weighted what-if against the same study
+simulated with the changed tolerances, the summary leading with the table, and the refusals of
+bad what-ifs and of a directory without rows before anything runs."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from peginsert.cli import main
+from peginsert.study.report import study_report
+
+WHAT_IF = "peg_chamfer_width.sigma*=0.5"
+
+
+def _main(*args: str | Path) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main([str(a) for a in args])
+    return rc, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def default_study(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
+    """The default study (10,000 parts) with its what-if, without the worst case and the robust
+    plans (not what is tested here)."""
+    out = tmp_path_factory.mktemp("default") / "rows"
+    rc, text, err = _main("study", "--json", "--no-worst-case", "--robust", "0", "--no-progress", "--out", out,
+                          "--what-if", WHAT_IF)
+    assert rc == 0, err
+    return json.loads(text), out
+
+
+def _row(d: dict[str, Any], name: str) -> dict[str, Any]:
+    return next(q for q in d["contributors"]["quantities"] if q["name"] == name)
+
+
+def test_the_leading_contributors_of_the_default_study(default_study: tuple[dict[str, Any], Path]) -> None:
+    d, _ = default_study
+    c = d["contributors"]
+    assert c["method"] == "rbd_fast" and c["n"] == 10000 and c["rows_analysed"] == 10000
+    # Failure (81 % of the nominal plan's parts fail): the hole's y offset, then its x offset.
+    assert [q["name"] for q in c["quantities"][:2]] == ["dy", "dx"]
+    assert _row(d, "dy")["failure_share"] == pytest.approx(0.123, abs=0.01)
+    assert _row(d, "dx")["failure_share"] == pytest.approx(0.020, abs=0.005)
+    assert _row(d, "dy")["failure_sign"] == "-"  # dy nearer 0 (the hole's mean is -0.1 mm): fewer failures
+    # The peak force (what the scatter plots show): the hole's height and the peg's chamfer width.
+    by_force = sorted(c["quantities"], key=lambda q: -q["force_share"])
+    assert [q["name"] for q in by_force[:3]] == ["dz", "peg_chamfer_width", "peg_chamfer_angle"]
+    assert _row(d, "dz")["force_share"] == pytest.approx(0.230, abs=0.015)
+    assert _row(d, "peg_chamfer_width")["force_share"] == pytest.approx(0.211, abs=0.015)
+    assert (_row(d, "dz")["force_sign"], _row(d, "peg_chamfer_width")["force_sign"]) == ("-", "+")
+    # The chamfer width fails parts at both ends of its range: a share without a monotone trend.
+    w = _row(d, "peg_chamfer_width")
+    assert w["failure_sign"] == "~" and w["failure_ci"][0] > 0
+    region = next(r for r in c["regions"] if r["name"] == "peg_chamfer_width")
+    assert max(region["success"]) > region["success"][0] + 0.08 and max(region["success"]) > region["success"][-1] + 0.08
+    assert all(r["success_range"] is None for r in c["regions"])  # no range of one quantity reaches 99 %
+
+
+def test_the_reweighted_what_if_agrees_with_the_simulated_one(default_study: tuple[dict[str, Any], Path]) -> None:
+    d, _ = default_study
+    w = d["what_if"]
+    assert w["change"] == WHAT_IF and w["quantities"] == ["peg_chamfer_width"]
+    sim, rew = w["changed"], w["reweighted"]
+    assert rew["refused"] is None and rew["ess"] == pytest.approx(5000, rel=0.01)
+    assert rew["success_ci"][0] <= sim["success_probability"] <= rew["success_ci"][1]
+    assert sim["success_ci"][0] <= rew["success_probability"] <= sim["success_ci"][1]
+    # The change matters: halving the chamfer width's spread inserts more parts than the study.
+    assert sim["success_ci"][0] > w["studied"]["success_ci"][1]
+    assert w["studied"]["success_probability"] == d["success_probability"]
+    assert sim["config_hash"] != w["studied"]["config_hash"]
+    # The contributors table's own what-if of the chamfer width is the same estimate.
+    assert _row(d, "peg_chamfer_width")["what_if"]["success_probability"] == rew["success_probability"]
+
+
+def test_the_summary_leads_with_the_table_and_analyze_reprints_it(default_study: tuple[dict[str, Any], Path]) -> None:
+    d, out = default_study
+    lines = study_report(d).splitlines()
+    assert lines[1].startswith("  what to tighten") and lines[3].split()[0] == "dy"
+    assert any(line.startswith("  what-if          " + WHAT_IF) for line in lines)
+    rc, text, err = _main("study", "--analyze", out, "--json")
+    assert rc == 0, err
+    assert json.loads(text)["contributors"] == d["contributors"]
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [("hole_chamfer_width.sigma*=0.5", "what_if"), ("dz.sigma*=-0.5", "what_if.dz.sigma"),
+     ("dz.bounds=[1e-5, -1e-5]", "what_if.dz.bounds"), ("dz.spread*=2", "what_if.dz")],
+)
+def test_a_bad_what_if_exits_2_naming_it_before_anything_runs(change: str, field: str) -> None:
+    rc, text, err = _main("study", "--no-progress", "--what-if", change)
+    assert rc == 2 and text == "" and field in err, err
+
+
+def test_analyzing_a_directory_without_rows_exits_2(tmp_path: Path) -> None:
+    rc, text, err = _main("study", "--analyze", tmp_path)
+    assert rc == 2 and text == "" and str(tmp_path) in err
+
+
+def test_a_what_if_toml_replaces_the_tolerances_it_lists(tmp_path: Path) -> None:
+    changed = tmp_path / "tighter.toml"
+    changed.write_text('[tolerances]\npeg_chamfer_width = { distribution = "uniform", bounds = [0.000975, 0.001025] }\n',
+                       encoding="utf-8")
+    rc, text, err = _main("study", "--n", "600", "--json", "--no-worst-case", "--robust", "0", "--no-progress",
+                          "--what-if", changed)
+    assert rc == 0, err
+    w = json.loads(text)["what_if"]
+    assert w["change"] == str(changed) and w["quantities"] == ["peg_chamfer_width"]
+    # The same change as sigma*=0.5: the inner half of the range, weight 2 on the rows inside.
+    assert w["reweighted"]["ess"] == pytest.approx(300, rel=0.1)
+    rc, text, err = _main("study", "--n", "600", "--json", "--no-worst-case", "--robust", "0", "--no-progress",
+                          "--what-if", "peg_chamfer_width.sigma*=0.5")
+    assert rc == 0 and json.loads(text)["what_if"]["changed"]["success_probability"] == w["changed"]["success_probability"]
+    unvaried = tmp_path / "unvaried.toml"
+    unvaried.write_text('[tolerances]\nhole_chamfer_width = { distribution = "uniform", bounds = [0.0, 1e-5] }\n',
+                        encoding="utf-8")
+    rc, text, err = _main("study", "--no-progress", "--what-if", unvaried)
+    assert rc == 2 and text == "" and "what_if" in err and "hole_chamfer_width" in err
