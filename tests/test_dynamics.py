@@ -51,8 +51,14 @@ def test_kinetic_energy_quadratic_form(robot: pg.Scara, q: np.ndarray, qd: np.nd
 
 
 def mass_matrix_rate(robot: pg.Scara, q: np.ndarray, qd: np.ndarray, h: float = 1e-6) -> np.ndarray:
-    """dM/dt = sum_k dM/dq_k qd_k, by a central difference along qd."""
-    return (robot.mass_matrix(q + h * qd) - robot.mass_matrix(q - h * qd)) / (2 * h)
+    """dM/dt = sum_k dM/dq_k qd_k, by a central difference of step ``h`` (rad) along the unit
+    direction of qd, times |qd|: its error is then in proportion to |qd| (a step of ``h qd``
+    would lose every digit to rounding for a tiny qd)."""
+    speed = float(np.linalg.norm(qd))
+    if speed == 0.0:
+        return np.zeros((3, 3))
+    u = qd / speed
+    return speed * (robot.mass_matrix(q + h * u) - robot.mass_matrix(q - h * u)) / (2 * h)
 
 
 @settings(max_examples=60)

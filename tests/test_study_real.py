@@ -45,8 +45,9 @@ N = 1500
 SEED = 11
 
 #: A population wide enough to produce every outcome the default plan can meet: offsets past
-#: the capture limit (|dx| > ~1.01 mm: not captured), friction up to where the step no longer
-#: resolves the friction regularisation (dt_too_coarse), servo gains off by up to 50 %.
+#: the capture limit (|dx| > ~1.01 mm: not captured), friction up to where the default step no
+#: longer resolves the friction regularisation (the verifier runs those cases at a finer step:
+#: docs/method.md, "The step check"), servo gains off by up to 50 %.
 WIDE = ToleranceSpec.from_mapping(
     {
         "dx": {"distribution": "uniform", "bounds": [-1.3e-3, 1.3e-3]},
@@ -99,7 +100,7 @@ def reference(evaluator: PlanEvaluator, tmp_path_factory: pytest.TempPathFactory
     result = run_study(WIDE, evaluator, n=N, seed=SEED, chunk_size=N, out_dir=out, progress=False)
     table = load_results(out)
     # The premise of the comparisons: they cover every branch of the evaluator's outcome.
-    for status in ("inserted", "not_captured", "over_force_limit", "dt_too_coarse"):
+    for status in ("inserted", "not_captured", "over_force_limit"):
         assert result.counts[status] > 0, result.counts
     return table, result.config_hash
 
@@ -179,7 +180,7 @@ def test_a_chunk_is_the_concatenation_of_its_parts(evaluator: PlanEvaluator) -> 
     m = 777
     inputs = sample_inputs(WIDE, sampler="random", seed=3, n=m, start=0, stop=m)
     whole = evaluator.evaluate(inputs)
-    assert {int(c) for c in whole["status"]} >= {_code("inserted"), _code("not_captured"), _code("dt_too_coarse")}
+    assert {int(c) for c in whole["status"]} >= {_code("inserted"), _code("not_captured"), _code("over_force_limit")}
     for split in (1, 389, 776):
         a = evaluator.evaluate({k: v[:split] for k, v in inputs.items()})
         b = evaluator.evaluate({k: v[split:] for k, v in inputs.items()})
@@ -268,11 +269,13 @@ def test_friction_the_chamfer_cannot_overcome_never_inserts(config: StudyConfig,
     feas = check_feasibility(s.replace(friction=1.2))
     assert not feas.feasible and "cannot centre" in (feas.reason or "")
     out = evaluator.evaluate({"friction": mu})
-    # The friction regularisation at the limit's force is too stiff for the step, so the kernel
-    # does not run these cases (DT_TOO_COARSE) and the study says so: dt_too_coarse, captured,
-    # no force and no cycle time.
-    assert np.all(out["status"] == _code("dt_too_coarse"))
-    assert np.all(out["captured"]) and np.all(np.isnan(out["peak_force_n"])) and np.all(np.isnan(out["cycle_time_s"]))
+    # The friction regularisation at the limit's force is too stiff for the default step, so the
+    # verifier runs these cases at a finer one (docs/method.md, "The step check"): captured,
+    # never inserted, no cycle time.
+    failures = [_code("over_force_limit"), _code("stalled"), _code("diverged"), _code("dt_too_coarse")]
+    assert np.all(np.isin(out["status"], failures)), out["status"]
+    assert np.all(out["captured"]) and np.all(np.isnan(out["cycle_time_s"]))
+    # The plain kernel at the default step refuses them.
     batch = simulate_insertion_batch(
         s.robot,
         s.q0,
@@ -290,7 +293,7 @@ def test_friction_the_chamfer_cannot_overcome_never_inserts(config: StudyConfig,
     m = np.array([0.25, 0.4, 0.6, 0.7, 0.69])
     assert np.all(np.tan(a) <= m)
     out3 = evaluator.evaluate({"peg_chamfer_angle": a, "friction": m})
-    assert np.all(np.isin(out3["status"], [_code("over_force_limit"), _code("stalled"), _code("diverged"), _code("dt_too_coarse")]))
+    assert np.all(np.isin(out3["status"], failures))
     assert np.all(out3["captured"])
 
 

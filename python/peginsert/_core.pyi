@@ -22,6 +22,7 @@ __all__ = [
     "Scara",
     "simulate_response",
     "simulate_insertion",
+    "resolved_force_scales",
     "simd_isa",
     "select_simd_isa",
 ]
@@ -77,6 +78,10 @@ class Scara:
         The quill acceleration of trapezoidal moves (m/s^2).
     name : str, default "custom"
         A label for reports.
+
+    Every parameter must also lie in its physical range (``link_lengths`` 1e-3 to 10 m,
+    ``masses`` 1e-3 to 1e4 kg, ``inertias`` 1e-6 to 1e4 kg m^2, ``servo_stiffness`` 1e-3 to 1e9
+    N m/rad, ...; docs/method.md, "The arm"): outside, a ``ParameterError`` names it.
     """
 
     def __new__(
@@ -221,6 +226,21 @@ def simulate_insertion(
     (N, P, len(PEAK_KINDS)), ``final_depth``, ``first_contact``, ``detect_time``, ``steps``,
     ``rejected``, ``status`` (N,); the per-sample arrays have S = 0 when ``sample_every`` is
     None."""
+
+def resolved_force_scales(
+    robot: Scara,
+    q0: ArrayLike,
+    scenarios: NDArray[np.float64],
+    *,
+    contact_stiffness: float,
+    contact_damping: float,
+    friction_velocity: float,
+    dt: float,
+) -> NDArray[np.float64]:
+    """The largest total normal force (N), per scenario row (N, 13), at which the step ``dt``
+    (s) resolves the row's fastest linearised mode at the pose ``q0``: the ``force_scale`` up to
+    which ``simulate_insertion``'s step check passes; shape (N,). ``inf`` for a frictionless
+    row, ``-inf`` where ``dt`` does not resolve the row even without a normal force."""
 
 def simd_isa() -> str:
     """The SIMD instruction set the kernels run on."""

@@ -23,8 +23,11 @@ def crossing_profile(
     depth the chamfer allows, ``z*``, along the deflected misalignment, replaced by its
     non-decreasing lower envelope (an overshoot must not lift the peg), until the deflected peg
     first enters the bore at ``t_cross``. Returns ``(t, z, t_cross)`` up to ``t_cross``;
-    ``t_cross`` is inf if the response never gets there."""
+    ``t_cross`` is inf if the response never gets there, or did not run (a response that
+    diverged or reached a joint limit crosses nothing)."""
     s = scenario
+    if not response.ok:
+        return response.t, np.full(response.t.shape, -np.inf), math.inf
     mis = s.misalignment
     d = hand_to_hole(float(mis.dyaw), response.deflection)
     moved = Misalignment(float(mis.dx) + d[:, 0], float(mis.dy) + d[:, 1], float(mis.dyaw) + d[:, 2])

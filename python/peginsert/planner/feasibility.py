@@ -17,6 +17,7 @@ from peginsert.planner.settings import SETTINGS
 from peginsert.planner.touch import guard_speed_limit, stop_force
 from peginsert.planner.verify import judge, verify_batch
 from peginsert.scenario import Scenario
+from peginsert.status import Status
 
 __all__ = [
     "chamfer_forces",
@@ -144,8 +145,13 @@ def check_feasibility(scenario: Scenario) -> Feasibility:
     creep = math.nan
     if reason is None and floor > s.force_limit:
         # The estimate says no; the closed loop decides: a creeping constant speed.
-        creep_safe, creep = _creep_check(s)
-        if not creep_safe:
+        creep_safe, creep, status = creep_check(s)
+        if status not in (Status.OK, Status.OVER_LIMIT):
+            reason = (
+                f"the quasi-static floor {s.force_limit_kind} force {floor:.1f} N exceeds the limit {s.force_limit:g} N, "
+                f"and the creeping constant speed that would decide it did not run: {not_run(status, s)}"
+            )
+        elif not creep_safe:
             reason = (
                 f"the quasi-static floor {s.force_limit_kind} force {floor:.1f} N exceeds the limit {s.force_limit:g} N "
                 f"by {floor - s.force_limit:.1f} N, and a creeping constant speed ({100 * SETTINGS.slowest_fraction:g} % of full "
@@ -173,12 +179,24 @@ def _guard_reason(s: Scenario) -> str | None:
     return None
 
 
-def _creep_check(s: Scenario) -> tuple[bool, float]:
+def not_run(status: Status, s: Scenario) -> str:
+    """Why a verifying simulation did not run to the end, and what to change."""
+    if status == Status.DT_TOO_COARSE:
+        return (
+            f"the step does not resolve this scenario's fastest mode even at [simulation] dt = {s.dt:g} s / "
+            f"{2**SETTINGS.step_halvings}; lower dt, or check the servo gains and the contact stiffness"
+        )
+    if status == Status.TOLERANCE_UNMET:
+        return "the error-controlled step could not meet its tolerances; loosen [simulation] rtol/atol/force_tol"
+    return f"the simulation stopped ({status.name.lower()}); check the robot's servo gains and the scenario"
+
+
+def creep_check(s: Scenario) -> tuple[bool, float, Status]:
     """Verify the slowest constant speed the searches consider, through the chamfer and into the
-    bore: (safe, peak force of the limit's kind)."""
+    bore: (safe, peak force of the limit's kind, NaN if it did not run; the run's status)."""
     profile, start, end = baseline_profile(s, SETTINGS.slowest_fraction * s.robot.quill_full_speed)
     z_check = min(s.crossing_end + SETTINGS.search_depth_into_bore, s.insertion_depth)
     stop = min(end, profile.time_to_reach(z_check))
     batch = verify_batch(s, [profile], [start], [stop], samples=False, settle=0.02)
     safe, peak, _ = judge(s, batch, 0, depth=profile.at(stop + 0.02)[0])
-    return safe, peak
+    return safe, peak, Status(int(batch.status[0]))

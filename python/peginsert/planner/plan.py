@@ -5,6 +5,7 @@ verified in the closed-loop simulation."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,7 +13,7 @@ from numpy.typing import NDArray
 
 from peginsert.errors import ConfigError
 from peginsert.planner.crossing import crossing_profile
-from peginsert.planner.feasibility import check_feasibility
+from peginsert.planner.feasibility import check_feasibility, creep_check, not_run
 from peginsert.planner.motions import baseline_profile, segments_profile, varying_profile
 from peginsert.planner.results import Feasibility, Motion, Plan
 from peginsert.planner.search import fastest_verified, search_fastest
@@ -22,6 +23,7 @@ from peginsert.planner.verify import verify_batch, verify_motion
 from peginsert.profile import CommandProfile
 from peginsert.response import simulate_response_batch
 from peginsert.scenario import Scenario
+from peginsert.status import Status
 
 __all__ = ["plan_insertion", "plan_touch_triggered"]
 
@@ -130,16 +132,40 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
         i = min(candidates, key=lambda c: c[0])[1]
         response, wrench = responses[i], wrenches[i]
 
-    # Constant-speed segments: the fastest safe crossing speed with a gentle bore (0.2 % of full
-    # speed), then the fastest safe bore speed with that crossing speed.
-    gentle = 2 * SETTINGS.slowest_fraction * v_full
-    v_cross = search_fastest(lambda v: segments_profile(s, v, gentle), s, slowest, v_full)
-    segments = None
-    if v_cross is not None:
-        seg = fastest_verified(lambda v: segments_profile(s, v_cross, v), s, slowest, v_full)
-        segments = None if seg is None else seg[1]
+    return _diagnosed(Plan(s, feas, response, wrench, crossing, varying, _segments(s), _baseline(s) if baseline else None))
 
-    return Plan(s, feas, response, wrench, crossing, varying, segments, _baseline(s) if baseline else None)
+
+def _diagnosed(plan: Plan) -> Plan:
+    """The plan, with why its verifying simulation could not run when no motion is safe because
+    of that (the slowest constant speed did not run either)."""
+    if plan.ok:
+        return plan
+    _, _, status = creep_check(plan.scenario)
+    if status in (Status.OK, Status.OVER_LIMIT):
+        return plan
+    return dataclasses.replace(plan, not_run=not_run(status, plan.scenario))
+
+
+def _segments(s: Scenario) -> Motion | None:
+    """Constant-speed segments: the fastest safe crossing speed with a gentle bore (0.2 % of full
+    speed), then the fastest safe bore speed at that crossing speed and at the slower ones of
+    ``SETTINGS.segment_crossing_fractions`` (a slower crossing leaves the arm better centred,
+    so the bore may go faster), stopping once the bore reaches full speed; the quickest."""
+    v_full = s.robot.quill_full_speed
+    slowest = SETTINGS.slowest_fraction * v_full
+    gentle = SETTINGS.gentle_fraction * v_full
+    v_cross = search_fastest(lambda v: segments_profile(s, v, gentle), s, slowest, v_full)
+    if v_cross is None:
+        return None
+    best: Motion | None = None
+    for fraction in SETTINGS.segment_crossing_fractions:
+        vc = max(v_cross * fraction, slowest)
+        seg = fastest_verified(lambda v: segments_profile(s, vc, v), s, slowest, v_full)
+        if seg is not None and (best is None or seg[1].cycle_time < best.cycle_time):
+            best = seg[1]
+        if seg is not None and seg[0] >= v_full * (1 - 1e-12):
+            break
+    return best
 
 
 def _baseline(s: Scenario) -> Motion | None:
@@ -176,4 +202,4 @@ def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = Tru
     for form in TOUCH_FORMS:
         design = design_touch_plan(s, rows, keys, 1.0, form=form, window=window, v_guard=v_guard)
         motions[form] = None if design.command is None else verify_motion(s, design.command, design.window_start, design.cycle_time)
-    return Plan(s, feas, varying=motions["varying"], segments=motions["segments"], baseline=_baseline(s) if baseline else None)
+    return _diagnosed(Plan(s, feas, varying=motions["varying"], segments=motions["segments"], baseline=_baseline(s) if baseline else None))

@@ -169,6 +169,9 @@ class Plan:
         with a sensor, touch-triggered too.
     baseline : Motion or None
         The fastest safe constant speed over the whole motion.
+    not_run : str or None
+        When no motion verified safe because the verifying simulation could not run (a step that
+        resolves nothing, a divergence): why, and what to change.
     """
 
     scenario: Scenario
@@ -179,15 +182,16 @@ class Plan:
     varying: Motion | None = None
     segments: Motion | None = None
     baseline: Motion | None = None
+    not_run: str | None = None
 
     @property
     def recommended_form(self) -> str | None:
-        """Which motion to use: ``"varying"`` or ``"segments"``, whichever verified safe and is
-        faster; ``"baseline"`` if only the constant speed is safe; None if nothing is."""
-        safe = [(m.cycle_time, name) for name, m in (("varying", self.varying), ("segments", self.segments)) if m is not None and m.safe]
-        if safe:
-            return min(safe)[1]
-        return "baseline" if self.baseline is not None and self.baseline.safe else None
+        """Which motion to use: the fastest that verified safe, ``"varying"``, ``"segments"`` or
+        ``"baseline"`` (the constant speed: under a limit loose enough, nothing is faster than
+        full speed all the way); None if nothing is. A tie goes to the earlier of that order."""
+        forms = (("varying", self.varying), ("segments", self.segments), ("baseline", self.baseline))
+        safe = [(m.cycle_time, i, name) for i, (name, m) in enumerate(forms) if m is not None and m.safe]
+        return min(safe)[2] if safe else None
 
     @property
     def recommended(self) -> Motion | None:
@@ -209,6 +213,10 @@ class Plan:
         return self.baseline.cycle_time / best.cycle_time
 
     @property
+    def _only_baseline(self) -> bool:
+        return not any(m is not None and m.safe for m in (self.varying, self.segments))
+
+    @property
     def verdict(self) -> str:
         """One line: what the planner concluded."""
         s = self.scenario
@@ -216,11 +224,13 @@ class Plan:
             return f"INFEASIBLE: {self.feasibility.reason}"
         best = self.recommended
         if best is None:
+            if self.not_run is not None:
+                return f"NO SAFE PLAN: the verifying simulation did not run: {self.not_run}"
             return "NO SAFE PLAN: the verified motions exceed the limit or do not reach the final depth"
         name = {
             "varying": "the varying-speed plan",
             "segments": "the constant-speed-segment plan",
-            "baseline": "only the safe constant speed",
+            "baseline": "only the safe constant speed" if self._only_baseline else "the constant-speed plan",
         }[self.recommended_form or "baseline"]
         if best.touch_triggered:
             name = name.replace("the ", "the touch-triggered ", 1)

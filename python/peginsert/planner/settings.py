@@ -57,6 +57,12 @@ class PlannerSettings:
         Range of the margin gain searched (m/s of descent per N of margin).
     search_steps : int, default 7
         Bisection steps of each one-parameter search of a touch-triggered or robust design.
+    segment_crossing_fractions : tuple of float, default (1, 0.5, 0.25)
+        The constant-speed-segment plan tries the bore at its fastest safe crossing speed times
+        each of these, until the bore reaches full speed, and keeps the quickest.
+    step_halvings : int, default 6
+        How many times a verifying simulation halves the scenario's step for a case whose forces
+        the step does not resolve (``planner.resolved``); beyond, the case is ``dt_too_coarse``.
     constant_depth_into_bore : float, default 5e-4
         The robust safe constant speed is judged until its command is this far below the
         deepest crossing end (m): its peaks come as the peg leaves the chamfer, and the slow
@@ -83,6 +89,8 @@ class PlannerSettings:
     gain_bounds: tuple[float, float] = (2e-6, 1e-3)
     search_steps: int = 7
     constant_depth_into_bore: float = 5e-4
+    segment_crossing_fractions: tuple[float, ...] = (1.0, 0.5, 0.25)
+    step_halvings: int = 6
 
 
 #: The settings every planning and study search uses.

@@ -21,7 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peginsert.geometry import chamfer_depth_arrays
-from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion_batch
+from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.settings import SETTINGS
 from peginsert.planner.verify import verify_rows
@@ -230,9 +231,8 @@ def measure_margin(
     start = max(t_so - 1e-3, 0.0)
     assert s.sensor is not None
     latest = command.arm_until + s.sensor.latency + crossing.end_time
-    batch = simulate_insertion_batch(
-        s.robot, s.q0, rows, [command.window(start)], s.contact, sensor=s.sensor, case_keys=keys,
-        duration=latest - start + 1e-3, dt=s.dt, sample_every=10, force_scale=s.force_limit, tolerances=s.step_tolerances,
+    batch = simulate_resolved(
+        s, rows, [command.window(start)], sensor=s.sensor, case_keys=keys, duration=latest - start + 1e-3, sample_every=10
     )
     force = np.linalg.norm(batch.force_hand, axis=2) if s.force_limit_kind == "resultant" else _kind_force(batch, s)
     _, end = contact_depths(rows)

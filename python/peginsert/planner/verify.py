@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from peginsert.insertion import InsertionBatch, simulate_insertion_batch
+from peginsert.insertion import InsertionBatch
+from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.results import Motion, Segment
 from peginsert.planner.settings import SETTINGS
 from peginsert.profile import CommandProfile
@@ -45,29 +46,26 @@ def verify_batch(
     touch-triggered command reacts to the scenario's sensor (noise key 0)."""
     windows = [p.window(t0) for p, t0 in zip(profiles, starts)]
     duration = max(e - t0 for e, t0 in zip(ends, starts)) + (scenario.settle_time if settle is None else settle)
-    return simulate_insertion_batch(
-        scenario.robot,
-        scenario.q0,
+    return simulate_resolved(
+        scenario,
         np.tile(scenario.row(), (len(windows), 1)),
         windows,
-        scenario.contact,
         command_ids=np.arange(len(windows)),
-        sensor=_sensor_for(scenario, profiles),  # type: ignore[arg-type]
+        sensor=_sensor_for(scenario, profiles),
         duration=duration,
-        dt=scenario.dt,
         sample_every=10 if samples else None,
-        force_scale=scenario.force_limit,
-        tolerances=scenario.step_tolerances,
     )
 
 
 def judge(scenario: Scenario, batch: InsertionBatch, i: int, depth: float | None = None) -> tuple[bool, float, float]:
     """(safe, peak force of the limit's kind, peak sensor moment) of case ``i``: ran to the end,
     under the limits, and the tip ended within tolerance of ``depth`` (default: the final
-    depth)."""
+    depth). The peaks are NaN for a run that did not go on (see :class:`~peginsert.Status`)."""
     s = scenario
-    peak = float(batch.peak(s.force_limit_kind)[i])
-    moment = float(batch.peak("sensor_moment")[i])
+    ran = int(batch.status[i]) in (Status.OK, Status.OVER_LIMIT)
+    # A run that did not go on (a step that does not resolve it, a divergence) has no force.
+    peak = float(batch.peak(s.force_limit_kind)[i]) if ran else math.nan
+    moment = float(batch.peak("sensor_moment")[i]) if ran else math.nan
     target = s.insertion_depth if depth is None else depth
     reached = abs(float(batch.final_depth[i]) - target) <= SETTINGS.depth_tolerance
     safe = bool(batch.status[i] == 0) and reached and peak <= s.force_limit
@@ -164,20 +162,14 @@ def verify_rows(
     passes the limit (its peak is then only known to exceed it): for searches."""
     s = scenario
     stop = cycle_time if stop_time is None else min(stop_time, cycle_time)
-    batch = simulate_insertion_batch(
-        s.robot,
-        s.q0,
+    batch = simulate_resolved(
+        s,
         rows,
         [command.window(window_start)],
-        s.contact,
-        sensor=_sensor_for(s, [command]),  # type: ignore[arg-type]
+        sensor=_sensor_for(s, [command]),
         case_keys=keys,
         duration=stop - window_start + settle,
-        dt=s.dt,
-        sample_every=None,
-        force_scale=s.force_limit,
         abort_above=(s.force_limit_kind, s.force_limit) if abort else None,
-        tolerances=s.step_tolerances,
         threads=threads,
     )
     detect = batch.detect_time + window_start

@@ -10,19 +10,28 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::error::{Error, Result};
 
-/// Runs `work` on `threads` threads (`None`: rayon's global pool, one thread per core).
-/// Pools of a given size are built once and reused.
+/// Runs `work` on `threads` threads (`None`: rayon's global pool, one thread per core); more
+/// than [`MAX_THREADS_PER_CORE`] times the cores is refused (it would only add threads that
+/// wait, and a huge count would never start). Pools of a given size are built once and reused.
 pub fn install<R: Send>(threads: Option<usize>, work: impl FnOnce() -> R + Send) -> Result<R> {
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let most = MAX_THREADS_PER_CORE * cores;
     match threads {
         None => Ok(work()),
-        Some(0) => Err(Error::parameter(
+        Some(n) if n == 0 || n > most => Err(Error::parameter(
             "threads",
-            0.0,
-            ">= 1, or None for all cores",
+            n as f64,
+            format!(
+                "in [1, {most}] ({MAX_THREADS_PER_CORE} x the {cores} cores: more only adds \
+                 threads that wait), or None for all cores"
+            ),
         )),
         Some(n) => Ok(pool(n)?.install(work)),
     }
 }
+
+/// The most threads a batch may ask for, per core the machine has.
+pub const MAX_THREADS_PER_CORE: usize = 4;
 
 fn pool(n: usize) -> Result<Arc<rayon::ThreadPool>> {
     static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();

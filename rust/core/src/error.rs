@@ -126,8 +126,17 @@ pub(crate) mod check {
             Err(Error::parameter(
                 field,
                 value,
-                format!("in [{lo}, {hi}] ({unit})"),
+                format!("in [{}, {}] ({unit})", num(lo), num(hi)),
             ))
+        }
+    }
+
+    /// A bound as a person writes it: `1e9`, `1e-6`, but `0.001` and `10000`.
+    fn num(v: f64) -> String {
+        if v != 0.0 && (v.abs() >= 1e5 || v.abs() < 1e-3) {
+            format!("{v:e}")
+        } else {
+            format!("{v}")
         }
     }
 }

@@ -151,45 +151,56 @@ impl Scara {
     }
 }
 
+/// The physical range of each robot parameter: `(name, lo, hi, unit)`, inclusive. Wide enough
+/// for any arm a SCARA model describes (a desktop arm to a gantry), narrow enough that the
+/// mass matrix, its factor and the modal analysis stay well conditioned in f64: a value outside
+/// is an error naming it, never a panic or a silently wrong number (docs/method.md, "The arm").
+pub const PARAMETER_BOUNDS: [(&str, f64, f64, &str); 15] = [
+    ("link_lengths", 1e-3, 10.0, "m"),
+    ("masses", 1e-3, 1e4, "kg"),
+    ("com_distances", 0.0, 10.0, "m"),
+    ("inertias", 1e-6, 1e4, "kg m^2"),
+    ("servo_stiffness", 1e-3, 1e9, "N m/rad"),
+    ("servo_damping", 0.0, 1e7, "N m s/rad"),
+    ("servo_integral", 0.0, 1e11, "N m/(rad s)"),
+    ("coulomb_friction", 0.0, 1e5, "N m"),
+    ("viscous_friction", 0.0, 1e7, "N m s/rad"),
+    ("friction_velocity", 1e-6, 10.0, "rad/s"),
+    ("quill_mass", 1e-3, 1e3, "kg"),
+    ("quill_stiffness", 1.0, 1e10, "N/m"),
+    ("quill_damping", 0.0, 1e8, "N s/m"),
+    ("quill_full_speed", 1e-4, 10.0, "m/s"),
+    ("quill_acceleration", 1e-3, 1e4, "m/s^2"),
+];
+
+fn bounded(name: &str, field: &str, v: f64) -> Result<()> {
+    let &(_, lo, hi, unit) = PARAMETER_BOUNDS.iter().find(|b| b.0 == name).unwrap_or(&(
+        name,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        "",
+    ));
+    check::within(field, v, lo, hi, unit)
+}
+
 fn validate(p: &ScaraParams) -> Result<()> {
-    for (i, &v) in p.link_lengths.iter().enumerate() {
-        check::positive(&format!("link_lengths[{i}]"), v, "m")?;
-    }
-    for (i, &v) in p.masses.iter().enumerate() {
-        check::positive(&format!("masses[{i}]"), v, "kg")?;
-    }
-    for (i, &v) in p.com_distances.iter().enumerate() {
-        check::non_negative(&format!("com_distances[{i}]"), v, "m")?;
-    }
-    for (i, &v) in p.inertias.iter().enumerate() {
-        check::positive(&format!("inertias[{i}]"), v, "kg m^2")?;
+    let arrays: [(&str, &[f64]); 9] = [
+        ("link_lengths", &p.link_lengths),
+        ("masses", &p.masses),
+        ("com_distances", &p.com_distances),
+        ("inertias", &p.inertias),
+        ("servo_stiffness", &p.servo_stiffness),
+        ("servo_damping", &p.servo_damping),
+        ("servo_integral", &p.servo_integral),
+        ("coulomb_friction", &p.coulomb_friction),
+        ("viscous_friction", &p.viscous_friction),
+    ];
+    for (name, values) in arrays {
+        for (i, &v) in values.iter().enumerate() {
+            bounded(name, &format!("{name}[{i}]"), v)?;
+        }
     }
     for j in 0..3 {
-        check::positive(
-            &format!("servo_stiffness[{j}]"),
-            p.servo_stiffness[j],
-            "N m/rad",
-        )?;
-        check::non_negative(
-            &format!("servo_damping[{j}]"),
-            p.servo_damping[j],
-            "N m s/rad",
-        )?;
-        check::non_negative(
-            &format!("servo_integral[{j}]"),
-            p.servo_integral[j],
-            "N m/(rad s)",
-        )?;
-        check::non_negative(
-            &format!("coulomb_friction[{j}]"),
-            p.coulomb_friction[j],
-            "N m",
-        )?;
-        check::non_negative(
-            &format!("viscous_friction[{j}]"),
-            p.viscous_friction[j],
-            "N m s/rad",
-        )?;
         let [lo, hi] = p.joint_limits[j];
         check::finite(&format!("joint_limits[{j}][0]"), lo, "rad")?;
         if !(hi.is_finite() && hi > lo) {
@@ -200,12 +211,16 @@ fn validate(p: &ScaraParams) -> Result<()> {
             ));
         }
     }
-    check::positive("friction_velocity", p.friction_velocity, "rad/s")?;
-    check::positive("quill_mass", p.quill_mass, "kg")?;
-    check::positive("quill_stiffness", p.quill_stiffness, "N/m")?;
-    check::non_negative("quill_damping", p.quill_damping, "N s/m")?;
-    check::positive("quill_full_speed", p.quill_full_speed, "m/s")?;
-    check::positive("quill_acceleration", p.quill_acceleration, "m/s^2")?;
+    for (name, v) in [
+        ("friction_velocity", p.friction_velocity),
+        ("quill_mass", p.quill_mass),
+        ("quill_stiffness", p.quill_stiffness),
+        ("quill_damping", p.quill_damping),
+        ("quill_full_speed", p.quill_full_speed),
+        ("quill_acceleration", p.quill_acceleration),
+    ] {
+        bounded(name, name, v)?;
+    }
     Ok(())
 }
 

@@ -41,13 +41,12 @@ impl Scara {
     pub fn natural_modes(&self, q: [f64; 3]) -> ([f64; 3], [f64; 3]) {
         let c = self.consts();
         let m = Matrix3::from_fn(|r, s| self.mass_matrix(q)[r][s]);
-        let chol = m
-            .cholesky()
-            .expect("the mass matrix is positive definite by construction");
-        let l_inv = chol
-            .l()
-            .try_inverse()
-            .expect("a Cholesky factor is invertible");
+        // Positive definite by construction, and well conditioned within the parameters'
+        // bounds (`model::PARAMETER_BOUNDS`); should rounding still defeat the factor, the
+        // modes are NaN, never a panic.
+        let Some(l_inv) = m.cholesky().and_then(|chol| chol.l().try_inverse()) else {
+            return ([f64::NAN; 3], [f64::NAN; 3]);
+        };
         let kp = Matrix3::from_diagonal(&c.kp.into());
         let d = Matrix3::from_diagonal(
             &[c.kd[0] + c.fv[0], c.kd[1] + c.fv[1], c.kd[2] + c.fv[2]].into(),
@@ -129,9 +128,9 @@ impl Scara {
         let integral = self.has_integral();
         let n = if integral { 9 } else { 6 };
         let m = Matrix3::from_fn(|r, s| self.mass_matrix(q)[r][s]);
-        let m_inv = m
-            .try_inverse()
-            .expect("the mass matrix is positive definite by construction");
+        let Some(m_inv) = m.try_inverse() else {
+            return vec![(f64::NAN, f64::NAN); n];
+        };
         let k = Matrix3::from_fn(|r, s| extra.stiffness[r][s] + if r == s { c.kp[r] } else { 0.0 });
         let d = Matrix3::from_fn(|r, s| {
             extra.damping[r][s]

@@ -314,3 +314,32 @@ pub fn simulate_insertion<'py>(
     out.set_item("status", PyArray1::from_vec(py, status))?;
     Ok(out)
 }
+
+/// The largest total normal force (N) at which the step `dt` resolves each scenario row: the
+/// `force_scale` up to which `simulate_insertion`'s step check passes (`+inf` frictionless,
+/// `-inf` not even without a normal force).
+#[pyfunction]
+#[pyo3(signature = (robot, q0, scenarios, *, contact_stiffness, contact_damping, friction_velocity, dt))]
+pub fn resolved_force_scales<'py>(
+    py: Python<'py>,
+    robot: &PyScara,
+    q0: &Bound<'py, PyAny>,
+    scenarios: &Bound<'py, PyAny>,
+    contact_stiffness: f64,
+    contact_damping: f64,
+    friction_velocity: f64,
+    dt: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q0 = vec3(q0, "q0")?;
+    let rows = rows::<N_COLUMNS>(scenarios, "scenarios")?;
+    let law = ContactLaw {
+        stiffness: contact_stiffness,
+        damping: contact_damping,
+        friction_velocity,
+    };
+    let model = &robot.inner;
+    let out = py
+        .detach(|| peginsert_core::resolved_force_scales(model, q0, law, &rows, dt))
+        .into_py_result(py)?;
+    Ok(PyArray1::from_vec(py, out))
+}

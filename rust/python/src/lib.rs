@@ -71,6 +71,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::PyScara>()?;
     m.add_function(wrap_pyfunction!(response::simulate_response, m)?)?;
     m.add_function(wrap_pyfunction!(insertion::simulate_insertion, m)?)?;
+    m.add_function(wrap_pyfunction!(insertion::resolved_force_scales, m)?)?;
     m.add_function(wrap_pyfunction!(simd_isa, m)?)?;
     m.add_function(wrap_pyfunction!(select_simd_isa, m)?)?;
     Ok(())

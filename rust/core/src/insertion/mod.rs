@@ -277,6 +277,39 @@ fn chunks<T>(buf: &mut [T], size: usize, blocks: usize) -> impl Iterator<Item = 
 }
 
 /// Checks the inputs; returns the sensor's steps per sample (None without a sensor).
+/// The largest total normal force (N) of the contacts at which the step `dt` (s) resolves each
+/// scenario row's fastest linearised mode at the pose `q0` with the contact law `law`: the
+/// `force_scale` up to which [`simulate_insertion_batch`]'s step check passes. `+inf` for a
+/// frictionless row; `-inf` where `dt` does not resolve the row even without a normal force.
+/// A verifier that passes a smaller `force_scale` than the forces its cases reach trusts a case
+/// only while its force stays below this.
+pub fn resolved_force_scales(
+    robot: &Scara,
+    q0: [f64; 3],
+    law: ContactLaw,
+    scenarios: &[[f64; N_COLUMNS]],
+    dt: f64,
+) -> Result<Vec<f64>> {
+    robot.check_pose("q0", q0)?;
+    check_law(law)?;
+    check::positive("dt", dt, "s")?;
+    for (i, row) in scenarios.iter().enumerate() {
+        Scenario::validate(row, &format!("scenarios[{i}]"))?;
+    }
+    let rates = RateBound::of(robot, q0, law, 0.0);
+    Ok(scenarios
+        .iter()
+        .map(|r| rates.resolved_force(&Scenario::from_row(r), dt))
+        .collect())
+}
+
+fn check_law(law: ContactLaw) -> Result<()> {
+    check::positive("contact.stiffness", law.stiffness, "N/m")?;
+    check::non_negative("contact.damping", law.damping, "N s/m")?;
+    check::positive("contact.friction_velocity", law.friction_velocity, "m/s")?;
+    Ok(())
+}
+
 fn validate(
     setup: &InsertionSetup<'_>,
     scenarios: &[[f64; N_COLUMNS]],
@@ -286,13 +319,7 @@ fn validate(
 ) -> Result<Option<usize>> {
     let n = scenarios.len();
     setup.robot.check_pose("q0", setup.q0)?;
-    check::positive("contact.stiffness", setup.law.stiffness, "N/m")?;
-    check::non_negative("contact.damping", setup.law.damping, "N s/m")?;
-    check::positive(
-        "contact.friction_velocity",
-        setup.law.friction_velocity,
-        "m/s",
-    )?;
+    check_law(setup.law)?;
     check::non_negative("sensor_height", setup.sensor_height, "m")?;
     check::non_negative("force_scale", setup.force_scale, "N")?;
     if let Some(a) = setup.abort {

@@ -1,0 +1,149 @@
+"""The planner's verdicts are monotone and true (docs/method.md, "The step check"): a looser force
+limit never makes the recommended plan slower or missing, a limit beyond anything the arm can
+produce is a plan at full speed, and a simulation that did not run is never a force.
+
+The step check that made a loose limit look unsafe is tested against the core's own check
+(the closed form of :func:`resolved_force_scales` is its boundary), and the verifier's refined
+steps against a fine fixed step and against the case run alone."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from peginsert.geometry import Hole
+from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion_batch
+from peginsert.planner import plan_insertion
+from peginsert.planner.crossing import crossing_profile
+from peginsert.planner.motions import baseline_profile
+from peginsert.planner.resolved import resolved_force_scales, simulate_resolved
+from peginsert.planner.settings import SETTINGS
+from peginsert.response import simulate_response
+from peginsert.scenario import Scenario
+from peginsert.status import Status
+
+DEFAULT = Scenario.default()
+VARIANTS = {
+    "default": DEFAULT,
+    "chamfered_hole": DEFAULT.replace(hole=Hole(0.02005, 0.0005, math.radians(45))),
+    "friction_0.2": DEFAULT.replace(friction=0.2),
+}
+DEFAULT_COLUMNS = {name: i for i, name in enumerate(SCENARIO_COLUMNS)}
+LIMITS = (60.0, 100.0, 300.0, 1000.0, 1e4, 1e6)
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_a_looser_limit_never_makes_the_recommended_plan_slower_or_missing(name: str) -> None:
+    """Today's answer at 100 N (0.284 s) stays; before this, 1000 N gave NO SAFE PLAN (the step
+    check refused every motion) and 1e6 N an error."""
+    s0 = VARIANTS[name]
+    previous = math.inf
+    for limit in LIMITS:
+        plan = plan_insertion(s0.replace(force_limit=limit))
+        best = plan.recommended
+        if best is None:
+            assert previous == math.inf, (name, limit, plan.verdict)  # once safe, always safe
+            continue
+        assert best.safe and best.peak_force <= limit
+        assert best.cycle_time <= previous * (1 + 1e-9), (name, limit, best.cycle_time, previous)
+        previous = best.cycle_time
+    assert previous < math.inf
+
+
+def test_a_limit_beyond_the_arm_is_a_plan_at_full_speed() -> None:
+    s = DEFAULT.replace(force_limit=1e5)
+    plan = plan_insertion(s)
+    assert plan.ok and plan.recommended_form == "baseline", plan.verdict
+    _, _, full_end = baseline_profile(s, s.robot.quill_full_speed)
+    assert plan.recommended is not None and plan.recommended.cycle_time == pytest.approx(full_end)
+    assert "SAFE: the constant-speed plan" in plan.verdict and "faster than" not in plan.verdict
+    # Its peak is a force the arm really produces, verified at a step that resolves it.
+    assert 1000.0 < plan.recommended.peak_force < 1e4
+
+
+def test_the_resolved_force_is_the_boundary_of_the_cores_step_check() -> None:
+    rows = np.tile(DEFAULT.row(), (3, 1))
+    rows[1, DEFAULT_COLUMNS["friction"]] = 0.3
+    rows[2, DEFAULT_COLUMNS["friction"]] = 0.0
+    for dt in (1e-4, 5e-5):
+        f = resolved_force_scales(DEFAULT, rows, dt)
+        assert f[2] == math.inf and 0 < f[1] < f[0] < math.inf
+        for i in (0, 1):
+            for scale, expected in ((f[i] * (1 - 1e-9), Status.OK), (f[i] * (1 + 1e-6), Status.DT_TOO_COARSE)):
+                b = _plain(rows[i : i + 1], dt, scale, duration=0.01)
+                assert b.status[0] == expected, (dt, i, scale)
+    # Half the step resolves more than twice the force (the bound is affine in it).
+    f1, f2 = resolved_force_scales(DEFAULT, rows[:1], 1e-4)[0], resolved_force_scales(DEFAULT, rows[:1], 5e-5)[0]
+    assert f2 > 2 * f1
+
+
+def _plain(rows: np.ndarray, dt: float, scale: float, *, duration: float, command: object = None) -> object:
+    profile, start, _ = baseline_profile(DEFAULT, 0.2 * DEFAULT.robot.quill_full_speed) if command is None else command  # type: ignore[misc]
+    return simulate_insertion_batch(
+        DEFAULT.robot, DEFAULT.q0, rows, [profile.window(start)], DEFAULT.contact, duration=duration, dt=dt, force_scale=scale
+    )
+
+
+def test_a_case_the_step_does_not_resolve_runs_at_a_finer_step_and_matches_a_fine_reference() -> None:
+    """At 1000 N the plain check refuses a fast constant speed; the verifier runs it at dt/2 and
+    its peak agrees with a fixed step four times finer."""
+    s = DEFAULT.replace(force_limit=1000.0)
+    profile, start, end = baseline_profile(s, 0.2 * s.robot.quill_full_speed)
+    window = profile.window(start)
+    rows = s.row()[None, :]
+    duration = end - start + 0.01
+    plain = simulate_insertion_batch(s.robot, s.q0, rows, [window], s.contact, duration=duration, dt=s.dt, force_scale=1000.0)
+    assert plain.status[0] == Status.DT_TOO_COARSE
+    got = simulate_resolved(s, rows, [window], duration=duration)
+    fine = simulate_insertion_batch(s.robot, s.q0, rows, [window], s.contact, duration=duration, dt=s.dt / 8, force_scale=1000.0)
+    assert got.status[0] == Status.OK and fine.status[0] == Status.OK
+    assert got.peak()[0] > resolved_force_scales(s, rows, s.dt)[0]  # it did need the finer step
+    assert got.peak()[0] == pytest.approx(fine.peak()[0], rel=0.01)
+    assert got.steps[0] > 1.9 * plain.steps.max(initial=0) or got.steps[0] >= 2 * round(duration / s.dt) - 2
+
+
+def test_refined_cases_are_the_same_alone_and_in_a_batch_and_the_others_are_untouched() -> None:
+    s = DEFAULT.replace(force_limit=1000.0)
+    speeds = [0.02, 0.2, 0.05, 0.5]  # fractions of full speed: the fast ones need a finer step
+    built = [baseline_profile(s, f * s.robot.quill_full_speed) for f in speeds]
+    windows = [p.window(t0) for p, t0, _ in built]
+    duration = max(e - t0 for _, t0, e in built) + 0.01
+    rows = np.tile(s.row(), (len(windows), 1))
+    ids = np.arange(len(windows))
+    together = simulate_resolved(s, rows, windows, command_ids=ids, duration=duration, sample_every=10)
+    plain = simulate_insertion_batch(s.robot, s.q0, rows, windows, s.contact, command_ids=ids, duration=duration, dt=s.dt,
+                                     sample_every=10, force_scale=min(1000.0, resolved_force_scales(s, rows, s.dt).min()))  # fmt: skip
+    refined = together.steps > plain.steps
+    assert refined.any() and not refined.all()
+    for f in dataclasses.fields(together):
+        if f.name in ("t", "phase_names"):
+            continue
+        a, b = np.asarray(getattr(together, f.name)), np.asarray(getattr(plain, f.name))
+        assert np.array_equal(a[~refined], b[~refined], equal_nan=True), f.name  # unrefined: the plain run, bit for bit
+    for i in range(len(windows)):
+        alone = simulate_resolved(s, rows[i : i + 1], [windows[i]], duration=duration, sample_every=10)
+        for name in ("peaks", "final_depth", "status", "steps", "depth", "force_hand"):
+            assert np.array_equal(np.asarray(getattr(alone, name))[0], np.asarray(getattr(together, name))[i], equal_nan=True), (i, name)
+
+
+def test_a_case_no_step_resolves_is_dt_too_coarse_never_a_force() -> None:
+    s = DEFAULT.replace(contact=dataclasses.replace(DEFAULT.contact, stiffness=1e13))
+    profile, start, end = baseline_profile(s, 0.2 * s.robot.quill_full_speed)
+    rows = s.row()[None, :]
+    assert resolved_force_scales(s, rows, s.dt / 2**SETTINGS.step_halvings)[0] == -math.inf
+    got = simulate_resolved(s, rows, [profile.window(start)], duration=end - start + 0.01)
+    assert got.status[0] == Status.DT_TOO_COARSE and np.isnan(got.peaks).all()
+    plan = plan_insertion(s, baseline=True)
+    assert not plan.ok
+    assert "did not run" in plan.verdict and "dt" in plan.verdict and "inf" not in plan.verdict, plan.verdict
+
+
+def test_a_response_that_did_not_run_crosses_nothing() -> None:
+    """A step wrench so large that the arm's response diverges: the crossing profile says it
+    never enters the bore (before, a NaN deflection surfaced as the user's ``mis.dx``)."""
+    r = simulate_response(DEFAULT.robot, DEFAULT.q0, [1e9, 0.0, 0.0], duration=0.05)
+    assert not r.ok
+    t, z, t_cross = crossing_profile(DEFAULT, r)
+    assert t_cross == math.inf and t.shape == z.shape
