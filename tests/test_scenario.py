@@ -191,17 +191,17 @@ PARAMETER_ERRORS = [
     (setting("peg.chamfer_width", 0.011), "peg.chamfer_width"),
     (setting("hole.width", 0.019), "hole.width"),
     (setting("hole.chamfer_angle", 2.0), "hole.chamfer_angle"),
-    (setting("misalignment.dx", math.inf), "mis.dx"),
-    (setting("contact.friction", -0.1), "friction"),
+    (setting("misalignment.dx", math.inf), "misalignment.dx"),
+    (setting("contact.friction", -0.1), "contact.friction"),
     (setting("contact.stiffness", -1.0), "contact.stiffness"),
     (setting("contact.sensor_height", -0.1), "contact.sensor_height"),
-    (setting("limits.force", 0.0), "force_limit"),
-    (setting("limits.force_kind", "torque"), "force_limit_kind"),
-    (setting("limits.moment", -1.0), "moment_limit"),
-    (setting("motion.standoff", 0.1), "standoff"),
-    (setting("motion.insertion_depth", 0.0), "insertion_depth"),
-    (setting("simulation.dt", 0.5), "dt"),
-    (setting("pose.insertion_pose", [0.0, 3.0, 0.0]), "insertion_pose[1] (theta2)"),
+    (setting("limits.force", 0.0), "limits.force"),
+    (setting("limits.force_kind", "torque"), "limits.force_kind"),
+    (setting("limits.moment", -1.0), "limits.moment"),
+    (setting("motion.standoff", 0.1), "motion.standoff"),
+    (setting("motion.insertion_depth", 0.0), "motion.insertion_depth"),
+    (setting("simulation.dt", 0.5), "simulation.dt"),
+    (setting("pose.insertion_pose", [0.0, 3.0, 0.0]), "pose.insertion_pose[1] (theta2)"),
     (setting("robot.masses", [-1.0, 12.0, 2.0]), "robot.masses[0]"),
 ]
 
@@ -212,5 +212,5 @@ def test_out_of_range_values_raise_parameter_error_naming_the_field(change: Any,
     with pytest.raises(ParameterError) as e:
         Scenario.from_toml(path)
     assert not isinstance(e.value, ConfigError), "a value of the right type but out of range"
-    assert e.value.field == field
-    assert field in str(e.value)
+    assert e.value.field == field  # the key as the file spells it
+    assert field in str(e.value) and str(path) in str(e.value)  # and the file

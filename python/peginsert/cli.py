@@ -1,8 +1,11 @@
 """The ``peginsert`` command line.
 
 Exit codes: 0 success; 1 the scenario has no safe outcome (the reason is printed); 2 bad input
-(a malformed config or argument, named in the message); 130 interrupted (Ctrl-C); 141 the
-reader of the output went away (``peginsert study | head``), without a traceback.
+(a malformed config or argument, an input that is not a regular file, an output path that
+cannot be written, named in the message, all checked before any work); 3 a file could not be
+read or written (the operating system's reason, in one line); 130 interrupted (Ctrl-C); 141
+the reader of the output went away (``peginsert study | head``), without a traceback. Every
+file the commands write is written atomically: a failure leaves the old file as it was.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import numpy as np
 
 from peginsert import __version__
 from peginsert.errors import PeginsertError
+from peginsert.files import check_input_file, check_output_file, write_text_atomic
 from peginsert.response import simulate_response
 from peginsert.robot import Scara
 
@@ -59,6 +63,7 @@ def _run_command(run: Callable[[argparse.Namespace], int], args: argparse.Namesp
             from peginsert.plots import check_plot_path
 
             check_plot_path(args.plot, field="--plot")
+        _check_paths(args)
         code = run(args)
         sys.stdout.flush()  # a closed pipe shows here rather than at exit
         return code
@@ -70,12 +75,38 @@ def _run_command(run: Callable[[argparse.Namespace], int], args: argparse.Namesp
     except PeginsertError as e:
         print(f"peginsert {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except UnicodeDecodeError as e:
+        print(f"peginsert {args.command}: error: a file is not UTF-8 text ({e.reason} at byte {e.start})", file=sys.stderr)
+        return 2
+    except OSError as e:
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"peginsert {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 3
     except ImportError as e:
         print(f"peginsert {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"peginsert {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+#: The file arguments the commands read, and those they write (with their flags).
+_INPUTS = (("config", "--config"), ("robot", "--robot"))
+_OUTPUTS = (("csv", "--csv"), ("vplus", "--vplus"), ("plot", "--plot"), ("write_config", "--write-config"))
+
+
+def _check_paths(args: argparse.Namespace) -> None:
+    """Inputs are regular files; outputs can be written, are not an input, and (for
+    ``--write-config`` without ``--force``) do not exist yet: refused before any work."""
+    inputs = [getattr(args, name, None) for name, _ in _INPUTS]
+    for (name, flag), value in zip(_INPUTS, inputs):
+        if value is not None:
+            check_input_file(flag, value)
+    for name, flag in _OUTPUTS:
+        value = getattr(args, name, None)
+        if value is not None:
+            overwrite = name != "write_config" or bool(getattr(args, "force", False))
+            check_output_file(flag, value, overwrite=overwrite, inputs=inputs)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -120,6 +151,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--config", metavar="FILE", help="scenario TOML (default: the embedded default scenario)")
     plan.add_argument("--write-config", metavar="FILE", help="write the default scenario as a starting point, and exit")
+    plan.add_argument("--force", action="store_true", help="let --write-config replace an existing file")
     plan.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
     plan.add_argument("--plot", metavar="FILE.png", help="draw the step responses and verified force histories")
     plan.add_argument("--csv", metavar="FILE", help="write the time-stamped plan")
@@ -137,6 +169,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     study.add_argument("--config", metavar="FILE", help="study TOML: [study] and [tolerances] (default: embedded)")
     study.add_argument("--write-config", metavar="FILE", help="write the default study as a starting point, and exit")
+    study.add_argument("--force", action="store_true", help="let --write-config replace an existing file")
     study.add_argument("--n", type=int, help="samples (default: the config's)")
     study.add_argument("--sampler", choices=("sobol", "lhs", "random"), help="sampler (default: the config's)")
     study.add_argument("--seed", type=int, help="root seed (default: the config's)")
@@ -188,12 +221,15 @@ def _run_study(args: argparse.Namespace) -> int:
 
     if args.write_config:
         text = resources.files("peginsert").joinpath("data/default_study.toml").read_text(encoding="utf-8")
-        with open(args.write_config, "w", encoding="utf-8") as f:
-            f.write(text)
+        write_text_atomic(args.write_config, text)
         print(f"wrote the default study to {args.write_config}")
         return 0
     if args.resume and not args.out:
         print("peginsert study: error: --resume needs --out DIR (the study to continue)", file=sys.stderr)
+        return 2
+    if args.resume and not (Path(args.out) / MANIFEST_NAME).is_file():
+        print(f"peginsert study: error: --resume: no study in {args.out} (no {MANIFEST_NAME}); start one with "
+              f"--out {args.out} and without --resume", file=sys.stderr)  # fmt: skip
         return 2
     if args.analyze:
         p = args.robust if args.robust else None
@@ -320,8 +356,7 @@ def _run_plan(args: argparse.Namespace) -> int:
     if args.csv and plan.recommended_form is not None:
         write_plan_csv(plan, args.csv, motion=plan.recommended_form)
     if args.vplus and (plan.segments is not None or plan.varying is not None):
-        with open(args.vplus, "w", encoding="utf-8") as f:
-            f.write(vplus_program(plan))
+        write_text_atomic(args.vplus, vplus_program(plan))
     if args.plot:
         from peginsert.plots import plot_plan
 

@@ -25,19 +25,25 @@ class ParameterError(PeginsertError, ValueError):
         The offending value.
     allowed : str
         The allowed range in words, with units (``"finite and > 0 (kg)"``).
+    source : str or None
+        The file the value was read from (then ``field`` is its key there), or None.
     """
 
-    def __init__(self, field: str, value: object, allowed: str) -> None:
+    def __init__(self, field: str, value: object, allowed: str, source: str | None = None) -> None:
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(self._message())
+        self.source = source
+        super().__init__(self._where() + self._message())
+
+    def _where(self) -> str:
+        return f"{self.source}: " if self.source else ""
 
     def _message(self) -> str:
         return f"{self.field} = {self.value!r} is out of range: allowed {self.allowed}"
 
     def __reduce__(self) -> tuple[object, ...]:
-        return (type(self), (self.field, self.value, self.allowed))
+        return (type(self), (self.field, self.value, self.allowed, self.source))
 
 
 class ShapeError(ParameterError):
@@ -63,13 +69,5 @@ class ConfigError(ParameterError):
     """A configuration file or mapping is malformed: an unknown key, a missing one, or a value
     of the wrong type. ``field`` is the dotted key (``"robot.masses"``); ``source`` the file."""
 
-    def __init__(self, field: str, value: object, allowed: str, source: str | None = None) -> None:
-        self.source = source
-        super().__init__(field, value, allowed)
-
     def _message(self) -> str:
-        where = f"{self.source}: " if self.source else ""
-        return f"{where}{self.field} = {self.value!r} is invalid: expected {self.allowed}"
-
-    def __reduce__(self) -> tuple[object, ...]:
-        return (type(self), (self.field, self.value, self.allowed, self.source))
+        return f"{self.field} = {self.value!r} is invalid: expected {self.allowed}"

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from peginsert import __version__
 from peginsert.errors import ParameterError
+from peginsert.files import atomic_output, write_text_atomic
 from peginsert.geometry import clearance, crossing_depth
 from peginsert.planner import Motion, Plan, Segment
 
@@ -168,8 +169,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
 def write_plan_json(plan: Plan, path: str | PathLike[str], *, indent: int = 2) -> None:
     """Write :func:`plan_to_dict` to ``path`` as strict JSON (UTF-8, no NaN)."""
     text = json.dumps(plan_to_dict(plan), indent=indent, allow_nan=False)
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(text + "\n")
+    write_text_atomic(path, text + "\n")
 
 
 def _motion_dict(plan: Plan, m: Motion) -> dict[str, Any]:
@@ -334,7 +334,7 @@ def write_plan_csv(
         "moment_z_nm": ver.moment_hand[:, 2] if ver.moment_hand.size else np.zeros(0),
     }
     series = {k: _interp(t, t_ver, v) for k, v in measured.items()}
-    with open(path, "w", encoding="utf-8", newline="") as fh:
+    with atomic_output(path, newline="") as fh:
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
         for i in range(t.size):

@@ -9,7 +9,10 @@ window.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import tempfile
 import textwrap
 from os import PathLike, fspath
 from pathlib import Path
@@ -441,5 +444,18 @@ def check_plot_path(path: str | PathLike[str], *, field: str = "path") -> str:
 
 
 def _save(fig: Figure, path: str | PathLike[str]) -> None:
-    """Write ``fig`` in the format of ``path``'s suffix (PNG without one)."""
-    fig.savefig(path, format=check_plot_path(path))
+    """Write ``fig`` in the format of ``path``'s suffix (PNG without one), atomically: a figure
+    that fails mid-write leaves the old file as it was."""
+    fmt = check_plot_path(path)
+    target = Path(fspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent if fspath(target.parent) else ".")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format=fmt)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

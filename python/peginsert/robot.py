@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 from peginsert import _core
 from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError, ShapeError
+from peginsert.files import write_text_atomic
 
 __all__ = ["ROBOT_FIELDS", "Scara"]
 
@@ -129,14 +130,19 @@ class Scara(_core.Scara):
     def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None, prefix: str = "") -> Scara:
         """Build a robot from a mapping such as a parsed TOML table (keys as the constructor's)."""
         kwargs = parse_robot_mapping(data, source=source, prefix=prefix)
-        return cls(**kwargs)
+        try:
+            return cls(**kwargs)
+        except ParameterError as e:
+            if source is None or e.source is not None:
+                raise
+            # Out of range, in a file: named as the file spells it, with the file.
+            raise type(e)(f"{prefix}{e.field}", e.value, e.allowed, source) from None
 
     def to_toml(self, path: str | PathLike[str] | None = None) -> str:
         """The robot as TOML text; written to ``path`` too when one is given."""
         text = robot_toml(self)
         if path is not None:
-            with open(path, "w", encoding="utf-8") as f:
-                f.write(text)
+            write_text_atomic(path, text)
         return text
 
     def replace(self, **changes: Any) -> Scara:

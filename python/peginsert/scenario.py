@@ -25,6 +25,7 @@ from peginsert import _core
 from peginsert._toml import read_toml, tomllib
 from peginsert.contact import ContactModel
 from peginsert.errors import ConfigError, ParameterError
+from peginsert.files import write_text_atomic
 from peginsert.geometry import Hole, Misalignment, Peg, chamfer_depth, crossing_depth
 from peginsert.insertion import PEAK_KINDS, scenario_rows
 from peginsert.integrator import INTEGRATORS, ErrorControl
@@ -120,8 +121,8 @@ class Scenario:
         object.__setattr__(self, "insertion_pose", pose)
         if self.misalignment.shape != ():
             raise ParameterError("misalignment", self.misalignment.shape, "a single misalignment (shape ())")
-        _check("friction", self.friction, 0.0, math.inf, ">= 0", closed=True)
-        _check("force_limit", self.force_limit, 0.0, math.inf, "> 0 (N)")
+        _check("friction", self.friction, 0.0, math.inf, "finite and >= 0", closed=True)
+        _check("force_limit", self.force_limit, 0.0, math.inf, "finite and > 0 (N)")
         if self.force_limit_kind not in FORCE_LIMIT_KINDS:
             raise ParameterError("force_limit_kind", self.force_limit_kind, f"one of {', '.join(FORCE_LIMIT_KINDS)}")
         if self.moment_limit is not None:
@@ -129,7 +130,7 @@ class Scenario:
         _check("start_height", self.start_height, 0.0, 1.0, "in (0, 1] (m)")
         _check("standoff", self.standoff, 0.0, self.start_height, f"in (0, start_height = {self.start_height}) (m)")
         _check("insertion_depth", self.insertion_depth, 0.0, 1.0, "in (0, 1] (m)")
-        _check("settle_time", self.settle_time, 0.0, 60.0, ">= 0 (s)", closed=True)
+        _check("settle_time", self.settle_time, 0.0, 60.0, "in [0, 60] (s)", closed=True)
         _check("dt", self.dt, 0.0, 0.01, "in (0, 0.01] (s)")
         if self.peg.width >= self.hole.width:
             raise ParameterError("hole.width", self.hole.width, f"> peg.width = {self.peg.width} (m): the peg must fit")
@@ -236,35 +237,36 @@ class Scenario:
         sim = r.table("simulation", _SIMULATION_KEYS)
         sensor = r.table("sensor", {"kind", *WristSensor.__dataclass_fields__})
         defaults = cls.__dataclass_fields__
-        kwargs: dict[str, Any] = {"robot": robot}
-        if "insertion_pose" in pose:
-            kwargs["insertion_pose"] = r.numbers("pose.insertion_pose", pose["insertion_pose"], 3)
-        kwargs["peg"] = Peg(**{k: r.number(f"peg.{k}", v) for k, v in peg.items()})
-        kwargs["hole"] = Hole(**{k: r.number(f"hole.{k}", v) for k, v in hole.items()})
-        kwargs["misalignment"] = Misalignment(
-            **{k: r.number(f"misalignment.{k}", mis.get(k, 0.0)) for k in ("dx", "dy", "dyaw", "dz")}
-        )
-        if "friction" in contact:
-            kwargs["friction"] = r.number("contact.friction", contact["friction"])
-        kwargs["contact"] = ContactModel(**{k: r.number(f"contact.{k}", v) for k, v in contact.items() if k != "friction"})
-        kwargs["force_limit"] = r.number("limits.force", limits["force"])
-        if "force_kind" in limits:
-            kwargs["force_limit_kind"] = r.string("limits.force_kind", limits["force_kind"])
-        if "moment" in limits:
-            kwargs["moment_limit"] = r.number("limits.moment", limits["moment"])
-        for k, v in motion.items():
-            kwargs[k] = r.number(f"motion.{k}", v)
-        kwargs |= _read_simulation(r, sim)
-        kwargs["sensor"] = _read_sensor(r, sensor)
-        assert set(kwargs) <= set(defaults)
         try:
+            kwargs: dict[str, Any] = {"robot": robot}
+            if "insertion_pose" in pose:
+                kwargs["insertion_pose"] = r.numbers("pose.insertion_pose", pose["insertion_pose"], 3)
+            kwargs["peg"] = Peg(**{k: r.number(f"peg.{k}", v) for k, v in peg.items()})
+            kwargs["hole"] = Hole(**{k: r.number(f"hole.{k}", v) for k, v in hole.items()})
+            kwargs["misalignment"] = Misalignment(
+                **{k: r.number(f"misalignment.{k}", mis.get(k, 0.0)) for k in ("dx", "dy", "dyaw", "dz")}
+            )
+            if "friction" in contact:
+                kwargs["friction"] = r.number("contact.friction", contact["friction"])
+            kwargs["contact"] = ContactModel(**{k: r.number(f"contact.{k}", v) for k, v in contact.items() if k != "friction"})
+            kwargs["force_limit"] = r.number("limits.force", limits["force"])
+            if "force_kind" in limits:
+                kwargs["force_limit_kind"] = r.string("limits.force_kind", limits["force_kind"])
+            if "moment" in limits:
+                kwargs["moment_limit"] = r.number("limits.moment", limits["moment"])
+            for k, v in motion.items():
+                kwargs[k] = r.number(f"motion.{k}", v)
+            kwargs |= _read_simulation(r, sim)
+            kwargs["sensor"] = _read_sensor(r, sensor)
+            assert set(kwargs) <= set(defaults)
             return cls(**kwargs)
         except ConfigError:
             raise
         except ParameterError as e:
-            if source is None or not e.field.startswith("sensor."):
-                raise
-            raise ConfigError(e.field, e.value, e.allowed, source) from None
+            # Named as the user wrote it: the TOML key, in the file (the same class; a sensor
+            # the controller cannot run, a ConfigError).
+            cls_e = ConfigError if e.field.startswith("sensor.") else type(e)
+            raise cls_e(_toml_key(e.field), e.value, e.allowed, source) from None
 
     def to_toml(self, path: str | PathLike[str] | None = None) -> str:
         """The scenario as TOML text (written to ``path`` too when given); the robot is inlined
@@ -302,9 +304,34 @@ class Scenario:
         )
         text = header + tomli_w.dumps(data)
         if path is not None:
-            with open(path, "w", encoding="utf-8") as f:
-                f.write(text)
+            write_text_atomic(path, text)
         return text
+
+
+#: Where each scenario field is written in a scenario TOML (the others keep their names).
+_TOML_KEYS = {
+    "friction": "contact.friction",
+    "force_limit": "limits.force",
+    "force_limit_kind": "limits.force_kind",
+    "moment_limit": "limits.moment",
+    "insertion_pose": "pose.insertion_pose",
+    "start_height": "motion.start_height",
+    "standoff": "motion.standoff",
+    "insertion_depth": "motion.insertion_depth",
+    "settle_time": "motion.settle_time",
+    "guard_speed": "motion.guard_speed",
+    "dt": "simulation.dt",
+    "error_control": "simulation",
+    "mis": "misalignment",
+}
+
+
+def _toml_key(field: str) -> str:
+    """An error's field as the TOML key the user wrote (``force_limit`` -> ``limits.force``,
+    ``mis.dx`` -> ``misalignment.dx``), its index or sub-key kept."""
+    cut = min((i for i in (field.find("["), field.find(".")) if i >= 0), default=len(field))
+    head, rest = field[:cut], field[cut:]
+    return _TOML_KEYS.get(head, head) + rest
 
 
 def _check(name: str, value: Any, lo: float, hi: float, allowed: str, *, closed: bool = False) -> None:
@@ -398,8 +425,10 @@ def _read_robot(value: Any, source: str | None, base: Path | None) -> Scara:
         except ConfigError:
             raise
         except ParameterError as e:
+            if e.source is not None:
+                raise
             # Out of range: name the field as the scenario file spells it ("robot.masses[0]").
-            raise type(e)(f"robot.{e.field}", e.value, e.allowed) from None
+            raise type(e)(f"robot.{e.field}", e.value, e.allowed, source) from None
     raise ConfigError("robot", value, '"adept_one", a robot TOML file, or a [robot] table', source)
 
 

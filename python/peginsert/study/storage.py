@@ -227,6 +227,8 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise StudyDirectoryError(out_dir, f"no {MANIFEST_NAME}: not a peginsert study directory") from None
+    except UnicodeDecodeError as e:
+        raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME} is not UTF-8 text ({e.reason} at byte {e.start}); delete the directory") from None
     try:
         manifest = json.loads(text)
     except json.JSONDecodeError as e:
@@ -234,7 +236,28 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
         found = manifest.get("format") if isinstance(manifest, dict) else type(manifest).__name__
         raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME} has format {found!r}, expected {MANIFEST_FORMAT!r}")
+    for key, ok, expected in _MANIFEST_FIELDS:
+        if key not in manifest or not ok(manifest[key]):
+            got = f"= {manifest[key]!r}" if key in manifest else "missing"
+            raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME}: {key} {got}, expected {expected}; delete the directory")
     return manifest
+
+
+def _count(v: Any, least: int) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= least
+
+
+#: The manifest's fields a study relies on, with their checks: a damaged manifest is a named
+#: error, never a KeyError or a division by zero.
+_MANIFEST_FIELDS: tuple[tuple[str, Any, str], ...] = (
+    ("config_hash", lambda v: isinstance(v, str), "a string"),
+    ("seed", lambda v: _count(v, 0), "an integer >= 0"),
+    ("sampler", lambda v: isinstance(v, str), "a string"),
+    ("n", lambda v: _count(v, 0), "an integer >= 0"),
+    ("chunk_size", lambda v: _count(v, 1), "an integer >= 1"),
+    ("n_chunks", lambda v: _count(v, 0), "an integer >= 0"),
+    ("chunks", lambda v: isinstance(v, (list, dict)), "a list of the chunks done"),
+)
 
 
 def _describe(manifest: Mapping[str, Any]) -> str:

@@ -28,6 +28,7 @@ from scipy import special, stats  # type: ignore[import-untyped, unused-ignore]
 
 from peginsert._toml import read_toml
 from peginsert.errors import ConfigError, ParameterError
+from peginsert.files import write_text_atomic
 from peginsert.study._hashing import canonical_json, sha256_hex
 from peginsert.study.quantities import QUANTITIES
 
@@ -416,8 +417,7 @@ class ToleranceSpec:
             lines.append(f"{t.name} = {_inline(t.to_mapping())}")
         text = "\n".join(lines) + "\n"
         if path is not None:
-            with open(path, "w", encoding="utf-8") as f:
-                f.write(text)
+            write_text_atomic(path, text)
         return text
 
     def config_hash(self, extra: Mapping[str, Any] | None = None) -> str:

@@ -1,0 +1,85 @@
+"""The files a user names: inputs that must be regular files, and outputs checked before any
+work and written atomically (a temporary file in the same directory, flushed and fsynced, then
+renamed over the target), so that a failure mid-write leaves the old file intact and no partial
+file, as the study store already does."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import stat
+import tempfile
+from collections.abc import Iterator, Sequence
+from os import PathLike, fspath
+from pathlib import Path
+from typing import IO
+
+from peginsert.errors import ParameterError
+
+__all__ = ["atomic_output", "check_input_file", "check_output_file", "write_text_atomic"]
+
+_Path = str | PathLike[str]
+
+
+def check_input_file(field: str, path: _Path) -> Path:
+    """``path`` as a :class:`~pathlib.Path`, refused (``ParameterError`` on ``field``) unless it
+    is an existing regular file: not a directory, a FIFO or a device, which would be read
+    forever or not at all."""
+    p = Path(fspath(path))
+    try:
+        mode = p.stat().st_mode
+    except OSError as e:
+        raise ParameterError(field, fspath(path), f"an existing, readable file ({e.strerror})") from None
+    if not stat.S_ISREG(mode):
+        kind = "a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else "not a regular file"
+        raise ParameterError(field, fspath(path), f"a regular file (this is {kind})")
+    return p
+
+
+def check_output_file(field: str, path: _Path, *, overwrite: bool = True, inputs: Sequence[_Path | None] = ()) -> Path:
+    """``path`` as a :class:`~pathlib.Path`, checked before any work: a file name (not a
+    directory) in an existing, writable directory, not one of ``inputs``, and, unless
+    ``overwrite``, not an existing file. ``ParameterError`` on ``field`` otherwise."""
+    p = Path(fspath(path))
+    value = fspath(path)
+    if p.is_dir():
+        raise ParameterError(field, value, "a file name, not a directory")
+    parent = p.parent if fspath(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ParameterError(field, value, f"a file in an existing directory ({fspath(parent)} is not one)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ParameterError(field, value, f"a file in a writable directory ({fspath(parent)} is not writable)")
+    if p.exists():
+        if not p.is_file():
+            raise ParameterError(field, value, "a regular file (this exists and is not one)")
+        if not overwrite:
+            raise ParameterError(field, value, "a file that does not exist yet (add --force to replace it)")
+        for other in inputs:
+            if other is not None and Path(fspath(other)).exists() and os.path.samefile(p, fspath(other)):
+                raise ParameterError(field, value, f"another file than the input {fspath(other)}")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_output(path: _Path, *, newline: str | None = None) -> Iterator[IO[str]]:
+    """A text file (UTF-8) to write ``path``'s new content to: on a clean exit it replaces
+    ``path`` whole (after an fsync); on an exception the temporary file is removed and ``path``
+    is as it was."""
+    target = Path(fspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent if fspath(target.parent) else ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text_atomic(path: _Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_output`)."""
+    with atomic_output(path) as f:
+        f.write(text)
