@@ -16,7 +16,7 @@ from typing import IO
 
 from peginsert.errors import ParameterError
 
-__all__ = ["atomic_output", "check_input_file", "check_output_file", "write_text_atomic"]
+__all__ = ["atomic_output", "atomic_path", "check_input_file", "check_output_file", "write_text_atomic"]
 
 _Path = str | PathLike[str]
 
@@ -61,22 +61,30 @@ def check_output_file(field: str, path: _Path, *, overwrite: bool = True, inputs
 
 
 @contextlib.contextmanager
-def atomic_output(path: _Path, *, newline: str | None = None) -> Iterator[IO[str]]:
-    """A text file (UTF-8) to write ``path``'s new content to: on a clean exit it replaces
-    ``path`` whole (after an fsync); on an exception the temporary file is removed and ``path``
-    is as it was."""
+def atomic_path(path: _Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` for a writer that takes a file name (a figure's
+    ``savefig``): on a clean exit the file written there is fsynced and replaces ``path`` whole;
+    on an exception it is removed and ``path`` is as it was."""
     target = Path(fspath(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent if fspath(target.parent) else ".")
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as f:
-            yield f
-            f.flush()
+        yield Path(tmp)
+        with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+@contextlib.contextmanager
+def atomic_output(path: _Path, *, newline: str | None = None) -> Iterator[IO[str]]:
+    """A text file (UTF-8) to write ``path``'s new content to, replacing ``path`` whole on a
+    clean exit and leaving it as it was on an exception (see :func:`atomic_path`)."""
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline=newline) as f:
+        yield f
 
 
 def write_text_atomic(path: _Path, text: str) -> None:

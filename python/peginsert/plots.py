@@ -9,10 +9,7 @@ window.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import tempfile
 import textwrap
 from os import PathLike, fspath
 from pathlib import Path
@@ -22,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peginsert.errors import ParameterError
+from peginsert.files import atomic_path
 from peginsert.geometry import crossing_depth
 from peginsert.planner import Motion, Plan
 from peginsert.response import Response
@@ -447,15 +445,5 @@ def _save(fig: Figure, path: str | PathLike[str]) -> None:
     """Write ``fig`` in the format of ``path``'s suffix (PNG without one), atomically: a figure
     that fails mid-write leaves the old file as it was."""
     fmt = check_plot_path(path)
-    target = Path(fspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent if fspath(target.parent) else ".")
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
