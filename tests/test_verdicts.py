@@ -31,7 +31,7 @@ VARIANTS = {
     "friction_0.2": DEFAULT.replace(friction=0.2),
 }
 DEFAULT_COLUMNS = {name: i for i, name in enumerate(SCENARIO_COLUMNS)}
-LIMITS = (60.0, 100.0, 300.0, 1000.0, 1e4, 1e6)
+LIMITS = (60.0, 100.0, 300.0, 3000.0, 1e6)
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))

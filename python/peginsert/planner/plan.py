@@ -150,7 +150,8 @@ def _segments(s: Scenario) -> Motion | None:
     """Constant-speed segments: the fastest safe crossing speed with a gentle bore (0.2 % of full
     speed), then the fastest safe bore speed at that crossing speed and at the slower ones of
     ``SETTINGS.segment_crossing_fractions`` (a slower crossing leaves the arm better centred,
-    so the bore may go faster), stopping once the bore reaches full speed; the quickest."""
+    so the bore may go faster), stopping once the bore reaches full speed or a slower crossing
+    no longer shortens the cycle; the quickest."""
     v_full = s.robot.quill_full_speed
     slowest = SETTINGS.slowest_fraction * v_full
     gentle = SETTINGS.gentle_fraction * v_full
@@ -161,10 +162,12 @@ def _segments(s: Scenario) -> Motion | None:
     for fraction in SETTINGS.segment_crossing_fractions:
         vc = max(v_cross * fraction, slowest)
         seg = fastest_verified(lambda v: segments_profile(s, vc, v), s, slowest, v_full)
-        if seg is not None and (best is None or seg[1].cycle_time < best.cycle_time):
+        if seg is not None and best is not None and seg[1].cycle_time >= best.cycle_time:
+            break  # a slower crossing no longer pays for itself
+        if seg is not None:
             best = seg[1]
-        if seg is not None and seg[0] >= v_full * (1 - 1e-12):
-            break
+            if seg[0] >= v_full * (1 - 1e-12):
+                break  # the bore is at full speed: nothing left to gain
     return best
 
 

@@ -59,7 +59,8 @@ class PlannerSettings:
         Bisection steps of each one-parameter search of a touch-triggered or robust design.
     segment_crossing_fractions : tuple of float, default (1, 0.5, 0.25)
         The constant-speed-segment plan tries the bore at its fastest safe crossing speed times
-        each of these, until the bore reaches full speed, and keeps the quickest.
+        each of these, until the bore reaches full speed or a slower crossing no longer
+        shortens the cycle, and keeps the quickest.
     step_halvings : int, default 6
         How many times a verifying simulation halves the scenario's step for a case whose forces
         the step does not resolve (``planner.resolved``); beyond, the case is ``dt_too_coarse``.
