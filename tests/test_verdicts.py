@@ -31,13 +31,13 @@ VARIANTS = {
     "friction_0.2": DEFAULT.replace(friction=0.2),
 }
 DEFAULT_COLUMNS = {name: i for i, name in enumerate(SCENARIO_COLUMNS)}
-LIMITS = (60.0, 100.0, 300.0, 3000.0, 1e6)
+LIMITS = (60.0, 300.0, 3000.0, 1e6)  # with 100 N, planned by most other tests
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_a_looser_limit_never_makes_the_recommended_plan_slower_or_missing(name: str) -> None:
-    """Today's answer at 100 N (0.284 s) stays; before this, 1000 N gave NO SAFE PLAN (the step
-    check refused every motion) and 1e6 N an error."""
+    """Before this, 1000 N gave NO SAFE PLAN (the step check refused every motion) and 1e6 N an
+    error; the scenario's own 100 N answer (0.284 s) is checked by the planner's tests."""
     s0 = VARIANTS[name]
     previous = math.inf
     for limit in LIMITS:
