@@ -158,3 +158,75 @@ def test_dask_with_the_wrist_sensor_equals_local(cluster: Any, tmp_path: Path) -
     with distributed.Client(cluster) as client:
         run_study(spec, evaluator, out_dir=tmp_path / "dask", executor=client, **kw)
     assert_tables_identical(load_results(tmp_path / "dask"), load_results(tmp_path / "local"))
+
+
+class _NotAScheduler:
+    """A TCP server that accepts and answers like a web server: Dask's own connect used to wait
+    on it without end."""
+
+    def __init__(self) -> None:
+        import socket
+        import threading
+
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(8)
+        self.address = f"tcp://127.0.0.1:{self.sock.getsockname()[1]}"
+        self.conns: list[Any] = []
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self) -> None:
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.conns.append(conn)
+            try:
+                conn.sendall(b"HTTP/1.0 400 Bad Request\r\n\r\n")
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        for c in self.conns:
+            c.close()
+        self.sock.close()
+
+
+@pytest.mark.parametrize("what", ["a web server", "nothing", "a scheduler without workers"])
+def test_a_scheduler_that_does_not_answer_is_refused_within_the_timeout(tmp_path: Path, what: str) -> None:
+    import time
+
+    from peginsert.errors import ParameterError
+
+    server: Any = None
+    if what == "a web server":
+        server = _NotAScheduler()
+        address = server.address
+    elif what == "nothing":
+        address = f"tcp://127.0.0.1:{_closed_port()}"
+    else:
+        server = distributed.LocalCluster(n_workers=0, dashboard_address=None, silence_logs=40)
+        address = server.scheduler_address
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(ParameterError) as e:
+            run_study(example_spec(), ClosedFormEvaluator(), n=N, scheduler=address, scheduler_timeout_s=1.0,
+                      out_dir=tmp_path / "s", progress=False)
+    finally:
+        elapsed = time.monotonic() - t0
+        if server is not None:
+            server.close()
+    assert e.value.field == "scheduler" and address in str(e.value)
+    assert elapsed < 1.0 + 6.0, f"refused after {elapsed:.1f} s with a 1 s timeout"
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("timeout", [0, -1, 1e4, float("nan"), True, "10"])
+def test_the_scheduler_timeout_is_checked(timeout: Any) -> None:
+    from peginsert.errors import ParameterError
+
+    with pytest.raises(ParameterError) as e:
+        run_study(example_spec(), ClosedFormEvaluator(), n=N, scheduler="tcp://127.0.0.1:1",
+                  scheduler_timeout_s=timeout, progress=False)
+    assert e.value.field == "scheduler_timeout_s" and "(0, 3600]" in str(e.value)

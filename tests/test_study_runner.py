@@ -367,3 +367,44 @@ def test_non_finite_evaluator_configuration_is_stored_and_resumable(tmp_path: Pa
     assert first.counts["over_force_limit"] == 0
     again = run_study(example_spec(), evaluator, n=100, out_dir=tmp_path, resume=True, progress=False)
     assert again.config_hash == first.config_hash and again.chunks_evaluated == 0
+
+
+class _StopAtFirstChunk(ClosedFormEvaluator):
+    """Records the memory traced when the first chunk is evaluated, then stops the study."""
+
+    def evaluate(self, inputs: Any, case_keys: Any = None) -> dict[str, Any]:
+        import tracemalloc
+
+        _StopAtFirstChunk.traced = tracemalloc.get_traced_memory()
+        raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize(("sampler", "n", "chunk_size"), [("random", 2**27, 128), ("lhs", 2**40, 10_000)])
+def test_study_set_up_memory_is_independent_of_n(tmp_path: Path, sampler: str, n: int, chunk_size: int) -> None:
+    """The runner materialises nothing per chunk before the first chunk runs: 2**20 chunks (or
+    1.1e8) of set-up take no more memory than a handful of rows (a list of the chunks alone
+    would be 8 bytes a chunk, plus a dict of ranges about 100 bytes a chunk)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_study(
+                example_spec(), _StopAtFirstChunk(), n=n, sampler=sampler, chunk_size=chunk_size,
+                out_dir=tmp_path / "s", progress=False,
+            )
+    finally:
+        tracemalloc.stop()
+    current, peak = _StopAtFirstChunk.traced
+    assert peak < 8 * 2**20, f"set-up traced a peak of {peak / 2**20:.1f} MiB for {n // chunk_size} chunks"
+    manifest = read_manifest(tmp_path / "s")
+    assert manifest["n_chunks"] == -(-n // chunk_size) and manifest["chunks"] == []
+
+
+def test_study_refuses_n_past_the_sampler_bound() -> None:
+    from peginsert.study.sampling import MAX_SAMPLES
+
+    for sampler, bound in MAX_SAMPLES.items():
+        with pytest.raises(ParameterError) as e:
+            run_study(example_spec(), ClosedFormEvaluator(), n=bound + 1, sampler=sampler, progress=False)
+        assert e.value.field == "n" and str(bound) in e.value.allowed or f"2**{bound.bit_length() - 1}" in e.value.allowed

@@ -38,6 +38,32 @@ DEFAULT_POSE_DEG = (0.0, 90.0, -90.0)
 DEFAULT_WRENCH = (20.0, 0.0, 0.0)
 
 
+
+def _timeout(text: str) -> float:
+    """Seconds in (0, 3600]."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value <= 3600:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds in (0, 3600]")
+    return value
+
+
+def _count(text: str) -> int:
+    """A whole number, written as digits or in scientific notation (``1e6``)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (e.g. 100000 or 1e5)") from None
+    if not value.is_integer() or abs(value) > 2**62:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (e.g. 100000 or 1e5)")
+    return int(value)
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     parser = _parser()
@@ -157,6 +183,7 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--csv", metavar="FILE", help="write the time-stamped plan")
     plan.add_argument("--vplus", metavar="FILE", help="write the plan as an Adept V+ program")
     plan.add_argument("--no-baseline", action="store_true", help="skip the safe-constant-speed search")
+    plan.add_argument("--no-progress", action="store_true", help="no estimate or progress bar on stderr for a long plan")
     plan.set_defaults(run=_run_plan)
 
     study = commands.add_parser(
@@ -170,16 +197,23 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument("--config", metavar="FILE", help="study TOML: [study] and [tolerances] (default: embedded)")
     study.add_argument("--write-config", metavar="FILE", help="write the default study as a starting point, and exit")
     study.add_argument("--force", action="store_true", help="let --write-config replace an existing file")
-    study.add_argument("--n", type=int, help="samples (default: the config's)")
+    study.add_argument("--n", type=_count, help="samples, e.g. 100000 or 1e5 (default: the config's)")
     study.add_argument("--sampler", choices=("sobol", "lhs", "random"), help="sampler (default: the config's)")
     study.add_argument("--seed", type=int, help="root seed (default: the config's)")
     study.add_argument(
-        "--chunk-size", type=int, help="samples per chunk (default: the config's; with --resume, the study's)"
+        "--chunk-size", type=_count, help="samples per chunk (default: the config's; with --resume, the study's)"
     )
     study.add_argument("--out", metavar="DIR", help="keep the rows as Parquet chunks with a manifest in DIR")
     study.add_argument("--resume", action="store_true", help="continue the study held in --out DIR")
     study.add_argument("--scheduler", metavar="ADDR", help="run the chunks on a Dask cluster at tcp://HOST:PORT")
     study.add_argument("--scheduler-file", metavar="FILE", help="run the chunks on the Dask cluster of this scheduler file")
+    study.add_argument(
+        "--scheduler-timeout",
+        metavar="S",
+        type=_timeout,
+        default=10.0,
+        help="seconds to wait for the Dask scheduler to answer before giving up (default: 10)",
+    )
     study.add_argument(
         "--robust", type=float, metavar="P",
         help="design, per form, the fastest plan inserting with probability P, judged on held-out rows (0 to skip)",
@@ -218,6 +252,7 @@ def _run_study(args: argparse.Namespace) -> int:
     from peginsert.study.storage import MANIFEST_NAME, read_column
     from peginsert.study.what_if import apply_changes, reweighted_success
     from peginsert.study.worst_case import find_worst_case
+    from peginsert.progress import plan_progress
 
     if args.write_config:
         text = resources.files("peginsert").joinpath("data/default_study.toml").read_text(encoding="utf-8")
@@ -250,7 +285,8 @@ def _run_study(args: argparse.Namespace) -> int:
             change = args.what_if[0]
         changed_spec, changed_names = apply_changes(config.tolerances, change)
         what_if = (change, changed_spec, changed_names)
-    plan = plan_insertion(config.scenario, baseline=config.plan == "baseline")
+    with plan_progress(config.scenario, enabled=not args.no_progress, name="study: the nominal plan"):
+        plan = plan_insertion(config.scenario, baseline=config.plan == "baseline")
     motion = getattr(plan, config.plan)
     if motion is None:
         print(f"peginsert study: the nominal scenario has no {config.plan} plan to study: {plan.verdict}", file=sys.stderr)
@@ -280,6 +316,7 @@ def _run_study(args: argparse.Namespace) -> int:
                 executor=executor,
                 scheduler=args.scheduler,
                 scheduler_file=args.scheduler_file,
+                scheduler_timeout_s=args.scheduler_timeout,
                 progress=not args.no_progress,
             )
         except StudyInterrupted as e:
@@ -340,6 +377,7 @@ def _run_study(args: argparse.Namespace) -> int:
 def _run_plan(args: argparse.Namespace) -> int:
     from peginsert.export import plan_to_dict, vplus_program, write_plan_csv
     from peginsert.planner import plan_insertion
+    from peginsert.progress import plan_progress
     from peginsert.report import plan_report
     from peginsert.scenario import Scenario
 
@@ -348,7 +386,8 @@ def _run_plan(args: argparse.Namespace) -> int:
         print(f"wrote the default scenario to {args.write_config}")
         return 0
     scenario = Scenario.default() if args.config is None else Scenario.from_toml(args.config)
-    plan = plan_insertion(scenario, baseline=not args.no_baseline)
+    with plan_progress(scenario, enabled=not args.no_progress):
+        plan = plan_insertion(scenario, baseline=not args.no_baseline)
     if args.json:
         print(json.dumps(plan_to_dict(plan), indent=2))
     else:

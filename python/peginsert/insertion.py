@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from peginsert import _core
+from peginsert.progress import record
 from peginsert._arrays import as_rows, as_vector
 from peginsert.contact import ContactModel
 from peginsert.errors import ParameterError
@@ -328,6 +329,7 @@ def simulate_insertion_batch(
         sample_every=sample_every,
         threads=threads,
     )
+    record(n, float(duration), float(dt))
     return InsertionBatch(phase_names=names, **out)
 
 

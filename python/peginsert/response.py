@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from peginsert import _core
+from peginsert.progress import record
 from peginsert._arrays import as_rows, as_vector
 from peginsert.errors import ParameterError
 from peginsert.integrator import ErrorControl
@@ -198,6 +199,7 @@ def simulate_response_batch(
         tolerances=None if error_control is None else error_control.as_core(),
         threads=threads,
     )
+    record(q0s_a.shape[0], float(duration), float(dt))
     return ResponseBatch(t, q, qd, d, r, status, steps, rejected)
 
 

@@ -16,8 +16,9 @@ import pickle
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Generator, Iterator, Mapping
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from concurrent.futures import TimeoutError as FuturesTimeout
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,10 +53,12 @@ from peginsert.study.storage import (
 )
 from peginsert.study.tolerances import ToleranceSpec, check_spec_not_empty
 
-__all__ = ["DEFAULT_CHUNK_SIZE", "StudyInterrupted", "StudyResult", "evaluate_chunk", "run_study", "study_config"]
+__all__ = ["DEFAULT_CHUNK_SIZE", "DEFAULT_SCHEDULER_TIMEOUT_S", "StudyInterrupted", "StudyResult", "evaluate_chunk", "run_study", "study_config"]
 
 #: Rows per chunk when none is given (and none is recorded in a directory being resumed).
 DEFAULT_CHUNK_SIZE = 10_000
+#: Seconds to wait for a Dask scheduler to answer before the study is refused.
+DEFAULT_SCHEDULER_TIMEOUT_S = 10.0
 
 Arrays = dict[str, NDArray[Any]]
 ChunkResult = tuple[int, dict[str, NDArray[np.float64]], Arrays]
@@ -207,6 +210,7 @@ def run_study(
     workers: int | None = None,
     scheduler: str | None = None,
     scheduler_file: str | os.PathLike[str] | None = None,
+    scheduler_timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S,
     progress: bool = True,
     confidence: float = 0.95,
 ) -> StudyResult:
@@ -245,6 +249,10 @@ def run_study(
         Threads of the ``"threads"`` executor (default: the CPU count).
     scheduler, scheduler_file : str, optional
         Address or scheduler file of an existing Dask cluster to connect to.
+    scheduler_timeout_s : float, default :data:`DEFAULT_SCHEDULER_TIMEOUT_S` (10 s)
+        How long to wait for the scheduler to answer, in (0, 3600] s. An address where nothing
+        listens, or where something other than a Dask scheduler answers, is refused within
+        about this time.
     progress : bool, default True
         Show a tqdm progress bar (only when stderr is a terminal).
     confidence : float, default 0.95
@@ -286,7 +294,7 @@ def run_study(
     client: Any = None
     own_client = False
     if kind == "dask":
-        client, own_client = _dask_client(executor, scheduler, scheduler_file, evaluator)
+        client, own_client = _dask_client(executor, scheduler, scheduler_file, evaluator, scheduler_timeout_s)
 
     tmp: tempfile.TemporaryDirectory[str] | None = None
     if out_dir is None:
@@ -308,7 +316,8 @@ def run_study(
             resume=resume,
             default_chunk_size=DEFAULT_CHUNK_SIZE,
         )
-        todo = [c for c in range(store.n_chunks) if c not in store.done]
+        # Lazy: a study of 2**40 rows has 10**8 chunks, and the set-up must not hold them all.
+        todo = _ChunksToDo(store)
         try:
             with _progress_bar(progress, n_int, store.rows_done()) as bar:
                 results = _results(
@@ -344,7 +353,7 @@ def run_study(
             config_hash=config_hash,
             out_dir=None if out_dir is None else str(directory),
             chunk_size=store.chunk_size,
-            chunks_evaluated=len(todo),
+            chunks_evaluated=todo.count,
             chunks_redone=tuple(sorted(store.redone)),
             elapsed_s=time.monotonic() - t0,
         )
@@ -353,6 +362,22 @@ def run_study(
             tmp.cleanup()
         if own_client:
             client.close()
+
+
+class _ChunksToDo:
+    """The chunks a run still has to evaluate, in order, generated as they are needed (memory
+    O(chunks done), not O(chunks)); ``count`` is how many of them have been handed out."""
+
+    def __init__(self, store: StudyStore) -> None:
+        self._store = store
+        self._done = frozenset(store.done)
+        self.count = 0
+
+    def __iter__(self) -> Iterator[int]:
+        for chunk in range(self._store.n_chunks):
+            if chunk not in self._done:
+                self.count += 1
+                yield chunk
 
 
 def _write_all(
@@ -428,7 +453,7 @@ def _results(
     kind: str,
     client: Any,
     workers: int | None,
-    todo: list[int],
+    todo: Iterable[int],
     store: StudyStore,
     spec: ToleranceSpec,
     evaluator: Evaluator,
@@ -436,10 +461,10 @@ def _results(
     seed: int,
     n: int,
 ) -> Generator[ChunkResult, None, None]:
-    ranges = {c: store.chunk_range(c) for c in todo}
+    ranges = store.chunk_range
 
     def task(chunk: int) -> ChunkResult:
-        a, b = ranges[chunk]
+        a, b = ranges(chunk)
         inputs, outputs = evaluate_chunk(evaluator, spec, sampler, seed, n, a, b)
         return chunk, inputs, outputs
 
@@ -450,7 +475,7 @@ def _results(
     return _dask(client, todo, ranges, spec, evaluator, sampler, seed, n)
 
 
-def _threaded(task: Callable[[int], ChunkResult], todo: list[int], workers: int) -> Generator[ChunkResult, None, None]:
+def _threaded(task: Callable[[int], ChunkResult], todo: Iterable[int], workers: int) -> Generator[ChunkResult, None, None]:
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="peginsert-study")
     pending: set[Future[ChunkResult]] = set()
     queue = iter(todo)
@@ -473,11 +498,17 @@ def _threaded(task: Callable[[int], ChunkResult], todo: list[int], workers: int)
 
 
 def _dask_client(
-    executor: Any, scheduler: str | None, scheduler_file: str | os.PathLike[str] | None, evaluator: Evaluator
+    executor: Any,
+    scheduler: str | None,
+    scheduler_file: str | os.PathLike[str] | None,
+    evaluator: Evaluator,
+    timeout_s: float,
 ) -> tuple[Any, bool]:
     """The Dask client of a study and whether the study owns it (then it closes it), checked
-    before the study touches the disk: Dask installed, the evaluator picklable, the scheduler
-    reachable (within Dask's connect timeout, ``distributed.comm.timeouts.connect``)."""
+    before the study touches the disk: Dask installed, the evaluator picklable, and a Dask
+    scheduler answering at the address within ``timeout_s`` (see :func:`_probe_scheduler`)."""
+    if isinstance(timeout_s, bool) or not isinstance(timeout_s, (int, float)) or not 0 < timeout_s <= 3600:
+        raise ParameterError("scheduler_timeout_s", timeout_s, "a number of seconds in (0, 3600]")
     try:
         distributed: Any = importlib.import_module("distributed")
     except ImportError:  # pragma: no cover - depends on the environment
@@ -491,26 +522,81 @@ def _dask_client(
     if _is_client(executor):
         return executor, False
     if scheduler_file is not None:
-        # Dask waits for a missing scheduler file to appear, without end.
-        if not Path(scheduler_file).is_file():
-            raise ParameterError(
-                "scheduler_file", os.fspath(scheduler_file), "the file a running `dask scheduler --scheduler-file` wrote"
-            )
-        field, value, what = "scheduler_file", os.fspath(scheduler_file), "the scheduler file"
-        connect = {"scheduler_file": value}
+        field, value = "scheduler_file", os.fspath(scheduler_file)
+        address = _scheduler_file_address(value)
     else:
-        field, value, what = "scheduler", scheduler if scheduler is not None else executor, "the address"
-        connect = {"address": value}
+        field = "scheduler"
+        value = address = str(scheduler if scheduler is not None else executor)
+    problem = _probe_scheduler(address, float(timeout_s))
+    if problem is None:
+        try:
+            client = distributed.Client(address, timeout=float(timeout_s))
+        except (OSError, TimeoutError, ValueError) as e:
+            problem = f"connecting failed: {e}"
+        else:
+            try:  # a scheduler without workers would leave the study waiting without end
+                client.wait_for_workers(1, timeout=float(timeout_s))
+                return client, True
+            except (OSError, TimeoutError) as e:
+                client.close()
+                problem = f"the scheduler has no workers after {timeout_s:g} s ({type(e).__name__})"
+    raise ParameterError(
+        field, value, f"the address of a running Dask scheduler ({problem}; --scheduler-timeout sets the wait)"
+    )
+
+
+def _scheduler_file_address(path: str) -> str:
+    """The address in a ``dask scheduler --scheduler-file`` file (Dask itself would wait for a
+    missing file without end)."""
+    what = "the JSON file a running `dask scheduler --scheduler-file` wrote"
     try:
-        return distributed.Client(**connect), True
-    except (OSError, TimeoutError, ValueError) as e:
-        raise ParameterError(field, value, f"{what} of a running Dask scheduler (connecting failed: {e})") from None
+        with open(path, encoding="utf-8") as f:
+            address = json.load(f).get("address")
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError) as e:
+        raise ParameterError("scheduler_file", path, f"{what} ({type(e).__name__}: {e})") from None
+    if not isinstance(address, str):
+        raise ParameterError("scheduler_file", path, f"{what} (it has no string 'address')")
+    return address
+
+
+def _probe_scheduler(address: str, timeout_s: float) -> str | None:
+    """None if a Dask scheduler answers an ``identity`` request at ``address`` within
+    ``timeout_s``; else what went wrong. Each step is bounded: Dask's own connect waits without
+    end when something that is not a scheduler (a web server, say) accepts the connection."""
+
+    async def identity() -> Any:
+        connect: Any = importlib.import_module("distributed.comm").connect
+
+        comm = await connect(address, timeout=timeout_s)
+        try:
+            await comm.write({"op": "identity"})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    def run() -> Any:
+        import asyncio
+
+        return asyncio.run(asyncio.wait_for(identity(), timeout_s))
+
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="peginsert-dask-probe")
+    try:
+        reply = pool.submit(run).result(timeout=timeout_s + 5.0)
+    except (TimeoutError, FuturesTimeout):
+        return f"no answer within {timeout_s:g} s"
+    except Exception as e:  # noqa: BLE001 - any failure of the probe is the address's
+        return f"{type(e).__name__}: {e}" if str(e) else f"{type(e).__name__} within {timeout_s:g} s"
+    finally:
+        pool.shutdown(wait=False)
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        return f"what answers is not a Dask scheduler (it replied {str(reply)[:60]!r})"
+    return None
 
 
 def _dask(
     client: Any,
-    todo: list[int],
-    ranges: Mapping[int, tuple[int, int]],
+    todo: Iterable[int],
+    ranges: Callable[[int], tuple[int, int]],
     spec: ToleranceSpec,
     evaluator: Evaluator,
     sampler: Sampler,
@@ -525,7 +611,7 @@ def _dask(
     submitted: list[Any] = []
 
     def submit(chunk: int) -> None:
-        a, b = ranges[chunk]
+        a, b = ranges(chunk)
         f = client.submit(_dask_task, chunk, evaluator, spec, sampler, seed, n, a, b, pure=False)
         submitted.append(f)
         futures.add(f)
