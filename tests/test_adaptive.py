@@ -47,8 +47,10 @@ def nominal() -> Motion:
 
 @pytest.fixture(scope="module")
 def population() -> np.ndarray:
-    """The default study's first 32 parts."""
+    """The default study's first 32 parts, at the assumed contact stiffness (a stiffer contact
+    needs a finer fixed step than this module's comparisons use)."""
     inputs = sample_inputs(CONFIG.tolerances, sampler="sobol", seed=CONFIG.seed, n=CONFIG.n, start=0, stop=32)
+    inputs.pop("contact_stiffness", None)
     return scenario_rows_of(DEFAULT, inputs)
 
 

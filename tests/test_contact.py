@@ -373,8 +373,9 @@ def test_a_step_too_coarse_for_the_contact_stiffness_is_reported_not_run() -> No
         assert values.size > 0 and np.all(np.isnan(values)), name
     assert math.isnan(coarse.final_depth) and math.isnan(coarse.first_contact)
     assert math.isnan(coarse.peak())
-    soft = ContactModel(stiffness=s.contact.stiffness / 4)
-    assert simulate_insertion(s.robot, s.q0, s.row(), profile, soft, dt=2e-4, sample_every=5).status is Status.OK
+    soft = s.replace(contact=ContactModel(stiffness=s.contact.stiffness / 4))
+    assert soft.row()[SCENARIO_COLUMNS.index("contact_stiffness")] == s.contact.stiffness / 4
+    assert simulate_insertion(s.robot, s.q0, soft.row(), profile, soft.contact, dt=2e-4, sample_every=5).status is Status.OK
     assert simulate_insertion(s.robot, s.q0, s.row(), profile, s.contact, dt=1e-4, sample_every=5).status is Status.OK
 
 

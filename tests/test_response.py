@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -74,6 +74,9 @@ def test_energy_is_conserved_on_random_robots(robot: pg.Scara, q0: np.ndarray, w
     robot = undamped(robot)
     dt = 0.05 / robot.fastest_rate(q0)
     res = pg.simulate_response(robot, q0, wrench, duration=0.2, dt=dt, wrench_frame="world", sample_every=10)
+    # An undamped swing may reach a joint's limit (twice the static deflection from a pose near
+    # it): the run then stops there, and energy is not the question.
+    assume(res.status is not pg.Status.JOINT_LIMIT)
     assert res.ok
     e = total_energy(robot, q0, wrench, res.q, res.qd)
     swing = np.ptp(0.5 * np.sum(np.array(robot.servo_stiffness) * (res.q - q0) ** 2, axis=1))

@@ -78,7 +78,8 @@ def test_the_embedded_default() -> None:
     assert (s.force_limit, s.force_limit_kind, s.moment_limit, s.friction) == (100.0, "resultant", None, 0.1)
     assert s.insertion_pose == pytest.approx((0.0, math.pi / 2, -math.pi / 2), abs=1e-15)
     assert "Adept One" in s.robot.name
-    assert s.row().shape == (len(SCENARIO_COLUMNS),) == (13,)
+    assert s.row().shape == (len(SCENARIO_COLUMNS),) == (15,)
+    assert SCENARIO_COLUMNS[-2:] == ("contact_stiffness", "contact_damping")
     assert s.force_limit_kind in FORCE_LIMIT_KINDS
 
 

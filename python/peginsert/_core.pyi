@@ -201,8 +201,6 @@ def simulate_insertion(
     command_ids: NDArray[np.int64],
     case_keys: NDArray[np.uint64],
     *,
-    contact_stiffness: float,
-    contact_damping: float,
     friction_velocity: float,
     sensor_height: float,
     force_scale: float,
@@ -214,8 +212,8 @@ def simulate_insertion(
     sample_every: int | None = None,
     threads: int | None = None,
 ) -> dict[str, NDArray[Any]]:
-    """Batched closed-loop insertion with contact. ``scenarios`` has shape (N, 13), columns
-    ``SCENARIO_COLUMNS``; ``commands_`` are ``(profile, reaction)`` with a profile
+    """Batched closed-loop insertion with contact. ``scenarios`` has shape (N, 15), columns
+    ``SCENARIO_COLUMNS`` (each row carries its contact stiffness and damping); ``commands_`` are ``(profile, reaction)`` with a profile
     ``(knots (K, 4) of (t, z, v, a), phase_ends)`` and a reaction ``None`` or
     ``(arm_from, arm_until, crossing profile, (finish start, speed, acceleration, target))``;
     ``command_ids`` (N,) picks one per case and ``case_keys`` (N,) keys its sensor noise;
@@ -232,12 +230,10 @@ def resolved_force_scales(
     q0: ArrayLike,
     scenarios: NDArray[np.float64],
     *,
-    contact_stiffness: float,
-    contact_damping: float,
     friction_velocity: float,
     dt: float,
 ) -> NDArray[np.float64]:
-    """The largest total normal force (N), per scenario row (N, 13), at which the step ``dt``
+    """The largest total normal force (N), per scenario row (N, 15), at which the step ``dt``
     (s) resolves the row's fastest linearised mode at the pose ``q0``: the ``force_scale`` up to
     which ``simulate_insertion``'s step check passes; shape (N,). ``inf`` for a frictionless
     row, ``-inf`` where ``dt`` does not resolve the row even without a normal force."""

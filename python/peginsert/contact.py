@@ -1,8 +1,11 @@
 """The contact model of the verifying simulation: penalty stiffness and damping per contact,
 regularised Coulomb friction, and where the wrist force sensor sits (docs/method.md, "Contact").
 
-The friction *coefficient* belongs to the part pair and is given per case (it may be sampled
-in a tolerance study); everything here is shared by all cases.
+The friction *coefficient* and the contact's stiffness and damping are given per case, in the
+scenario rows (a tolerance study may sample them: ``friction``, ``contact_stiffness``,
+``contact_damping``); the values here are the scenario's nominal ones, which
+:meth:`~peginsert.Scenario.row` writes into the rows. The friction regularisation and the
+sensor height are shared by all cases.
 """
 
 from __future__ import annotations

@@ -109,6 +109,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "peginsert_version": __version__,
         "verdict": plan.verdict,
         "ok": bool(plan.ok),
+        "margins": None if plan.margins is None else {q: m.to_dict() for q, m in plan.margins.items()},
         "reason": reason,
         "scenario": {
             "robot": s.robot.name,
@@ -520,6 +521,7 @@ def vplus_program(plan: Plan, *, name: str = "peg_insert") -> str:
     form = "constant-speed segments (plan.segments)" if from_segments else "the varying-speed plan (plan.varying)"
     lines = [f".PROGRAM {name}()", f"; peginsert {__version__}: peg insertion, {form}"]
     lines += [f"; {line}" for line in textwrap.wrap(plan.verdict, 94)]
+    lines += _margin_comments(plan)
     lines += [
         f"; Robot: {s.robot.name}. Peg {s.peg.width * 1e3:g} mm square into a {s.hole.width * 1e3:g} mm hole,",
         (
@@ -616,6 +618,7 @@ def _vplus_touch(plan: Plan, m: Motion, name: str) -> str:
     form = "touch-triggered constant-speed segments" if constant else "touch-triggered varying-speed crossing"
     lines = [f".PROGRAM {name}()", f"; peginsert {__version__}: peg insertion, {form}"]
     lines += [f"; {line}" for line in textwrap.wrap(plan.verdict, 94)]
+    lines += _margin_comments(plan)
     lines += [
         f"; Robot: {s.robot.name}. Peg {s.peg.width * 1e3:g} mm square into a {s.hole.width * 1e3:g} mm hole.",
         f"; Verified in simulation on the nominal part: cycle {m.cycle_time:.3f} s, peak {s.force_limit_kind} force "
@@ -720,3 +723,10 @@ def _break_comment(mv: _Move, standoff: float) -> str:
     if mv.phases[-1] == "approach" or abs(mv.depth_to + standoff) < 1e-9:
         return "                       ; stop at the stand-off, before any contact (essential)"
     return "                       ; stop: the plan's pieces run rest to rest"
+
+
+def _margin_comments(plan: Plan) -> list[str]:
+    """The recommended motion's margins on its assumptions, as V+ comment lines."""
+    from peginsert.report import margin_lines
+
+    return [f"; {line}" for line in margin_lines(plan, f"Margins of the {plan.recommended_form} plan: ", "  ")]

@@ -58,10 +58,13 @@ def scenario_rows(
     friction: ArrayLike = 0.1,
     servo_stiffness_scale: ArrayLike = 1.0,
     servo_damping_scale: ArrayLike = 1.0,
+    contact_stiffness: ArrayLike = ContactModel.stiffness,
+    contact_damping: ArrayLike = ContactModel.damping,
 ) -> NDArray[np.float64]:
-    """Scenario rows, shape ``mis.shape + (13,)`` (``(13,)`` for a scalar misalignment), for the
+    """Scenario rows, shape ``mis.shape + (15,)`` (``(15,)`` for a scalar misalignment), for the
     parts, the misalignment(s) (with the hole's height error ``mis.dz``) and the per-case
-    friction coefficient and servo-gain scales (broadcast against the misalignment)."""
+    friction coefficient, servo-gain scales and contact stiffness (N/m) and damping (N s/m)
+    (broadcast against the misalignment; the contact's default those of :class:`ContactModel`)."""
     shape = mis.shape
     columns = {
         "dx": mis.dx,
@@ -77,6 +80,8 @@ def scenario_rows(
         "friction": friction,
         "servo_stiffness_scale": servo_stiffness_scale,
         "servo_damping_scale": servo_damping_scale,
+        "contact_stiffness": contact_stiffness,
+        "contact_damping": contact_damping,
     }
     return np.stack([np.broadcast_to(np.asarray(columns[c], dtype=np.float64), shape) for c in SCENARIO_COLUMNS], axis=-1)
 
@@ -207,7 +212,9 @@ def simulate_insertion(
     force_scale: float = 100.0,
 ) -> Insertion:
     """Verify one insertion: ``robot`` holding ``q0`` (rad), the scenario row ``scenario``
-    (shape (13,), see :func:`scenario_rows`), the quill following ``command``.
+    (shape (15,), see :func:`scenario_rows`), the quill following ``command``; ``contact``
+    gives the friction regularisation and the sensor height (the row, the contact stiffness
+    and damping).
 
     Parameters
     ----------
@@ -272,7 +279,7 @@ def simulate_insertion_batch(
     ``scenarios[i]`` following ``commands[command_ids[i]]`` (default: all the first), its sensor
     noise keyed by ``case_keys[i]`` (uint64, shape (N,); default: all 0).
 
-    ``scenarios`` has shape (N, 13) (see :data:`SCENARIO_COLUMNS`); the commands
+    ``scenarios`` has shape (N, 15) (see :data:`SCENARIO_COLUMNS`); the commands
     (:class:`~peginsert.profile.CommandProfile` or
     :class:`~peginsert.trigger.TouchTriggered`) must share their phase names. Other
     parameters as :func:`simulate_insertion`; ``threads=None`` uses every core. Each case is
@@ -316,8 +323,6 @@ def simulate_insertion_batch(
         [(p.as_core(), None) if isinstance(p, CommandProfile) else p.as_core() for p in commands],
         ids,
         keys,
-        contact_stiffness=contact.stiffness,
-        contact_damping=contact.damping,
         friction_velocity=contact.friction_velocity,
         sensor_height=contact.sensor_height,
         force_scale=float(force_scale),

@@ -9,7 +9,7 @@ import math
 from peginsert.geometry import clearance
 from peginsert.planner import Motion, Plan
 
-__all__ = ["plan_report"]
+__all__ = ["margin_lines", "plan_report"]
 
 
 def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
@@ -106,6 +106,7 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
             f"moment at the wrist sensor {m.peak_sensor_moment:.2f} N m"
             + ("" if s.moment_limit is None else f" of {s.moment_limit:g} N m")
         )
+        lines += margin_lines(plan, "  margins       ", "                ")
         lines.append("")
     lines.append(f"  verdict       {plan.verdict}")
     return "\n".join(lines)
@@ -150,3 +151,26 @@ def _motion_table(title: str, m: Motion, kind: str) -> list[str]:
         lines.append(f"    {seg.phase:<10}{depth:>20}{span:>18}{speed:>22}{peak:>16}")
     lines.append("")
     return lines
+
+
+def _peak(x: float, status: str) -> str:
+    return f"{x:.0f} N" if math.isfinite(x) else f"not run ({status})"
+
+
+def margin_lines(plan: Plan, first: str, rest: str) -> list[str]:
+    """The plan's margins on its assumptions, one line each (none without margins)."""
+    out: list[str] = []
+    for q, m in (plan.margins or {}).items():
+        name = "contact stiffness" if q == "contact_stiffness" else "friction"
+        unit = f" {m.unit}" if m.unit != "1" else ""
+        if math.isnan(m.safe_up_to):
+            up = "not safe at the assumed value"
+        elif math.isinf(m.safe_up_to):
+            up = f"safe up to at least {m.verified_up_to:.3g}{unit}, the largest tried"
+        else:
+            up = f"safe up to {m.safe_up_to:.3g}{unit} ({m.factor:.2f}x the assumed {m.assumed:.3g}, within {100 * m.resolution:.0f} %)"
+        out.append(
+            f"{first if not out else rest}{name}: {up}; peak {_peak(m.peak_at_half_n, m.status_at_half)} at half, "
+            f"{_peak(m.peak_at_double_n, m.status_at_double)} at twice the assumed value"
+        )
+    return out

@@ -198,8 +198,11 @@ class Scenario:
         return PEAK_KINDS.index(self.force_limit_kind)
 
     def row(self, mis: Misalignment | None = None) -> NDArray[np.float64]:
-        """This scenario as a core scenario row, shape (13,) (optionally another misalignment)."""
-        return scenario_rows(self.peg, self.hole, self.misalignment if mis is None else mis, friction=self.friction)
+        """This scenario as a core scenario row, shape (15,) (optionally another misalignment)."""
+        return scenario_rows(
+            self.peg, self.hole, self.misalignment if mis is None else mis, friction=self.friction,
+            contact_stiffness=self.contact.stiffness, contact_damping=self.contact.damping,
+        )  # fmt: skip
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed."""

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from peginsert.errors import ConfigError
 from peginsert.planner.crossing import crossing_profile
+from peginsert.planner.margins import plan_margins
 from peginsert.planner.feasibility import check_feasibility, creep_check, not_run
 from peginsert.planner.motions import baseline_profile, segments_profile, varying_profile
 from peginsert.planner.results import Feasibility, Motion, Plan
@@ -132,7 +133,17 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
         i = min(candidates, key=lambda c: c[0])[1]
         response, wrench = responses[i], wrenches[i]
 
-    return _diagnosed(Plan(s, feas, response, wrench, crossing, varying, _segments(s), _baseline(s) if baseline else None))
+    return _with_margins(
+        _diagnosed(Plan(s, feas, response, wrench, crossing, varying, _segments(s), _baseline(s) if baseline else None))
+    )
+
+
+def _with_margins(plan: Plan) -> Plan:
+    """The plan with its recommended motion's margins on the assumptions (none without one)."""
+    best = plan.recommended
+    if best is None:
+        return plan
+    return dataclasses.replace(plan, margins=plan_margins(plan.scenario, best))
 
 
 def _diagnosed(plan: Plan) -> Plan:
@@ -205,4 +216,6 @@ def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = Tru
     for form in TOUCH_FORMS:
         design = design_touch_plan(s, rows, keys, 1.0, form=form, window=window, v_guard=v_guard)
         motions[form] = None if design.command is None else verify_motion(s, design.command, design.window_start, design.cycle_time)
-    return _diagnosed(Plan(s, feas, varying=motions["varying"], segments=motions["segments"], baseline=_baseline(s) if baseline else None))
+    return _with_margins(
+        _diagnosed(Plan(s, feas, varying=motions["varying"], segments=motions["segments"], baseline=_baseline(s) if baseline else None))
+    )

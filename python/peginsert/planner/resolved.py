@@ -42,13 +42,13 @@ _READ = (Status.OK, Status.OVER_LIMIT)
 
 def resolved_force_scales(scenario: Scenario, rows: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
     """The largest total normal force (N) at which the step ``dt`` (s) resolves each scenario
-    row (shape (N, 13)) of ``scenario``'s robot, pose and contact, shape (N,): ``inf`` for a
+    row (shape (N, 15)) of ``scenario``'s robot, pose and contact, shape (N,): ``inf`` for a
     frictionless row, ``-inf`` where ``dt`` does not resolve the row even without a force."""
     c = scenario.contact
     return np.asarray(
         _core.resolved_force_scales(
             scenario.robot, scenario.q0, np.ascontiguousarray(rows, dtype=np.float64),
-            contact_stiffness=c.stiffness, contact_damping=c.damping, friction_velocity=c.friction_velocity, dt=float(dt),
+            friction_velocity=c.friction_velocity, dt=float(dt),
         )  # fmt: skip
     )
 
@@ -66,7 +66,7 @@ def simulate_resolved(
     abort_above: tuple[str, float] | None = None,
     threads: int | None = None,
 ) -> InsertionBatch:
-    """:func:`~peginsert.insertion.simulate_insertion_batch` of ``rows`` (N, 13) under
+    """:func:`~peginsert.insertion.simulate_insertion_batch` of ``rows`` (N, 15) under
     ``scenario``'s robot, pose, contact, step and integrator, each case at the first of ``dt``,
     ``dt/2``, ... that resolves the forces it reaches (see the module docstring). The samples,
     when asked for, are at the times of ``dt`` and ``sample_every`` whatever the case's step."""

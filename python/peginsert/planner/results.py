@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,6 +16,9 @@ from peginsert.profile import CommandProfile
 from peginsert.response import Response
 from peginsert.scenario import Scenario
 from peginsert.trigger import Command, TouchTriggered
+
+if TYPE_CHECKING:
+    from peginsert.planner.margins import Margin
 
 __all__ = ["Feasibility", "Motion", "Plan", "Segment"]
 
@@ -172,6 +176,9 @@ class Plan:
     not_run : str or None
         When no motion verified safe because the verifying simulation could not run (a step that
         resolves nothing, a divergence): why, and what to change.
+    margins : dict of str to Margin or None
+        The recommended motion's margins on the contact stiffness and the friction coefficient
+        (:mod:`peginsert.planner.margins`); None without a safe motion.
     """
 
     scenario: Scenario
@@ -183,6 +190,7 @@ class Plan:
     segments: Motion | None = None
     baseline: Motion | None = None
     not_run: str | None = None
+    margins: dict[str, Margin] | None = None
 
     @property
     def recommended_form(self) -> str | None:
@@ -242,4 +250,16 @@ class Plan:
         return (
             f"SAFE: {name} inserts in {best.cycle_time:.3f} s with a verified peak "
             f"{s.force_limit_kind} force of {best.peak_force:.1f} N (limit {s.force_limit:g} N){base}"
+            f"{self._thin_margins()}"
         )
+
+    def _thin_margins(self) -> str:
+        """The verdict's warning for margins under ``SETTINGS.margin_warn_factor``."""
+        from peginsert.planner.settings import SETTINGS
+
+        thin = [
+            f"{'the contact stiffness' if q == 'contact_stiffness' else 'the friction'} only {m.factor:.2f}x"
+            for q, m in (self.margins or {}).items()
+            if not m.factor >= SETTINGS.margin_warn_factor
+        ]
+        return f"; THIN MARGIN on {' and '.join(thin)} the assumed value" if thin else ""

@@ -69,6 +69,13 @@ class PlannerSettings:
         deepest crossing end (m): its peaks come as the peg leaves the chamfer, and the slow
         slide down an aligned bore after that adds no force in this model (a test checks the
         verdicts against whole runs).
+    margin_max_factor : float, default 16
+        The margins on the contact stiffness and friction (``planner.margins``) are scanned up
+        to this multiple of the assumed value.
+    margin_warn_factor : float, default 1.5
+        A plan whose margin on either is below this factor says so in its verdict line.
+    margin_friction_floor : float, default 0.05
+        The friction scan's base when the scenario assumes no friction at all.
     """
 
     search_width: int = 16
@@ -92,6 +99,9 @@ class PlannerSettings:
     constant_depth_into_bore: float = 5e-4
     segment_crossing_fractions: tuple[float, ...] = (1.0, 0.5, 0.25)
     step_halvings: int = 6
+    margin_max_factor: float = 16.0
+    margin_warn_factor: float = 1.5
+    margin_friction_floor: float = 0.05
 
 
 #: The settings every planning and study search uses.

@@ -195,7 +195,7 @@ class PlanEvaluator:
         return _scenario(self.scenario_toml)
 
     def rows(self, inputs: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
-        """Scenario rows (n, 13): the nominal row with the sampled columns replaced."""
+        """Scenario rows (n, 15): the nominal row with the sampled columns replaced."""
         return scenario_rows_of(self.scenario, inputs)
 
     def evaluate(
@@ -242,7 +242,7 @@ _UNRESOLVED = (Status.DT_TOO_COARSE, Status.TOLERANCE_UNMET)
 
 
 def scenario_rows_of(scenario: Scenario, inputs: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
-    """Scenario rows (n, 13): the scenario's row with the sampled columns of ``inputs``
+    """Scenario rows (n, 15): the scenario's row with the sampled columns of ``inputs``
     (quantity name -> array of shape (n,)) replaced."""
     n = len(next(iter(inputs.values()))) if inputs else 0
     rows = np.tile(scenario.row(), (n, 1))

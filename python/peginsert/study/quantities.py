@@ -123,5 +123,12 @@ QUANTITIES: dict[str, Quantity] = {
         Quantity("friction", "1", "Coulomb friction coefficient between peg and hole", 0.0, lower_inclusive=True),
         Quantity("servo_stiffness_scale", "1", "multiplier of the robot's servo stiffness Kp", 0.0),
         Quantity("servo_damping_scale", "1", "multiplier of the robot's servo damping Kd", 0.0),
+        Quantity(
+            "contact_stiffness",
+            "N/m",
+            "penalty stiffness of each contact: the series compliance of holder, parts and fixture",
+            0.0,
+        ),
+        Quantity("contact_damping", "N s/m", "penalty damping of each contact", 0.0, lower_inclusive=True),
     )
 }

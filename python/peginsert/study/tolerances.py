@@ -6,6 +6,7 @@ In TOML (every key optional but ``distribution``; a bare number is shorthand for
     dx = { distribution = "normal", mean = 0.0, sigma = 2e-4 }
     dy = { distribution = "normal", mean = 0.0, sigma = 2e-4, bounds = [-5e-4, 5e-4] }
     dyaw = { distribution = "uniform", bounds = [-0.01, 0.01] }
+    contact_stiffness = { distribution = "loguniform", bounds = [5e6, 2e7] }
     friction = { distribution = "fixed", value = 0.3 }
 
 Quantities not listed keep the evaluator's nominal scenario: a specification lists only what
@@ -41,9 +42,9 @@ __all__ = [
     "check_spec_not_empty",
 ]
 
-Distribution = Literal["normal", "uniform", "fixed"]
+Distribution = Literal["normal", "uniform", "loguniform", "fixed"]
 #: The distributions a tolerance may have.
-DISTRIBUTIONS: tuple[str, ...] = ("normal", "uniform", "fixed")
+DISTRIBUTIONS: tuple[str, ...] = ("normal", "uniform", "loguniform", "fixed")
 
 #: Half-width, in sigmas, of the box an unbounded normal tolerance contributes to the corner
 #: enumeration and the worst-case optimiser.
@@ -59,6 +60,7 @@ _KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # distribution: (required keys, optional keys), besides "distribution"
     "normal": (("mean", "sigma"), ("bounds",)),
     "uniform": (("bounds",), ()),
+    "loguniform": (("bounds",), ()),
     "fixed": (("value",), ()),
 }
 
@@ -72,12 +74,15 @@ class Tolerance:
     ----------
     name : str
         The quantity (a key of :data:`~peginsert.study.quantities.QUANTITIES`).
-    distribution : {"normal", "uniform", "fixed"}
-        ``"normal"`` with ``bounds`` is the normal truncated to them.
+    distribution : {"normal", "uniform", "loguniform", "fixed"}
+        ``"normal"`` with ``bounds`` is the normal truncated to them; ``"loguniform"`` is uniform
+        in the logarithm between positive bounds (for a quantity known only to within a factor,
+        such as the contact stiffness), like ``scipy.stats.loguniform``.
     mean, sigma : float or None
         Normal only: mean and standard deviation of the (untruncated) normal, in the quantity's unit.
     bounds : (float, float) or None
-        ``(lower, upper)``, required for uniform, optional for normal (truncation).
+        ``(lower, upper)``, required for uniform and loguniform (``0 < lower``), optional for
+        normal (truncation).
     value : float or None
         Fixed only: the value.
 
@@ -101,6 +106,11 @@ class Tolerance:
     def uniform(cls, name: str, lower: float, upper: float) -> Tolerance:
         """Uniform on ``[lower, upper]``."""
         return cls(name, "uniform", bounds=(lower, upper))
+
+    @classmethod
+    def loguniform(cls, name: str, lower: float, upper: float) -> Tolerance:
+        """Log-uniform on ``[lower, upper]``, ``0 < lower < upper``: ``log x`` is uniform."""
+        return cls(name, "loguniform", bounds=(lower, upper))
 
     @classmethod
     def fixed(cls, name: str, value: float) -> Tolerance:
@@ -136,6 +146,8 @@ class Tolerance:
             lo, hi = _finite(pair[0], f"{field}.bounds[0]"), _finite(pair[1], f"{field}.bounds[1]")
             if not lo < hi:
                 raise ParameterError(f"{field}.bounds", (lo, hi), "lower < upper")
+            if self.distribution == "loguniform" and not lo > 0:
+                raise ParameterError(f"{field}.bounds[0]", lo, "> 0 (a log-uniform tolerance's bounds are positive)")
             q.check(lo, f"{field}.bounds[0]")
             q.check(hi, f"{field}.bounds[1]")
             object.__setattr__(self, "bounds", (lo, hi))
@@ -167,12 +179,16 @@ class Tolerance:
 
     @property
     def nominal(self) -> float:
-        """The nominal value: the normal's mean, the uniform's midpoint, the fixed value."""
+        """The nominal value: the normal's mean, the uniform's midpoint, the log-uniform's
+        geometric midpoint ``sqrt(lower upper)``, the fixed value."""
         if self.distribution == "normal":
             return cast(float, self.mean)
         if self.distribution == "uniform":
             lo, hi = cast(tuple[float, float], self.bounds)
             return 0.5 * (lo + hi)
+        if self.distribution == "loguniform":
+            lo, hi = cast(tuple[float, float], self.bounds)
+            return math.sqrt(lo) * math.sqrt(hi)
         return cast(float, self.value)
 
     @property
@@ -207,6 +223,9 @@ class Tolerance:
         if self.distribution == "uniform":
             lo, hi = cast(tuple[float, float], self.bounds)
             return np.asarray(np.clip(lo + uu * (hi - lo), lo, hi), dtype=np.float64)
+        if self.distribution == "loguniform":
+            lo, hi = cast(tuple[float, float], self.bounds)
+            return np.asarray(np.clip(lo * np.exp(uu * math.log(hi / lo)), lo, hi), dtype=np.float64)
         mean, sigma = cast(float, self.mean), cast(float, self.sigma)
         if self.bounds is None:
             return np.asarray(mean + sigma * special.ndtri(uu), dtype=np.float64)

@@ -96,13 +96,13 @@ class Change:
         return f"{self.quantity}.{self.field}{self.op}{text}"
 
 
-def _float(text: str, where: str) -> float:
+def _float(text: str, where: str, field: str) -> float:
     try:
         v = float(text)
     except ValueError:
         raise ConfigError("what_if", where, _SYNTAX) from None
     if not math.isfinite(v):
-        raise ParameterError(f"what_if.{where.split('.')[0]}", v, "a finite number")
+        raise ParameterError(field, v, "a finite number")
     return v
 
 
@@ -130,9 +130,11 @@ def parse_changes(text: str) -> tuple[Change, ...]:
             pair = _PAIR.match(raw)
             if op != "=" or pair is None:
                 raise ConfigError(f"what_if.{name}.bounds", f"{op}{raw}", "= [LO, HI] (bounds are set, not scaled)")
-            value = (_float(pair.group(1), part.strip()), _float(pair.group(2), part.strip()))
+            where = part.strip()
+            value = (_float(pair.group(1), where, f"what_if.{name}.bounds[0]"),
+                     _float(pair.group(2), where, f"what_if.{name}.bounds[1]"))  # fmt: skip
         else:
-            value = _float(raw, part.strip())
+            value = _float(raw, part.strip(), f"what_if.{name}.{field}")
         out.append(Change(name, field, op, value))
     return tuple(out)
 
@@ -157,8 +159,8 @@ def _apply(t: Tolerance, c: Change) -> Tolerance:
     try:
         if c.field == "bounds":
             lo, hi = cast(tuple[float, float], c.value)
-            if t.distribution == "uniform":
-                return Tolerance.uniform(t.name, lo, hi)
+            if t.distribution in ("uniform", "loguniform"):
+                return Tolerance(t.name, t.distribution, bounds=(lo, hi))
             return Tolerance.normal(t.name, cast(float, t.mean), cast(float, t.sigma), (lo, hi))
         v = cast(float, c.value)
         if t.distribution == "normal":
@@ -170,6 +172,11 @@ def _apply(t: Tolerance, c: Change) -> Tolerance:
                 return Tolerance.normal(t.name, mean, new_sigma, t.bounds)
             return Tolerance.normal(t.name, _op(mean, c.op, v), sigma, t.bounds)
         lo, hi = cast(tuple[float, float], t.bounds)
+        if t.distribution == "loguniform":
+            if c.field != "sigma" or c.op != "*=":
+                raise ParameterError(field, v, "a log-uniform tolerance changes by its bounds or by sigma*=FACTOR (its log-width)")
+            centre, half_log = math.sqrt(lo) * math.sqrt(hi), 0.5 * math.log(hi / lo) * v
+            return Tolerance.loguniform(t.name, centre * math.exp(-half_log), centre * math.exp(half_log))
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         if c.field == "sigma":
             new_sigma = _op((hi - lo) / _SQRT12, c.op, v)
@@ -235,6 +242,11 @@ def _logpdf(t: Tolerance, x: NDArray[np.float64]) -> NDArray[np.float64]:
     if t.distribution == "uniform":
         lo, hi = cast(tuple[float, float], t.bounds)
         return np.where((x >= lo) & (x <= hi), -math.log(hi - lo), -np.inf)
+    if t.distribution == "loguniform":
+        lo, hi = cast(tuple[float, float], t.bounds)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inside = -np.log(x) - math.log(math.log(hi / lo))
+        return np.where((x >= lo) & (x <= hi), inside, -np.inf)
     mean, sigma = cast(float, t.mean), cast(float, t.sigma)
     if t.bounds is None:
         return np.asarray(stats.norm.logpdf(x, mean, sigma), dtype=np.float64)
@@ -253,6 +265,12 @@ def _mass_outside(new: Tolerance, old: Tolerance) -> float:
     if new.distribution == "uniform":
         a, b = cast(tuple[float, float], new.bounds)
         return (max(0.0, lo - a) + max(0.0, b - hi)) / (b - a)
+    if new.distribution == "loguniform":
+        a, b = cast(tuple[float, float], new.bounds)
+        log = math.log
+        below = log(min(lo, b) / a) if lo > a else 0.0
+        above = log(b / max(hi, a)) if b > hi else 0.0
+        return (below + above) / log(b / a)
     mean, sigma = cast(float, new.mean), cast(float, new.sigma)
     if new.bounds is None:
         return float(stats.norm.cdf(lo, mean, sigma) + stats.norm.sf(hi, mean, sigma))

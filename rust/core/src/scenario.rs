@@ -3,11 +3,11 @@
 //! Batched simulators take an `(N, SCENARIO_COLUMNS.len())` array of rows drawn in Python, so a
 //! batch is deterministic and each row can be replayed alone.
 
-use crate::contact::PairGeometry;
+use crate::contact::{ContactLaw, PairGeometry};
 use crate::error::{Error, Result};
 
 /// The columns of a scenario row, in order, with their units.
-pub const SCENARIO_COLUMNS: [(&str, &str); 13] = [
+pub const SCENARIO_COLUMNS: [(&str, &str); 15] = [
     ("dx", "m"),
     ("dy", "m"),
     ("dyaw", "rad"),
@@ -21,6 +21,8 @@ pub const SCENARIO_COLUMNS: [(&str, &str); 13] = [
     ("friction", "1"),
     ("servo_stiffness_scale", "1"),
     ("servo_damping_scale", "1"),
+    ("contact_stiffness", "N/m"),
+    ("contact_damping", "N s/m"),
 ];
 
 /// Number of scenario columns.
@@ -60,6 +62,11 @@ pub struct Scenario {
     pub servo_stiffness_scale: f64,
     /// Multiplier of the robot's servo damping Kd.
     pub servo_damping_scale: f64,
+    /// Penalty stiffness of each contact (N/m): the series compliance of holder, parts and
+    /// fixture, an assumption a study may vary.
+    pub contact_stiffness: f64,
+    /// Penalty damping of each contact (N s/m).
+    pub contact_damping: f64,
 }
 
 impl Scenario {
@@ -80,6 +87,8 @@ impl Scenario {
             friction: r[10],
             servo_stiffness_scale: r[11],
             servo_damping_scale: r[12],
+            contact_stiffness: r[13],
+            contact_damping: r[14],
         }
     }
 
@@ -136,7 +145,23 @@ impl Scenario {
         if !(s.servo_damping_scale >= 0.0) {
             return bad(12, ">= 0".into());
         }
+        if !(s.contact_stiffness > 0.0) {
+            return bad(13, "> 0 (N/m)".into());
+        }
+        if !(s.contact_damping >= 0.0) {
+            return bad(14, ">= 0 (N s/m)".into());
+        }
         Ok(s)
+    }
+
+    /// The contact law of this case, with the batch's friction regularisation speed (m/s).
+    #[must_use]
+    pub fn law(&self, friction_velocity: f64) -> ContactLaw {
+        ContactLaw {
+            stiffness: self.contact_stiffness,
+            damping: self.contact_damping,
+            friction_velocity,
+        }
     }
 
     /// The contact geometry of this case.

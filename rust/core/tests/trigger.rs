@@ -9,8 +9,8 @@ mod common;
 
 use common::adept;
 use peginsert_core::{
-    Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure, Profile,
-    Reaction, TimeGrid, WristSensor, simulate_insertion_batch,
+    Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure, N_COLUMNS,
+    Profile, Reaction, TimeGrid, WristSensor, simulate_insertion_batch,
 };
 
 const DT: f64 = 1e-4;
@@ -38,7 +38,7 @@ fn sensor(noise: f64) -> WristSensor {
 
 /// A 20 mm peg 2 mm off a 20.05 mm hole (not captured: it lands on the top face), `dz` the
 /// face's height above the command's zero.
-fn row(dz: f64) -> [f64; 13] {
+fn row(dz: f64) -> [f64; N_COLUMNS] {
     let deg = std::f64::consts::PI / 180.0;
     [
         0.002,
@@ -54,6 +54,8 @@ fn row(dz: f64) -> [f64; 13] {
         0.1,
         1.0,
         1.0,
+        LAW.stiffness,
+        LAW.damping,
     ]
 }
 
@@ -99,7 +101,7 @@ struct Run {
 }
 
 fn run(
-    rows: &[[f64; 13]],
+    rows: &[[f64; N_COLUMNS]],
     ids: &[usize],
     keys: &[u64],
     commands: &[Command],
@@ -111,7 +113,7 @@ fn run(
     let setup = InsertionSetup {
         robot: &robot,
         q0: Q0,
-        law: LAW,
+        friction_velocity: LAW.friction_velocity,
         sensor_height: 0.1,
         force_scale: 100.0,
         grid,
@@ -237,7 +239,7 @@ fn the_stop_overshoots_by_at_most_speed_times_sample_period_plus_latency_plus_br
 fn noise_comes_from_the_case_key_alone() {
     let noisy = sensor(0.9);
     let commands = [command(0.005), command(0.01)];
-    let rows: Vec<[f64; 13]> = (0..11).map(|i| row(1e-5 * i as f64)).collect();
+    let rows: Vec<[f64; N_COLUMNS]> = (0..11).map(|i| row(1e-5 * i as f64)).collect();
     let ids: Vec<usize> = (0..11).map(|i| i % 2).collect();
     let keys: Vec<u64> = (0..11).map(|i| 1000 + i as u64).collect();
     let batch = run(&rows, &ids, &keys, &commands, noisy);

@@ -3,7 +3,7 @@
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use peginsert_core::scenario::N_COLUMNS;
 use peginsert_core::{
-    Abort, Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure,
+    Abort, Command, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure,
     PEAK_KINDS, Profile, Reaction, TimeGrid, Tolerances, WristSensor, batch,
     simulate_insertion_batch,
 };
@@ -129,7 +129,7 @@ fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSens
 #[pyfunction]
 #[pyo3(signature = (
     robot, q0, scenarios, commands_, command_ids, case_keys, *,
-    contact_stiffness, contact_damping, friction_velocity, sensor_height, force_scale,
+    friction_velocity, sensor_height, force_scale,
     duration, dt, sensor_ = None, abort = None, tolerances = None, sample_every = None, threads = None,
 ))]
 pub fn simulate_insertion<'py>(
@@ -140,8 +140,6 @@ pub fn simulate_insertion<'py>(
     commands_: Vec<CommandSpec<'py>>,
     command_ids: PyReadonlyArray1<'py, i64>,
     case_keys: PyReadonlyArray1<'py, u64>,
-    contact_stiffness: f64,
-    contact_damping: f64,
     friction_velocity: f64,
     sensor_height: f64,
     force_scale: f64,
@@ -196,11 +194,6 @@ pub fn simulate_insertion<'py>(
     );
     let n_phases = commands.first().map_or(1, Command::n_phases);
     let model = &robot.inner;
-    let law = ContactLaw {
-        stiffness: contact_stiffness,
-        damping: contact_damping,
-        friction_velocity,
-    };
     let computed = py.detach(|| {
         let mut per_sample: [Vec<f64>; 7] = [
             vec![0.0; n * ns * 3],
@@ -221,7 +214,7 @@ pub fn simulate_insertion<'py>(
         let setup = InsertionSetup {
             robot: model,
             q0,
-            law,
+            friction_velocity,
             sensor_height,
             force_scale,
             grid,
@@ -319,27 +312,20 @@ pub fn simulate_insertion<'py>(
 /// `force_scale` up to which `simulate_insertion`'s step check passes (`+inf` frictionless,
 /// `-inf` not even without a normal force).
 #[pyfunction]
-#[pyo3(signature = (robot, q0, scenarios, *, contact_stiffness, contact_damping, friction_velocity, dt))]
+#[pyo3(signature = (robot, q0, scenarios, *, friction_velocity, dt))]
 pub fn resolved_force_scales<'py>(
     py: Python<'py>,
     robot: &PyScara,
     q0: &Bound<'py, PyAny>,
     scenarios: &Bound<'py, PyAny>,
-    contact_stiffness: f64,
-    contact_damping: f64,
     friction_velocity: f64,
     dt: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let q0 = vec3(q0, "q0")?;
     let rows = rows::<N_COLUMNS>(scenarios, "scenarios")?;
-    let law = ContactLaw {
-        stiffness: contact_stiffness,
-        damping: contact_damping,
-        friction_velocity,
-    };
     let model = &robot.inner;
     let out = py
-        .detach(|| peginsert_core::resolved_force_scales(model, q0, law, &rows, dt))
+        .detach(|| peginsert_core::resolved_force_scales(model, q0, friction_velocity, &rows, dt))
         .into_py_result(py)?;
     Ok(PyArray1::from_vec(py, out))
 }

@@ -3,7 +3,6 @@
 //! and its output slices.
 
 use crate::command::Command;
-use crate::contact::ContactLaw;
 use crate::grid::TimeGrid;
 use crate::integrator::Integrator;
 use crate::lanes::{LANES, Lanes, case_of_lane};
@@ -25,7 +24,8 @@ pub(super) struct KernelSetup<'a> {
     pub(super) limits: [[f64; 2]; 3],
     /// Quill mass, stiffness, damping.
     pub(super) quill: [f64; 3],
-    pub(super) law: ContactLaw,
+    /// Slip speed of the friction's regularisation (m/s).
+    pub(super) friction_velocity: f64,
     pub(super) sensor_height: f64,
     pub(super) grid: TimeGrid,
     pub(super) commands: &'a [Command],
@@ -75,6 +75,9 @@ pub(super) struct Block {
     pub(super) kp: [Lanes; 3],
     pub(super) kd: [Lanes; 3],
     pub(super) geo: GeometryLanes,
+    /// Each lane's contact stiffness (N/m) and damping (N s/m).
+    pub(super) contact_k: Lanes,
+    pub(super) contact_c: Lanes,
     /// Hole frame in the base frame: origin and yaw (cos, sin, angle).
     pub(super) hole_x: Lanes,
     pub(super) hole_y: Lanes,
@@ -150,6 +153,8 @@ impl Block {
             kp: [z; 3],
             kd: [z; 3],
             geo: GeometryLanes::default(),
+            contact_k: [0.0; LANES],
+            contact_c: [0.0; LANES],
             hole_x: z,
             hole_y: z,
             hole_cos: z,
@@ -199,6 +204,8 @@ impl Block {
                 block.kd[j][l] = c.kd[j] * s.servo_damping_scale;
             }
             block.geo.set(l, &s.geometry());
+            block.contact_k[l] = s.contact_stiffness;
+            block.contact_c[l] = s.contact_damping;
             // The hole sits at the tool's setpoint pose, offset by -(dx, dy) in its own axes and
             // turned by -dyaw, so that at q0 the peg is at (dx, dy, dyaw) in the hole frame.
             let phi_h = phi0 - s.dyaw;

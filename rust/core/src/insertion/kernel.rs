@@ -7,7 +7,7 @@ use crate::contact::{
 };
 use crate::dynamics::{acceleration, servo_torque};
 use crate::integrator::Integrator;
-use crate::lanes::LANES;
+use crate::lanes::{LANES, Lanes};
 use crate::rk4::{BlockRhs, Rk4, Stage};
 use crate::status::Status;
 use crate::trig::sincos;
@@ -183,15 +183,15 @@ impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, 
             for l in 0..LANES {
                 frames.set(l, &CornerFrame::new(&b.geo.get(l), peg.psi[l]));
             }
-            let law = &k.law;
-            pair::<0, 0>(&b.geo, law, &peg, &frames, &mut wrench);
-            pair::<0, 1>(&b.geo, law, &peg, &frames, &mut wrench);
-            pair::<1, 0>(&b.geo, law, &peg, &frames, &mut wrench);
-            pair::<1, 1>(&b.geo, law, &peg, &frames, &mut wrench);
-            pair::<2, 0>(&b.geo, law, &peg, &frames, &mut wrench);
-            pair::<2, 1>(&b.geo, law, &peg, &frames, &mut wrench);
-            pair::<3, 0>(&b.geo, law, &peg, &frames, &mut wrench);
-            pair::<3, 1>(&b.geo, law, &peg, &frames, &mut wrench);
+            let laws = (&b.contact_k, &b.contact_c, k.friction_velocity);
+            pair::<0, 0>(&b.geo, laws, &peg, &frames, &mut wrench);
+            pair::<0, 1>(&b.geo, laws, &peg, &frames, &mut wrench);
+            pair::<1, 0>(&b.geo, laws, &peg, &frames, &mut wrench);
+            pair::<1, 1>(&b.geo, laws, &peg, &frames, &mut wrench);
+            pair::<2, 0>(&b.geo, laws, &peg, &frames, &mut wrench);
+            pair::<2, 1>(&b.geo, laws, &peg, &frames, &mut wrench);
+            pair::<3, 0>(&b.geo, laws, &peg, &frames, &mut wrench);
+            pair::<3, 1>(&b.geo, laws, &peg, &frames, &mut wrench);
         }
         // Pass 3, per lane: the arm and the quill under the contact wrench.
         for l in 0..LANES {
@@ -260,7 +260,7 @@ impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, 
 #[inline(always)]
 fn pair<const SIDE: usize, const CORNER: usize>(
     geo: &GeometryLanes,
-    law: &ContactLaw,
+    (stiffness, damping, friction_velocity): (&Lanes, &Lanes, f64),
     peg: &PegLanes,
     frames: &FrameLanes,
     wrench: &mut WrenchLanes,
@@ -316,7 +316,12 @@ fn pair<const SIDE: usize, const CORNER: usize>(
     }
     for l in 0..LANES {
         let corner = (frames.m[CORNER][l], frames.t[CORNER][l]);
-        let part = corner_force::<SIDE>(&geo.get(l), law, &peg.get(l), corner, &k.get(l));
+        let law = ContactLaw {
+            stiffness: stiffness[l],
+            damping: damping[l],
+            friction_velocity,
+        };
+        let part = corner_force::<SIDE>(&geo.get(l), &law, &peg.get(l), corner, &k.get(l));
         wrench.add(l, &part);
     }
 }

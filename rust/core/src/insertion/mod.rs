@@ -36,7 +36,6 @@ mod trigger;
 use rayon::prelude::*;
 
 use crate::command::Command;
-use crate::contact::ContactLaw;
 use crate::error::{Error, Result, check};
 use crate::grid::TimeGrid;
 use crate::integrator::{Integrator, MAX_STABLE_RATE_DT};
@@ -68,8 +67,9 @@ pub struct InsertionSetup<'a> {
     /// Servo setpoint of the arm: the pose at which the controller believes the tool is centred
     /// and aligned over the hole (rad).
     pub q0: [f64; 3],
-    /// Contact force law.
-    pub law: ContactLaw,
+    /// Slip speed at which the contacts' Coulomb friction is regularised (m/s), > 0. The
+    /// contacts' stiffness and damping are per case, in the scenario rows.
+    pub friction_velocity: f64,
     /// Height of the wrist force sensor above the peg's tip (m), >= 0.
     pub sensor_height: f64,
     /// A force level (N) for the dt check: the friction regularisation acts like a viscous
@@ -209,7 +209,7 @@ pub fn simulate_insertion_batch(
             robot.params().quill_stiffness,
             robot.params().quill_damping,
         ],
-        law: setup.law,
+        friction_velocity: setup.friction_velocity,
         sensor_height: setup.sensor_height,
         grid: setup.grid,
         commands: setup.commands,
@@ -278,7 +278,8 @@ fn chunks<T>(buf: &mut [T], size: usize, blocks: usize) -> impl Iterator<Item = 
 
 /// Checks the inputs; returns the sensor's steps per sample (None without a sensor).
 /// The largest total normal force (N) of the contacts at which the step `dt` (s) resolves each
-/// scenario row's fastest linearised mode at the pose `q0` with the contact law `law`: the
+/// scenario row's fastest linearised mode at the pose `q0`, with the row's contact law and the
+/// friction regularisation speed `friction_velocity` (m/s): the
 /// `force_scale` up to which [`simulate_insertion_batch`]'s step check passes. `+inf` for a
 /// frictionless row; `-inf` where `dt` does not resolve the row even without a normal force.
 /// A verifier that passes a smaller `force_scale` than the forces its cases reach trusts a case
@@ -286,28 +287,25 @@ fn chunks<T>(buf: &mut [T], size: usize, blocks: usize) -> impl Iterator<Item = 
 pub fn resolved_force_scales(
     robot: &Scara,
     q0: [f64; 3],
-    law: ContactLaw,
+    friction_velocity: f64,
     scenarios: &[[f64; N_COLUMNS]],
     dt: f64,
 ) -> Result<Vec<f64>> {
     robot.check_pose("q0", q0)?;
-    check_law(law)?;
+    check_friction_velocity(friction_velocity)?;
     check::positive("dt", dt, "s")?;
     for (i, row) in scenarios.iter().enumerate() {
         Scenario::validate(row, &format!("scenarios[{i}]"))?;
     }
-    let rates = RateBound::of(robot, q0, law, 0.0);
+    let rates = RateBound::of(robot, q0, friction_velocity, 0.0);
     Ok(scenarios
         .iter()
         .map(|r| rates.resolved_force(&Scenario::from_row(r), dt))
         .collect())
 }
 
-fn check_law(law: ContactLaw) -> Result<()> {
-    check::positive("contact.stiffness", law.stiffness, "N/m")?;
-    check::non_negative("contact.damping", law.damping, "N s/m")?;
-    check::positive("contact.friction_velocity", law.friction_velocity, "m/s")?;
-    Ok(())
+fn check_friction_velocity(friction_velocity: f64) -> Result<()> {
+    check::positive("contact.friction_velocity", friction_velocity, "m/s")
 }
 
 fn validate(
@@ -319,7 +317,7 @@ fn validate(
 ) -> Result<Option<usize>> {
     let n = scenarios.len();
     setup.robot.check_pose("q0", setup.q0)?;
-    check_law(setup.law)?;
+    check_friction_velocity(setup.friction_velocity)?;
     check::non_negative("sensor_height", setup.sensor_height, "m")?;
     check::non_negative("force_scale", setup.force_scale, "N")?;
     if let Some(a) = setup.abort {

@@ -1,7 +1,6 @@
 //! The step check of the closed loop: whether `dt` resolves a case's fastest linearised mode,
 //! bounded cheaply per case from eigenvalues shared by the batch.
 
-use crate::contact::ContactLaw;
 use crate::model::Scara;
 use crate::scenario::Scenario;
 
@@ -24,19 +23,20 @@ pub(super) struct RateBound {
     joint_friction_d: f64,
     tool_xy: f64,
     tool_yaw: f64,
-    law: ContactLaw,
+    friction_velocity: f64,
     force_scale: f64,
     quill: [f64; 3],
 }
 
 impl RateBound {
     pub(super) fn at(robot: &Scara, setup: &InsertionSetup<'_>) -> Self {
-        Self::of(robot, setup.q0, setup.law, setup.force_scale)
+        Self::of(robot, setup.q0, setup.friction_velocity, setup.force_scale)
     }
 
-    /// The bounds at the pose `q0` with the contact law `law` and the normal force
-    /// `force_scale` (N).
-    pub(super) fn of(robot: &Scara, q0: [f64; 3], law: ContactLaw, force_scale: f64) -> Self {
+    /// The bounds at the pose `q0` with the friction regularisation speed `friction_velocity`
+    /// (m/s) and the normal force `force_scale` (N); each case's contact stiffness and damping
+    /// come from its row.
+    pub(super) fn of(robot: &Scara, q0: [f64; 3], friction_velocity: f64, force_scale: f64) -> Self {
         use nalgebra::{Matrix3, SymmetricEigen};
         let c = robot.consts();
         let m = Matrix3::from_fn(|r, s| robot.mass_matrix(q0)[r][s]);
@@ -70,7 +70,7 @@ impl RateBound {
             })),
             tool_xy: lmax(j.transpose() * sel_xy * j),
             tool_yaw: lmax(j.transpose() * sel_yaw * j),
-            law,
+            friction_velocity,
             force_scale,
             quill: [p.quill_mass, p.quill_stiffness, p.quill_damping],
         }
@@ -103,7 +103,7 @@ impl RateBound {
         let decay_max = crate::modes::MAX_DECAY_DT / dt;
         let arm_base = s.servo_damping_scale * self.servo_d + self.joint_friction_d;
         let [mz, _, cz] = self.quill;
-        let contact_d = n * self.law.damping;
+        let contact_d = n * s.contact_damping;
         let by_arm = if tool > 0.0 {
             (decay_max - arm_base) / tool - contact_d
         } else {
@@ -111,7 +111,7 @@ impl RateBound {
         };
         let by_quill = decay_max * mz - cz - contact_d;
         let coefficient = by_arm.min(by_quill).max(0.0);
-        coefficient * self.law.friction_velocity / s.friction
+        coefficient * self.friction_velocity / s.friction
     }
 
     /// Bounds on the largest oscillation and decay rates (1/s) of case `s`, with four contacts
@@ -120,15 +120,15 @@ impl RateBound {
         let n = if contact { CONTACTS_FOR_DT_CHECK } else { 0.0 };
         // Corner lever arm about the peg axis: half the diagonal.
         let lever2 = 0.5 * s.peg_width * s.peg_width;
-        let k_c = n * self.law.stiffness;
+        let k_c = n * s.contact_stiffness;
         // Friction below the regularisation speed is viscous, `mu N / eps` with N the total
         // normal force, of the order of `force_scale`.
         let friction = if contact {
-            s.friction * self.force_scale / self.law.friction_velocity
+            s.friction * self.force_scale / self.friction_velocity
         } else {
             0.0
         };
-        let d_c = n * self.law.damping + friction;
+        let d_c = n * s.contact_damping + friction;
         let tool = self.tool_xy + lever2 * self.tool_yaw;
         let arm_k = s.servo_stiffness_scale * self.servo_k + k_c * tool;
         let arm_d = s.servo_damping_scale * self.servo_d + self.joint_friction_d + d_c * tool;

@@ -1,0 +1,129 @@
+"""Contact stiffness as a per-case quantity, the log-uniform tolerance, and the plan's margins
+on its assumptions (peginsert.planner.margins)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from peginsert.errors import ParameterError
+from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.planner import plan_insertion
+from peginsert.planner.margins import margin_of
+from peginsert.planner.verify import verify_rows
+from peginsert.scenario import Scenario
+from peginsert.study import Tolerance, ToleranceSpec
+from peginsert.study.sampling import sample_inputs
+from scipy import stats
+
+K = SCENARIO_COLUMNS.index("contact_stiffness")
+
+
+@pytest.fixture(scope="module")
+def plan() -> object:
+    return plan_insertion(Scenario.default(), baseline=False)
+
+
+def _scan(s: Scenario, motion: object, quantity: str, values: np.ndarray) -> np.ndarray:
+    """Direct verification of the motion at each value, one case per call (the slow reference)."""
+    from peginsert.planner.margins import _verdicts
+
+    return np.array([bool(_verdicts(s, motion, quantity, np.array([v]))[1][0]) for v in values])
+
+
+def test_the_row_carries_the_scenarios_contact() -> None:
+    s = Scenario.default()
+    row = s.row()
+    assert row[K] == s.contact.stiffness and row[K + 1] == s.contact.damping
+
+
+def test_a_row_with_the_assumed_stiffness_is_the_plain_run_bit_for_bit(plan: object) -> None:
+    """Stiffness per row: the assumed value in the column gives the plan's own verification."""
+    s = Scenario.default()
+    m = plan.recommended  # type: ignore[attr-defined]
+    rows = np.tile(s.row(), (3, 1))
+    rows[1, K] *= 1.0  # the same value written back
+    v = verify_rows(s, rows, np.zeros(3, dtype=np.uint64), m.commanded, m.window_start, m.profile.end_time)
+    assert np.array_equal(v.peak_force_n, np.full(3, v.peak_force_n[0]))
+    assert v.peak_force_n[0] == pytest.approx(m.peak_force, rel=1e-9)
+
+
+@pytest.mark.parametrize("variant", ["default", "looser limit"])
+def test_the_margin_search_agrees_with_a_direct_scan(variant: str) -> None:
+    s = Scenario.default() if variant == "default" else Scenario.default().replace(force_limit=150.0)
+    p = plan_insertion(s, baseline=False)
+    m = p.margins["contact_stiffness"]
+    assert m.assumed == s.contact.stiffness and 1.0 < m.factor < 16.0
+    # Just below the boundary safe, just above it not, within the stated resolution.
+    below = m.safe_up_to * np.array([0.9, 1.0])
+    above = m.safe_up_to * (1 + m.resolution) * np.array([1.0, 1.1])
+    safe = _scan(s, p.recommended, "contact_stiffness", np.concatenate([below, above]))
+    assert safe.tolist() == [True, True, False, False]
+    assert m.peak_at_half_n < p.recommended.peak_force < m.peak_at_double_n
+
+
+def test_friction_margin_and_the_verdict_names_a_thin_margin(plan: object) -> None:
+    f = plan.margins["friction"]  # type: ignore[attr-defined]
+    assert f.assumed == Scenario.default().friction and (f.factor > 1.0 or math.isinf(f.factor))
+    k = plan.margins["contact_stiffness"]  # type: ignore[attr-defined]
+    thin = "THIN MARGIN" in plan.verdict  # type: ignore[attr-defined]
+    assert thin == (k.factor < 1.5 or f.factor < 1.5)
+
+
+def test_a_stiff_contact_is_verified_at_a_finer_step_not_refused() -> None:
+    """At dt = 1e-4 the step check refuses 2x the stiffness; the margin's runs resolve it."""
+    s = Scenario.default()
+    p = plan_insertion(s, baseline=False)
+    m = p.margins["contact_stiffness"]
+    assert m.status_at_double in ("ok", "over_limit") and math.isfinite(m.peak_at_double_n)
+
+
+def test_margins_in_json_and_vplus(plan: object) -> None:
+    from peginsert.export import plan_to_dict, vplus_program
+
+    d = plan_to_dict(plan)["margins"]  # type: ignore[arg-type]
+    assert set(d) == {"contact_stiffness", "friction"}
+    assert {"contact_stiffness_n_per_m", "peak_at_half_n", "peak_at_double_n"} <= set(d["contact_stiffness"])
+    text = vplus_program(plan)  # type: ignore[arg-type]
+    assert "contact stiffness: safe up to" in text and "; " in text
+
+
+def test_loguniform_samples_follow_scipy() -> None:
+    spec = ToleranceSpec([Tolerance.loguniform("contact_stiffness", 5e6, 2e7)])
+    x = sample_inputs(spec, sampler="random", seed=7, n=4000, start=0, stop=4000)["contact_stiffness"]
+    assert x.min() >= 5e6 and x.max() <= 2e7
+    p = stats.kstest(x, stats.loguniform(5e6, 2e7).cdf).pvalue
+    assert p > 0.01
+    # And it is not the uniform on the same bounds.
+    assert stats.kstest(x, stats.uniform(5e6, 1.5e7).cdf).pvalue < 1e-6
+    assert spec["contact_stiffness"].nominal == pytest.approx(1e7)
+
+
+@pytest.mark.parametrize(("bounds", "field"), [((0.0, 1e7), "bounds[0]"), ((-1.0, 1e7), "bounds[0]"), ((2e7, 1e7), "bounds")])
+def test_loguniform_bad_bounds_are_named(bounds: tuple[float, float], field: str) -> None:
+    with pytest.raises(ParameterError) as e:
+        Tolerance.loguniform("contact_stiffness", *bounds)
+    assert e.value.field == f"tolerances.contact_stiffness.{field}"
+
+
+def test_a_study_with_the_stiffness_varied_fails_where_the_scan_says(plan: object) -> None:
+    """Success by stiffness bin matches the per-bin verdicts of the direct scan."""
+    from peginsert.study import PlanEvaluator, run_study
+
+    s = Scenario.default()
+    m = plan.margins["contact_stiffness"]  # type: ignore[attr-defined]
+    lo, hi = 0.5 * m.safe_up_to, 2.0 * m.safe_up_to
+    spec = ToleranceSpec([Tolerance.loguniform("contact_stiffness", lo, hi)])
+    evaluator = PlanEvaluator.from_plan(plan)
+    result = run_study(spec, evaluator, n=64, sampler="sobol", seed=3, progress=False, out_dir=None)
+    assert 0 < result.counts["inserted"] < 64
+    from peginsert.study.sampling import sample_inputs as draw
+
+    x = draw(spec, sampler="sobol", seed=3, n=64, start=0, stop=64)["contact_stiffness"]
+    out = evaluator.evaluate({"contact_stiffness": x})
+    inserted = out["status"] == 0
+    boundary = m.safe_up_to * (1 + m.resolution)
+    assert inserted[x <= m.safe_up_to].all() and not inserted[x > boundary].any()
+    assert result.counts["inserted"] == int(inserted.sum())
+    del s
