@@ -195,3 +195,26 @@ def test_quantities_match_the_core_scenario_columns() -> None:
 
     assert list(QUANTITIES) == list(_core.SCENARIO_COLUMNS)
     assert [q.unit for q in QUANTITIES.values()] == list(_core.SCENARIO_UNITS)
+
+
+def test_the_yaw_bound_is_the_cores() -> None:
+    """A tolerance reaching +-pi/4 is refused in Python, as the core refuses such a row, rather
+    than passing here and failing there."""
+    import math
+
+    import numpy as np
+    from peginsert import _core
+    from peginsert.errors import ParameterError as PE
+    from peginsert.scenario import Scenario
+    from peginsert.study import Tolerance as T
+
+    with pytest.raises(PE) as e:
+        T.uniform("dyaw", -0.1, math.pi / 4)
+    assert e.value.field == "tolerances.dyaw.bounds[1]" and "< pi/4" in str(e.value)
+    s = Scenario.default()
+    row = s.row()
+    row[2] = math.pi / 4
+    with pytest.raises(PE):
+        _core.resolved_force_scales(s.robot, s.q0, row[None, :], friction_velocity=2e-3, dt=1e-4)
+    inside = np.nextafter(math.pi / 4, 0.0)
+    assert T.uniform("dyaw", -inside, inside).bounds == (-inside, inside)

@@ -92,7 +92,8 @@ QUANTITIES: dict[str, Quantity] = {
     for q in (
         Quantity("dx", "m", "offset of the peg axis from the hole axis along the hole's x side"),
         Quantity("dy", "m", "offset of the peg axis from the hole axis along the hole's y side"),
-        Quantity("dyaw", "rad", "yaw of the peg relative to the hole", -_QUARTER_PI, _QUARTER_PI, True, True),
+        # Exclusive, as the core's scenario check: at +-pi/4 the square peg meets the hole corner first.
+        Quantity("dyaw", "rad", "yaw of the peg relative to the hole", -_QUARTER_PI, _QUARTER_PI),
         Quantity(
             "dz",
             "m",

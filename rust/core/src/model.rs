@@ -225,35 +225,17 @@ fn validate(p: &ScaraParams) -> Result<()> {
 }
 
 #[cfg(test)]
+#[path = "../tests/common/adept_one.rs"]
+mod adept_one_toml;
+
+#[cfg(test)]
 pub(crate) mod fixtures {
     use super::{Scara, ScaraParams};
 
-    /// The illustrative Adept One values of docs/method.md, "The default robot", for the Rust tests (the
-    /// package's embedded TOML is the user-facing copy).
+    /// The default robot's parameters: the package's embedded `adept_one.toml`, read at
+    /// compile time (the one definition of the Adept One).
     pub fn params() -> ScaraParams {
-        let deg = std::f64::consts::PI / 180.0;
-        ScaraParams {
-            link_lengths: [0.425, 0.375],
-            masses: [15.0, 12.0, 2.0],
-            com_distances: [0.2, 0.2],
-            inertias: [0.35, 0.20, 0.013],
-            servo_stiffness: [2.0e4, 8.0e3, 300.0],
-            servo_damping: [60.0, 20.0, 0.6],
-            servo_integral: [0.0; 3],
-            coulomb_friction: [0.0; 3],
-            viscous_friction: [0.0; 3],
-            friction_velocity: 0.01,
-            joint_limits: [
-                [-150.0 * deg, 150.0 * deg],
-                [-147.0 * deg, 147.0 * deg],
-                [-277.0 * deg, 277.0 * deg],
-            ],
-            quill_mass: 2.0,
-            quill_stiffness: 2.0e6,
-            quill_damping: 2800.0,
-            quill_full_speed: 0.5,
-            quill_acceleration: 10.0,
-        }
+        super::adept_one_toml::adept_params()
     }
 
     pub fn robot() -> Scara {

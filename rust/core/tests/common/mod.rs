@@ -10,31 +10,10 @@ use peginsert_core::{
 
 pub const DEG: f64 = std::f64::consts::PI / 180.0;
 
-/// The illustrative Adept One values of docs/method.md, "The default robot".
-pub fn adept_params() -> ScaraParams {
-    ScaraParams {
-        link_lengths: [0.425, 0.375],
-        masses: [15.0, 12.0, 2.0],
-        com_distances: [0.2, 0.2],
-        inertias: [0.35, 0.20, 0.013],
-        servo_stiffness: [2.0e4, 8.0e3, 300.0],
-        servo_damping: [100.0, 35.0, 1.0],
-        servo_integral: [0.0; 3],
-        coulomb_friction: [0.0; 3],
-        viscous_friction: [0.0; 3],
-        friction_velocity: 0.01,
-        joint_limits: [
-            [-150.0 * DEG, 150.0 * DEG],
-            [-147.0 * DEG, 147.0 * DEG],
-            [-277.0 * DEG, 277.0 * DEG],
-        ],
-        quill_mass: 2.0,
-        quill_stiffness: 2.0e6,
-        quill_damping: 2800.0,
-        quill_full_speed: 0.5,
-        quill_acceleration: 10.0,
-    }
-}
+mod adept_one;
+
+/// The default robot's parameters: `python/peginsert/data/adept_one.toml`, read at compile time.
+pub use adept_one::adept_params;
 
 pub fn adept() -> Scara {
     Scara::try_new(adept_params()).expect("the Adept One parameters are valid")
