@@ -25,6 +25,7 @@ from peginsert.geometry import (
     yaw_depth_increment,
     yaw_factor,
 )
+from peginsert.identify.report import IdentificationReport, ParameterEstimate
 from peginsert.response import (
     Response,
     ResponseBatch,
@@ -32,18 +33,22 @@ from peginsert.response import (
     simulate_response_batch,
 )
 from peginsert.robot import Scara
+from peginsert.robots import RobotEntry
 from peginsert.status import Status
 
 __all__ = [
     "Capture",
     "ConfigError",
     "Hole",
+    "IdentificationReport",
     "Misalignment",
     "ParameterError",
+    "ParameterEstimate",
     "Peg",
     "PeginsertError",
     "Response",
     "ResponseBatch",
+    "RobotEntry",
     "Scara",
     "ShapeError",
     "SingularPoseError",

@@ -233,6 +233,11 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument("--plot", metavar="FILE.png", help="draw the distributions")
     study.add_argument("--no-progress", action="store_true", help="no progress bar")
     study.set_defaults(run=_run_study)
+
+    from peginsert.commands_robot import add_identify_parser, add_robots_parser  # issue 11
+
+    add_identify_parser(commands)
+    add_robots_parser(commands)
     return parser
 
 

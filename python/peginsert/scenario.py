@@ -414,13 +414,15 @@ def _read_sensor(r: _Reader, table: Mapping[str, Any]) -> WristSensor | None:
 
 def _read_robot(value: Any, source: str | None, base: Path | None) -> Scara:
     if isinstance(value, str):
-        if value == "adept_one":
-            return Scara.adept_one()
+        from peginsert.robots import load_robot, robot_names
+
+        if value in robot_names():  # a robot of the library (peginsert robots lists them)
+            return load_robot(value, source=source)
         path = Path(value)
         if base is not None and not path.is_absolute():
             path = base / path
         if not path.exists():
-            raise ConfigError("robot", value, '"adept_one", a robot TOML file, or a [robot] table', source)
+            return load_robot(value, source=source)  # refused, listing the library's names
         return Scara.from_toml(path)
     if isinstance(value, Mapping):
         try:

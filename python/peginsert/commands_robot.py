@@ -1,0 +1,93 @@
+"""The ``peginsert identify`` and ``peginsert robots`` commands (their parsers and runs; the
+command line itself is :mod:`peginsert.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from peginsert.files import check_input_file, check_output_file
+
+__all__ = ["add_identify_parser", "add_robots_parser"]
+
+
+def add_identify_parser(commands: Any) -> None:
+    """Add ``identify`` to the command line's subparsers."""
+    p = commands.add_parser(
+        "identify",
+        help="fit the servo stiffness and damping of your robot to push tests and modal tests",
+        description="Fit each joint's servo stiffness Kp (from a static push test or a modal test) and "
+        "damping Kd (from a modal test) by least squares over the robot model, report each value with "
+        "its standard error, the correlations and the residuals, say which gains the data does not "
+        "determine, and write the identified robot TOML. CSV formats: docs/method.md, 'Identification'. "
+        "Exit code 0: fitted; 2: bad input (named file, row and column).",
+    )
+    p.add_argument("--static", metavar="FILE.csv", help="static push test: q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad")
+    p.add_argument("--modal", metavar="FILE.csv", help="modal test: q1_rad,q2_rad,q4_rad,mode,frequency_hz,damping_ratio")
+    p.add_argument("--robot", dest="robot_source", metavar="NAME|FILE",
+                   help="the prior robot: a library name (peginsert robots) or a robot TOML (default: adept_one)")  # fmt: skip
+    p.add_argument("--write", metavar="FILE.toml", help="write the identified robot")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
+    p.set_defaults(run=_run_identify)
+
+
+def add_robots_parser(commands: Any) -> None:
+    """Add ``robots`` to the command line's subparsers."""
+    p = commands.add_parser(
+        "robots",
+        help="list the embedded robots, their reach and what their makers publish",
+        description="List the robot library: the names a scenario's robot = \"NAME\" selects, each robot's "
+        "reach (a1 + a2), the values taken from the maker's datasheet and the datasheet.",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.set_defaults(run=_run_robots)
+
+
+def _run_identify(args: argparse.Namespace) -> int:
+    from peginsert.errors import ConfigError
+    from peginsert.identify import identify
+    from peginsert.robot import Scara
+    from peginsert.robots import load_robot, robot_names
+
+    if args.static is None and args.modal is None:
+        raise ConfigError("--static/--modal", None, "at least one data file: --static FILE.csv, --modal FILE.csv")
+    inputs = [f for f in (args.static, args.modal) if f is not None]
+    for flag, f in (("--static", args.static), ("--modal", args.modal)):
+        if f is not None:
+            check_input_file(flag, f)
+    if args.write is not None:
+        check_output_file("--write", args.write, inputs=inputs)
+    if args.robot_source is None or args.robot_source in robot_names() or not Path(args.robot_source).exists():
+        robot = load_robot(args.robot_source or "adept_one", field="--robot")
+    else:
+        check_input_file("--robot", args.robot_source)
+        robot = Scara.from_toml(args.robot_source)
+    report = identify(robot, static=args.static, modal=args.modal)
+    if args.write is not None:
+        report.to_toml(args.write)
+    if args.json:
+        out = report.to_dict()
+        out["written"] = args.write
+        print(json.dumps(out, indent=2))
+    else:
+        print("\n".join(report.lines()))
+        if args.write is not None:
+            print(f"  wrote         {args.write}")
+    return 0
+
+
+def _run_robots(args: argparse.Namespace) -> int:
+    from peginsert.robots import library
+
+    entries = library()
+    if args.json:
+        print(json.dumps({"robots": [e.to_dict() for e in entries]}, indent=2))
+        return 0
+    print("peginsert robots: the library (a scenario selects one with robot = \"NAME\")")
+    print(f"  {'name':<18}{'reach':>9}  published (the rest is illustrative)")
+    for e in entries:
+        print(f"  {e.name:<18}{e.reach_m * 1e3:6.0f} mm  {', '.join(e.published) or 'nothing'}")
+        print(f"  {'':<18}{'':>9}  {e.title}; source: {e.source or 'see the file header'}")
+    return 0
