@@ -80,16 +80,38 @@ impl Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Range checks that produce [`Error::Parameter`] naming the field.
+///
+/// The field is a `&str` or a closure that builds the name (`|| format!("scenarios[{i}]")`):
+/// a name that has to be formatted is formatted only when the check fails, never for a valid
+/// value (a batch checks every row, every pose and every knot).
 pub(crate) mod check {
     use super::{Error, Result};
 
+    /// A field's name, or how to build it.
+    pub trait FieldName {
+        /// The name.
+        fn name(self) -> String;
+    }
+
+    impl FieldName for &str {
+        fn name(self) -> String {
+            self.to_owned()
+        }
+    }
+
+    impl<F: FnOnce() -> String> FieldName for F {
+        fn name(self) -> String {
+            self()
+        }
+    }
+
     /// `value` finite and `> 0`.
-    pub fn positive(field: &str, value: f64, unit: &str) -> Result<()> {
+    pub fn positive(field: impl FieldName, value: f64, unit: &str) -> Result<()> {
         if value.is_finite() && value > 0.0 {
             Ok(())
         } else {
             Err(Error::parameter(
-                field,
+                field.name(),
                 value,
                 format!("finite and > 0 ({unit})"),
             ))
@@ -97,12 +119,12 @@ pub(crate) mod check {
     }
 
     /// `value` finite and `>= 0`.
-    pub fn non_negative(field: &str, value: f64, unit: &str) -> Result<()> {
+    pub fn non_negative(field: impl FieldName, value: f64, unit: &str) -> Result<()> {
         if value.is_finite() && value >= 0.0 {
             Ok(())
         } else {
             Err(Error::parameter(
-                field,
+                field.name(),
                 value,
                 format!("finite and >= 0 ({unit})"),
             ))
@@ -110,21 +132,21 @@ pub(crate) mod check {
     }
 
     /// `value` finite.
-    pub fn finite(field: &str, value: f64, unit: &str) -> Result<()> {
+    pub fn finite(field: impl FieldName, value: f64, unit: &str) -> Result<()> {
         if value.is_finite() {
             Ok(())
         } else {
-            Err(Error::parameter(field, value, format!("finite ({unit})")))
+            Err(Error::parameter(field.name(), value, format!("finite ({unit})")))
         }
     }
 
     /// `lo <= value <= hi`, all finite.
-    pub fn within(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
+    pub fn within(field: impl FieldName, value: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
         if value.is_finite() && value >= lo && value <= hi {
             Ok(())
         } else {
             Err(Error::parameter(
-                field,
+                field.name(),
                 value,
                 format!("in [{}, {}] ({unit})", num(lo), num(hi)),
             ))

@@ -130,10 +130,11 @@ impl Scara {
         &self.consts
     }
 
-    /// Checks that a pose is finite and inside the joint limits; `field` names it in the error.
-    pub fn check_pose(&self, field: &str, q: [f64; 3]) -> Result<()> {
+    /// Checks that a pose is finite and inside the joint limits; `field` names it in the error
+    /// (`format_args!("q0s[{i}]")`: formatted only if the check fails).
+    pub fn check_pose(&self, field: std::fmt::Arguments<'_>, q: [f64; 3]) -> Result<()> {
         for (j, (&qj, [lo, hi])) in q.iter().zip(self.params.joint_limits).enumerate() {
-            check::within(&format!("{field}[{j}] ({})", JOINTS[j]), qj, lo, hi, "rad")?;
+            check::within(|| format!("{field}[{j}] ({})", JOINTS[j]), qj, lo, hi, "rad")?;
         }
         Ok(())
     }
@@ -202,7 +203,7 @@ fn validate(p: &ScaraParams) -> Result<()> {
     }
     for j in 0..3 {
         let [lo, hi] = p.joint_limits[j];
-        check::finite(&format!("joint_limits[{j}][0]"), lo, "rad")?;
+        check::finite(|| format!("joint_limits[{j}][0]"), lo, "rad")?;
         if !(hi.is_finite() && hi > lo) {
             return Err(crate::Error::parameter(
                 format!("joint_limits[{j}][1]"),
@@ -289,8 +290,8 @@ mod tests {
     #[test]
     fn pose_outside_limits_is_named() {
         let robot = fixtures::robot();
-        let err = robot.check_pose("q0", [0.0, 3.0, 0.0]).unwrap_err();
+        let err = robot.check_pose(format_args!("q0"), [0.0, 3.0, 0.0]).unwrap_err();
         assert!(err.to_string().starts_with("q0[1] (theta2) = 3"), "{err}");
-        assert!(robot.check_pose("q0", [0.1, 1.0, -1.0]).is_ok());
+        assert!(robot.check_pose(format_args!("q0"), [0.1, 1.0, -1.0]).is_ok());
     }
 }

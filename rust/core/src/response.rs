@@ -77,10 +77,10 @@ pub fn simulate_response_batch(
         ));
     }
     for (i, (q0, w)) in q0s.iter().zip(wrenches).enumerate() {
-        robot.check_pose(&format!("q0s[{i}]"), *q0)?;
+        robot.check_pose(format_args!("q0s[{i}]"), *q0)?;
         for (j, &wj) in w.iter().enumerate() {
             check::finite(
-                &format!("wrenches[{i}][{j}]"),
+                || format!("wrenches[{i}][{j}]"),
                 wj,
                 if j < 2 { "N" } else { "N m" },
             )?;

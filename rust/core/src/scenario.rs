@@ -92,8 +92,9 @@ impl Scenario {
         }
     }
 
-    /// Checks every column; `field` names the row in errors (e.g. `scenarios[12]`).
-    pub fn validate(row: &[f64; N_COLUMNS], field: &str) -> Result<Self> {
+    /// Checks every column; `field` names the row in errors (`format_args!("scenarios[{i}]")`,
+    /// formatted only for an invalid row).
+    pub fn validate(row: &[f64; N_COLUMNS], field: std::fmt::Arguments<'_>) -> Result<Self> {
         let s = Self::from_row(row);
         let quarter = std::f64::consts::FRAC_PI_4;
         let half_pi = std::f64::consts::FRAC_PI_2;

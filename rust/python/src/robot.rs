@@ -215,7 +215,7 @@ impl PyScara {
     #[pyo3(signature = (q, field = "q"))]
     fn check_pose(&self, q: &Bound<'_, PyAny>, field: &str) -> PyResult<()> {
         self.inner
-            .check_pose(field, vec3(q, field)?)
+            .check_pose(format_args!("{field}"), vec3(q, field)?)
             .into_py_result(q.py())
     }
 

@@ -291,11 +291,11 @@ pub fn resolved_force_scales(
     scenarios: &[[f64; N_COLUMNS]],
     dt: f64,
 ) -> Result<Vec<f64>> {
-    robot.check_pose("q0", q0)?;
+    robot.check_pose(format_args!("q0"), q0)?;
     check_friction_velocity(friction_velocity)?;
     check::positive("dt", dt, "s")?;
     for (i, row) in scenarios.iter().enumerate() {
-        Scenario::validate(row, &format!("scenarios[{i}]"))?;
+        Scenario::validate(row, format_args!("scenarios[{i}]"))?;
     }
     let rates = RateBound::of(robot, q0, friction_velocity, 0.0);
     Ok(scenarios
@@ -316,7 +316,7 @@ fn validate(
     out: &InsertionBuffers<'_>,
 ) -> Result<Option<usize>> {
     let n = scenarios.len();
-    setup.robot.check_pose("q0", setup.q0)?;
+    setup.robot.check_pose(format_args!("q0"), setup.q0)?;
     check_friction_velocity(setup.friction_velocity)?;
     check::non_negative("sensor_height", setup.sensor_height, "m")?;
     check::non_negative("force_scale", setup.force_scale, "N")?;
@@ -357,7 +357,7 @@ fn validate(
         }
     }
     for (i, row) in scenarios.iter().enumerate() {
-        Scenario::validate(row, &format!("scenarios[{i}]"))?;
+        Scenario::validate(row, format_args!("scenarios[{i}]"))?;
     }
     for (name, len) in [
         ("command_ids", command_ids.len()),
