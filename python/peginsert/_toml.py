@@ -17,13 +17,18 @@ __all__ = ["read_toml", "tomllib"]
 
 
 def read_toml(path: str | PathLike[str], what: str) -> tuple[dict[str, Any], str]:
-    """``(document, source)`` of the TOML file ``path``; a missing file or malformed TOML is a
-    :class:`~peginsert.ConfigError` naming the file (``what`` says which kind it should be)."""
+    """``(document, source)`` of the TOML file ``path``; a missing file, a directory, text that is
+    not UTF-8 or malformed TOML is a :class:`~peginsert.ConfigError` naming the file (``what``
+    says which kind it should be)."""
     source = str(path)
     try:
         with open(path, "rb") as f:
             return tomllib.load(f), source
     except FileNotFoundError:
         raise ConfigError("<file>", source, f"an existing {what} file", source=source) from None
+    except IsADirectoryError:
+        raise ConfigError("<file>", source, f"a {what} file (this is a directory)", source=source) from None
+    except UnicodeDecodeError as e:
+        raise ConfigError("<file>", source, f"UTF-8 text ({e.reason} at byte {e.start})", source=source) from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError("<file>", source, f"valid TOML ({e})", source=source) from None

@@ -16,6 +16,7 @@ import functools
 import json
 import math
 import os
+import re
 import sys
 import tempfile
 import warnings
@@ -25,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from peginsert import __version__
-from peginsert.errors import PeginsertError
+from peginsert.errors import ParameterError, PeginsertError
 from peginsert.files import check_input_file, check_output_file, write_text_atomic
 from peginsert.response import simulate_response
 from peginsert.robot import Scara
@@ -70,6 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not hasattr(args, "run"):
         parser.print_help()
+        print("peginsert: error: a command is required (see peginsert --help)", file=sys.stderr)
         return 2
     run: Callable[[argparse.Namespace], int] = args.run
     with warnings.catch_warnings():
@@ -115,6 +117,14 @@ def _run_command(run: Callable[[argparse.Namespace], int], args: argparse.Namesp
         print(f"peginsert {args.command}: interrupted", file=sys.stderr)
         return 130
 
+
+#: The study's fields that ``peginsert study`` options override, and their options.
+_STUDY_OPTIONS = {"n": "--n", "sampler": "--sampler", "seed": "--seed", "chunk_size": "--chunk-size",
+                  "robust_probability": "--robust"}  # fmt: skip
+
+#: The arguments of ``simulate_response`` that ``peginsert response`` options give (the pose in
+#: radians, as the error's range is).
+_RESPONSE_OPTIONS = {"q0": "--pose", "wrench": "--wrench", "duration": "--duration", "dt": "--dt"}
 
 #: The file arguments the commands read, and those they write (with their flags).
 _INPUTS = (("config", "--config"), ("robot", "--robot"))
@@ -254,7 +264,7 @@ def _run_study(args: argparse.Namespace) -> int:
     from peginsert.study.report import contributors_lines, study_dict, study_report, what_if_dict
     from peginsert.study.robust import find_robust_plans
     from peginsert.study.runner import StudyInterrupted, run_study
-    from peginsert.study.storage import MANIFEST_NAME, read_column
+    from peginsert.study.storage import MANIFEST_NAME, check_study_directory, read_column
     from peginsert.study.what_if import apply_changes, reweighted_success
     from peginsert.study.worst_case import find_worst_case
     from peginsert.progress import plan_progress
@@ -282,14 +292,22 @@ def _run_study(args: argparse.Namespace) -> int:
     config = StudyConfig.default() if args.config is None else StudyConfig.from_toml(args.config)
     changes = {k: v for k, v in (("n", args.n), ("sampler", args.sampler), ("seed", args.seed),
                                   ("chunk_size", args.chunk_size), ("robust_probability", args.robust)) if v is not None}
-    config = config.replace(**changes)
+    try:
+        config = config.replace(**changes)
+    except ParameterError as e:
+        if e.field not in changes:
+            raise
+        raise type(e)(_STUDY_OPTIONS[e.field], e.value, e.allowed) from None  # named as given: --n
     what_if = None
     if args.what_if:  # checked before anything runs
         change = ",".join(args.what_if)
         if len(args.what_if) == 1 and (args.what_if[0].endswith(".toml") or Path(args.what_if[0]).is_file()):
             change = args.what_if[0]
+            check_input_file("--what-if", change)
         changed_spec, changed_names = apply_changes(config.tolerances, change)
         what_if = (change, changed_spec, changed_names)
+    if args.out:  # a directory no study could use is refused before the nominal plan
+        check_study_directory(args.out, resume=args.resume)
     with plan_progress(config.scenario, enabled=not args.no_progress, name="study: the nominal plan"):
         plan = plan_insertion(config.scenario, baseline=config.plan == "baseline")
     motion = getattr(plan, config.plan)
@@ -416,7 +434,13 @@ def _run_response(args: argparse.Namespace) -> int:
     robot = _load_robot(args.robot)
     q0 = np.radians(args.pose)
     wrench = np.asarray(args.wrench, dtype=float)
-    res = simulate_response(robot, q0, wrench, duration=args.duration, dt=args.dt, wrench_frame=args.frame)
+    try:
+        res = simulate_response(robot, q0, wrench, duration=args.duration, dt=args.dt, wrench_frame=args.frame)
+    except ParameterError as e:  # named as given: --pose[1], --dt
+        head = re.split(r"[\[ ]", e.field, maxsplit=1)[0]
+        if head not in _RESPONSE_OPTIONS:
+            raise
+        raise type(e)(_RESPONSE_OPTIONS[head] + e.field[len(head):], e.value, e.allowed) from None
     freq, zeta = robot.natural_modes(q0)
     compliance = robot.compliance_hand(q0)
     static = compliance @ wrench if args.frame == "hand" else None
@@ -465,11 +489,13 @@ def _response_table(s: dict[str, Any]) -> str:
     for i, (f, z) in enumerate(zip(s["natural_frequencies_hz"], s["damping_ratios"]), 1):
         lines.append(f"  {i:<12}{f:>14.2f}   {z:>13.3f}")
     c = np.asarray(s["compliance_hand"])
-    k_xy = 1e-3 / np.array([c[0, 0], c[1, 1]])
+    with np.errstate(divide="ignore"):  # a stretched arm (theta2 = 0) is rigid along itself: inf
+        k_xy = 1e-3 / np.array([c[0, 0], c[1, 1]])
+        k_yaw = 1.0 / c[2, 2]
     lines += [
         "",
         "  tool stiffness, hand frame (diagonal of the compliance inverted)",
-        f"    x_H  {k_xy[0]:8.1f} N/mm      y_H  {k_xy[1]:8.1f} N/mm      yaw  {1.0 / c[2, 2]:8.1f} N m/rad",
+        f"    x_H  {k_xy[0]:8.1f} N/mm      y_H  {k_xy[1]:8.1f} N/mm      yaw  {k_yaw:8.1f} N m/rad",
     ]
     if s["peak_deflection"] is not None:
         scale = (1e3, 1e3, 1e3)

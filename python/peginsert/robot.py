@@ -190,8 +190,8 @@ def _argument(field: str, value: Any, shape: tuple[int, ...] | str) -> Any:
     n, rest = shape[0], shape[1:]
     want = f"a sequence of {n} numbers" if not rest else f"a sequence of {n} (lower, upper) pairs"
     if isinstance(value, np.ndarray):
-        if value.ndim == 0:
-            raise ShapeError(field, "()", want)
+        if value.shape != shape:
+            raise ShapeError(field, str(value.shape), want)
     elif isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
         raise ShapeError(field, type(value).__name__, want)
     if len(value) != n:

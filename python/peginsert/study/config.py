@@ -15,8 +15,8 @@ from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.scenario import Scenario, read_simulation_table, read_sensor_table
 from peginsert.sensor import WristSensor
-from peginsert.study.sampling import SAMPLERS
-from peginsert.study.tolerances import ToleranceSpec
+from peginsert.study.sampling import MAX_SAMPLES, SAMPLERS
+from peginsert.study.tolerances import ToleranceSpec, check_spec_not_empty
 
 __all__ = ["PLAN_FORMS", "StudyConfig"]
 
@@ -82,6 +82,9 @@ class StudyConfig:
             raise ParameterError("seed", self.seed, "an integer >= 0")
         if self.sampler not in SAMPLERS:
             raise ParameterError("sampler", self.sampler, f"one of {', '.join(SAMPLERS)}")
+        most = MAX_SAMPLES[self.sampler]
+        if self.n > most:
+            raise ParameterError("n", self.n, f"an integer in [1, {most}] for the {self.sampler} sampler")
         if self.plan not in PLAN_FORMS:
             raise ParameterError("plan", self.plan, f"one of {', '.join(PLAN_FORMS)}")
         p = self.robust_probability
@@ -114,6 +117,8 @@ class StudyConfig:
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None, base: Path | None = None) -> StudyConfig:
         """Build from a parsed TOML document."""
+        if not isinstance(data, Mapping):
+            raise ConfigError("<document>", data, "a TOML table", source)
         unknown = sorted(set(data) - {"study", "tolerances", "sensor", "simulation"})
         if unknown:
             raise ConfigError(unknown[0], data[unknown[0]], "one of the sections study, tolerances, sensor, simulation", source)
@@ -126,6 +131,10 @@ class StudyConfig:
         if "tolerances" not in data:
             raise ConfigError("tolerances", None, "a [tolerances] table (this key is required)", source)
         spec = ToleranceSpec.from_mapping(data["tolerances"], source=source)
+        try:  # refused here, naming the file, rather than after the nominal plan
+            check_spec_not_empty(spec)
+        except ConfigError as e:
+            raise ConfigError(e.field, e.value, e.allowed, source) from None
         where = study.get("scenario", "default")
         if not isinstance(where, str):
             raise ConfigError("study.scenario", where, '"default" or the path of a scenario TOML', source)
@@ -135,6 +144,9 @@ class StudyConfig:
             path = Path(where)
             if base is not None and not path.is_absolute():
                 path = base / path
+            if not path.is_file():
+                allowed = f'"default" or the path of an existing scenario TOML ({path} is not one)'
+                raise ConfigError("study.scenario", where, allowed, source)
             scenario = Scenario.from_toml(path)
         if "simulation" in data:  # the study's own [simulation] table replaces the scenario's
             simulation = read_simulation_table(data["simulation"], source)
@@ -158,4 +170,5 @@ class StudyConfig:
         except ConfigError:
             raise
         except ParameterError as e:  # a value out of range: name the key and the file
-            raise ConfigError(f"study.{e.field}", e.value, e.allowed, source) from None
+            key = f"study.{e.field}" if e.field in _STUDY_KEYS else e.field  # "sensor.sample_period" as it is
+            raise ConfigError(key, e.value, e.allowed, source) from None

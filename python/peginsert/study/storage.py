@@ -66,6 +66,7 @@ __all__ = [
     "StudyDirectoryError",
     "StudyStore",
     "StudyWarning",
+    "check_study_directory",
     "chunk_filename",
     "chunk_table",
     "iter_chunks",
@@ -227,6 +228,10 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise StudyDirectoryError(out_dir, f"no {MANIFEST_NAME}: not a peginsert study directory") from None
+    except IsADirectoryError:
+        raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME} is a directory, not a manifest; delete the directory") from None
+    except NotADirectoryError:
+        raise StudyDirectoryError(out_dir, "not a directory: not a peginsert study directory") from None
     except UnicodeDecodeError as e:
         raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME} is not UTF-8 text ({e.reason} at byte {e.start}); delete the directory") from None
     try:
@@ -247,6 +252,10 @@ def _count(v: Any, least: int) -> bool:
     return isinstance(v, int) and not isinstance(v, bool) and v >= least
 
 
+def _names(v: Any, least: int) -> bool:
+    return isinstance(v, list) and len(v) >= least and all(isinstance(x, str) for x in v)
+
+
 #: The manifest's fields a study relies on, with their checks: a damaged manifest is a named
 #: error, never a KeyError or a division by zero.
 _MANIFEST_FIELDS: tuple[tuple[str, Any, str], ...] = (
@@ -257,6 +266,8 @@ _MANIFEST_FIELDS: tuple[tuple[str, Any, str], ...] = (
     ("chunk_size", lambda v: _count(v, 1), "an integer >= 1"),
     ("n_chunks", lambda v: _count(v, 0), "an integer >= 0"),
     ("chunks", lambda v: isinstance(v, (list, dict)), "a list of the chunks done"),
+    ("quantities", lambda v: _names(v, 0), "a list of the quantity columns"),
+    ("statuses", lambda v: _names(v, 1), "a list of the status names"),
 )
 
 
@@ -429,13 +440,7 @@ class StudyStore:
                     path, f"the study was run with chunk_size={old.get('chunk_size')}; resume it with that chunk size"
                 )
         else:
-            others = sorted(e.name for e in path.iterdir() if e.name != _LOCK_NAME)
-            if others:
-                raise StudyDirectoryError(
-                    path,
-                    f"is not empty ({', '.join(others[:3])}{', ...' if len(others) > 3 else ''}) and holds no "
-                    f"study {MANIFEST_NAME}: choose a new or empty directory",
-                )
+            _check_empty(path)
             if chunk_size is None:
                 chunk_size = default_chunk_size
         n_chunks = -(-n // chunk_size)
@@ -549,6 +554,34 @@ class StudyStore:
             self._lock = None
 
 
+def _check_empty(path: Path) -> None:
+    """Refuse a directory holding files but no study (the lock and a killed writer's temporary
+    files aside)."""
+    others = sorted(
+        e.name for e in path.iterdir() if e.name != _LOCK_NAME and not (e.name.startswith(".") and _TMP_MARK in e.name)
+    )
+    if others:
+        raise StudyDirectoryError(
+            path,
+            f"is not empty ({', '.join(others[:3])}{', ...' if len(others) > 3 else ''}) and holds no "
+            f"study {MANIFEST_NAME}: choose a new or empty directory",
+        )
+
+
+def check_study_directory(out_dir: str | os.PathLike[str], *, resume: bool) -> None:
+    """Refuse, before any work, a directory that :meth:`StudyStore.open` would refuse whatever the
+    study: a path that is not a directory, a directory holding files but no study, or, to
+    resume, one without a sound manifest (:func:`read_manifest`). Raises
+    :class:`StudyDirectoryError`."""
+    path = Path(out_dir)
+    if path.exists() and not path.is_dir():
+        raise StudyDirectoryError(path, "not a directory (a file of that name exists): choose a new or empty directory")
+    if resume:
+        read_manifest(path)
+    elif path.is_dir() and not (path / MANIFEST_NAME).exists():
+        _check_empty(path)
+
+
 def _lock(path: Path) -> IO[bytes] | None:
     if sys.platform == "win32":  # pragma: no cover
         return None
@@ -572,14 +605,31 @@ def _unlock(lock: IO[bytes] | None) -> None:
 # -- reading -----------------------------------------------------------------------------------
 
 
+#: What to do about a damaged chunk (the command line's option and the API's argument).
+_REDO = "resume the study (--resume, or resume=True) to redo it"
+
+
 def _chunk_files(out_dir: Path, manifest: Mapping[str, Any]) -> Iterable[tuple[dict[str, Any], bytes]]:
-    for entry in sorted(manifest.get("chunks", []), key=lambda e: int(e["chunk"])):
-        data = (out_dir / entry["file"]).read_bytes()
-        if sha256_hex(data) != entry["sha256"]:
+    chunks = manifest.get("chunks", [])
+    listed: list[Any] = chunks if isinstance(chunks, list) else []
+    for entry in listed:
+        if not (
+            isinstance(entry, dict)
+            and _count(entry.get("chunk"), 0)
+            and isinstance(entry.get("file"), str)
+            and isinstance(entry.get("sha256"), str)
+        ):
             raise StudyDirectoryError(
                 out_dir,
-                f"chunk {entry['chunk']} is corrupt (sha256 mismatch); run the study with resume=True to redo it",
+                f"{MANIFEST_NAME}: the chunk entry {entry!r} lacks chunk, file or sha256; {_REDO}",
             )
+    for entry in sorted(listed, key=lambda e: int(e["chunk"])):
+        try:
+            data = (out_dir / entry["file"]).read_bytes()
+        except FileNotFoundError:
+            raise StudyDirectoryError(out_dir, f"chunk {entry['chunk']} ({entry['file']}) is missing; {_REDO}") from None
+        if sha256_hex(data) != entry["sha256"]:
+            raise StudyDirectoryError(out_dir, f"chunk {entry['chunk']} is corrupt (sha256 mismatch); {_REDO}")
         yield entry, data
 
 

@@ -122,7 +122,7 @@ class Tolerance:
         if not isinstance(self.name, str) or self.name not in QUANTITIES:
             raise ConfigError(field, self.name, f"a quantity name, one of {', '.join(QUANTITIES)}")
         q = QUANTITIES[self.name]
-        if self.distribution not in _KEYS:
+        if not isinstance(self.distribution, str) or self.distribution not in _KEYS:
             raise ConfigError(f"{field}.distribution", self.distribution, f"one of {', '.join(DISTRIBUTIONS)}")
         required, optional = _KEYS[self.distribution]
         for key in ("mean", "sigma", "bounds", "value"):
@@ -257,7 +257,7 @@ class Tolerance:
         dist = data.get("distribution")
         if dist is None:
             raise ConfigError(f"{field}.distribution", None, f"one of {', '.join(DISTRIBUTIONS)} (required)", source)
-        if dist not in _KEYS:
+        if not isinstance(dist, str) or dist not in _KEYS:  # a list or a table is not hashable
             raise ConfigError(f"{field}.distribution", dist, f"one of {', '.join(DISTRIBUTIONS)}", source)
         required, optional = _KEYS[dist]
         for key in data:
@@ -284,7 +284,7 @@ class Tolerance:
                 _number(b[1], f"{field}.bounds[1]", source),
             )
         try:
-            return cls(name, dist, **kwargs)
+            return cls(name, cast(Distribution, dist), **kwargs)
         except ConfigError as e:
             raise ConfigError(e.field, e.value, e.allowed, source if source is not None else e.source) from None
         except ParameterError as e:
