@@ -888,14 +888,6 @@ def _plan(scenario: Any) -> Any:
     return plan_insertion(scenario)
 
 
-_NO_SCENARIO_CHECK = (
-    "plan_insertion does not check its argument: AttributeError ('str' object has no attribute 'peg'); "
-    "the check belongs in planner/plan.py (not editable here)"
-)
-_UNSIGNED = (
-    "a negative count reaches the extension, which raises OverflowError (can't convert negative int to "
-    "unsigned) instead of a ParameterError naming the argument; the check belongs in insertion.py (not editable here)"
-)
 
 API_CASES: list[ApiCase] = [
     # Scenario.from_mapping and Scenario
@@ -920,11 +912,9 @@ API_CASES: list[ApiCase] = [
         "force_limit_kind"),  # fmt: skip
     api("Scenario.replace sensor='x'", lambda: _scenario().replace(sensor="x"), pg.ParameterError, "sensor"),
     # plan_insertion with wrong types
-    api("plan_insertion('scenario.toml')", lambda: _plan("scenario.toml"), pg.ParameterError, "scenario", found=BAD,
-        xfail=_NO_SCENARIO_CHECK),  # fmt: skip
-    api("plan_insertion(None)", lambda: _plan(None), pg.ParameterError, "scenario", found=BAD, xfail=_NO_SCENARIO_CHECK),
-    api("plan_insertion(a mapping)", lambda: _plan(scenario_doc()), pg.ParameterError, "scenario", found=BAD,
-        xfail=_NO_SCENARIO_CHECK),  # fmt: skip
+    api("plan_insertion('scenario.toml')", lambda: _plan("scenario.toml"), pg.ParameterError, "scenario", found=BAD),
+    api("plan_insertion(None)", lambda: _plan(None), pg.ParameterError, "scenario", found=BAD),
+    api("plan_insertion(a mapping)", lambda: _plan(scenario_doc()), pg.ParameterError, "scenario", found=BAD),
     # run_study
     api("run_study n=0", lambda: _study(n=0), pg.ParameterError, "n"),
     api("run_study n=-1", lambda: _study(n=-1), pg.ParameterError, "n"),
@@ -1040,17 +1030,12 @@ API_CASES: list[ApiCase] = [
     api("batch duration=1e308", lambda: _batch(duration=1e308), pg.ParameterError, "duration"),
     api("batch sample_every=0", lambda: _batch(sample_every=0), pg.ParameterError, "sample_every"),
     api("batch threads=0", lambda: _batch(threads=0), pg.ParameterError, "threads"),
-    api("batch abort_above bad kind", lambda: _batch(abort_above=("x", 1.0)), pg.ParameterError, "abort_above[0]", found=POOR,
-        xfail="abort_above = ('x', 1.0) is refused as 'kind', an internal name; the field belongs in insertion.py "
-        "(not editable here)"),  # fmt: skip
+    api("batch abort_above bad kind", lambda: _batch(abort_above=("x", 1.0)), pg.ParameterError, "abort_above[0]", found=POOR),
     api("batch sensor a string", lambda: _batch(sensor="x"), pg.ParameterError, "sensor"),
-    api("batch case_keys=-1", lambda: _batch(case_keys=[-1, 0]), pg.ParameterError, "case_keys", found=BAD, xfail=_UNSIGNED),
-    api("batch sample_every=-1", lambda: _batch(sample_every=-1), pg.ParameterError, "sample_every", found=BAD,
-        xfail=_UNSIGNED),  # fmt: skip
-    api("batch threads=-1", lambda: _batch(threads=-1), pg.ParameterError, "threads", found=BAD, xfail=_UNSIGNED),
-    api("batch abort_above=3", lambda: _batch(abort_above=3), pg.ParameterError, "abort_above", found=BAD,
-        xfail="abort_above is unpacked unchecked: TypeError ('int' object is not subscriptable); the check "
-        "belongs in insertion.py (not editable here)"),  # fmt: skip
+    api("batch case_keys=-1", lambda: _batch(case_keys=[-1, 0]), pg.ParameterError, "case_keys", found=BAD),
+    api("batch sample_every=-1", lambda: _batch(sample_every=-1), pg.ParameterError, "sample_every", found=BAD),
+    api("batch threads=-1", lambda: _batch(threads=-1), pg.ParameterError, "threads", found=BAD),
+    api("batch abort_above=3", lambda: _batch(abort_above=3), pg.ParameterError, "abort_above", found=BAD),
     api("response batch q0s of 2 columns", lambda: pg.simulate_response_batch(
         pg.Scara.adept_one(), np.zeros((2, 2)), np.zeros((2, 3)), duration=0.01), pg.ShapeError, "q0s"),  # fmt: skip
     api("response batch wrenches of 3 rows", lambda: pg.simulate_response_batch(

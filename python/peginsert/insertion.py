@@ -307,11 +307,18 @@ def simulate_insertion_batch(
     ids = np.zeros(n, dtype=np.int64) if command_ids is None else np.ascontiguousarray(command_ids, dtype=np.int64)
     if ids.shape != (n,):
         raise ParameterError("command_ids", ids.shape, f"({n},), one per scenario")
-    keys = np.zeros(n, dtype=np.uint64) if case_keys is None else np.ascontiguousarray(case_keys, dtype=np.uint64)
+    keys = np.zeros(n, dtype=np.uint64) if case_keys is None else _unsigned_keys(case_keys)
     if keys.shape != (n,):
         raise ParameterError("case_keys", keys.shape, f"({n},), one per scenario")
+    for field, count in (("sample_every", sample_every), ("threads", threads)):
+        if count is not None and (isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1):
+            raise ParameterError(field, count, "an integer >= 1 or None")
     abort = None
     if abort_above is not None:
+        if not (isinstance(abort_above, tuple) and len(abort_above) == 2):
+            raise ParameterError("abort_above", abort_above, f"a pair (kind, level N), kind one of {', '.join(PEAK_KINDS)}")
+        if abort_above[0] not in PEAK_KINDS:
+            raise ParameterError("abort_above[0]", abort_above[0], f"one of {', '.join(PEAK_KINDS)}")
         abort = (_kind_index(abort_above[0]), float(abort_above[1]))
     if duration is None:
         latency = 0.0 if sensor is None else sensor.latency
@@ -340,6 +347,17 @@ def simulate_insertion_batch(
 
 def _latest_end(command: Command, latency: float) -> float:
     return command.end_time if isinstance(command, CommandProfile) else command.latest_end(latency)
+
+
+def _unsigned_keys(case_keys: ArrayLike) -> NDArray[np.uint64]:
+    """``case_keys`` as unsigned 64-bit integers; a negative, fractional or non-numeric key is
+    a named error rather than numpy's overflow."""
+    a = np.asarray(case_keys)
+    if a.dtype == np.uint64:
+        return np.ascontiguousarray(a)
+    if a.dtype.kind not in "iu" or (a.size and int(a.min()) < 0):
+        raise ParameterError("case_keys", case_keys if a.size <= 4 else f"array of {a.dtype}", "unsigned 64-bit integers")
+    return np.ascontiguousarray(a, dtype=np.uint64)
 
 
 def _kind_index(kind: str) -> int:

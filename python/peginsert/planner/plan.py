@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from peginsert.errors import ConfigError
+from peginsert.errors import ConfigError, ParameterError
 from peginsert.planner.crossing import crossing_profile
 from peginsert.planner.margins import plan_margins
 from peginsert.planner.feasibility import check_feasibility, creep_check, not_run
@@ -69,6 +69,10 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
     ``feasibility`` says why; the plan's :attr:`~Plan.recommended` motion is the fastest that
     verified safe.
     """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError(
+            "scenario", type(scenario).__name__, "a peginsert.scenario.Scenario (Scenario.from_toml(path) reads a file)"
+        )
     s = scenario
     feas = check_feasibility(s)
     if not feas.feasible:
