@@ -35,6 +35,7 @@ from peginsert.response import (
 from peginsert.robot import Scara
 from peginsert.robots import RobotEntry
 from peginsert.status import Status
+from peginsert.urdf import robot_from_urdf
 
 __all__ = [
     "Capture",
@@ -62,6 +63,7 @@ __all__ = [
     "depth_increment",
     "dominant_offset",
     "reduce_yaw",
+    "robot_from_urdf",
     "simulate_response",
     "simulate_response_batch",
     "yaw_depth",

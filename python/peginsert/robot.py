@@ -127,6 +127,17 @@ class Scara(_core.Scara):
         return cls.from_mapping(data, source=source)
 
     @classmethod
+    def from_urdf(
+        cls, path: str | PathLike[str], servo: str | PathLike[str] | Mapping[str, Any], *, name: str | None = None
+    ) -> Scara:
+        """Read a robot from a URDF and a servo-gain file: :func:`peginsert.urdf.robot_from_urdf`
+        (extra ``peginsert[urdf]``), which documents the SCARA check and the conventions."""
+        from peginsert.urdf import robot_from_urdf
+
+        robot = robot_from_urdf(path, servo, name=name)
+        return robot if cls is Scara else cls.from_mapping(robot.to_dict())
+
+    @classmethod
     def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None, prefix: str = "") -> Scara:
         """Build a robot from a mapping such as a parsed TOML table (keys as the constructor's)."""
         kwargs = parse_robot_mapping(data, source=source, prefix=prefix)

@@ -424,6 +424,10 @@ def _read_robot(value: Any, source: str | None, base: Path | None) -> Scara:
         if not path.exists():
             return load_robot(value, source=source)  # refused, listing the library's names
         return Scara.from_toml(path)
+    if isinstance(value, Mapping) and "urdf" in value:  # robot = { urdf = "arm.urdf", servo = "gains.toml" }
+        from peginsert.urdf import robot_from_scenario_table
+
+        return robot_from_scenario_table(value, source, base)
     if isinstance(value, Mapping):
         try:
             return Scara.from_mapping(value, source=source, prefix="robot.")
