@@ -304,22 +304,6 @@ def sc_case(id: str, mutate: Mutation, field: str, **kw: Any) -> ConfigCase:
     return ConfigCase(id, mutate, field, kw.pop("file", "scenario.toml"), **kw)
 
 
-_NO_MIS_RANGE = (
-    "misalignment.dx/dy have no range: 1e308 is planned, overflows (numpy warnings on stderr) and exits 1 "
-    "as infeasible; the bound belongs in geometry.Misalignment / scenario.py (not editable here)"
-)
-_SINGULAR = (
-    "a singular insertion pose passes Scenario and is refused by the planner as insertion_pose[1] (theta2) "
-    "without the file or the TOML key pose.insertion_pose; the check belongs in scenario.py (not editable here)"
-)
-_INTERNAL = (
-    "{0} = absurd passes Scenario and is refused during planning with {1} without the file or the key "
-    "{0}; the range belongs in scenario.py / geometry.py (not editable here)"
-)
-_TINY_DT = (
-    "simulation.dt = 1e-308 is refused by the core as 'duration' with the step printed in 300 digits, not as "
-    "simulation.dt; the bound belongs in scenario.py (not editable here)"
-)
 
 SCENARIO_CASES: list[ConfigCase] = [
     # wrong type
@@ -381,7 +365,7 @@ SCENARIO_CASES: list[ConfigCase] = [
     sc("motion.guard_speed", -1.0),
     sc("motion.guard_speed", 100.0),
     sc("pose.insertion_pose[1]", 10.0, "pose.insertion_pose[1] (theta2)"),
-    sc("pose.insertion_pose", [0.0, 0.0, 0.0], "pose.insertion_pose[1]", found=POOR, xfail=_SINGULAR),
+    sc("pose.insertion_pose", [0.0, 0.0, 0.0], "pose.insertion_pose[1]", found=POOR),
     sc("robot.masses[0]", -1.0),
     sc("robot.link_lengths[0]", 0.0),
     sc("robot.quill_full_speed", 0.0),
@@ -395,9 +379,7 @@ SCENARIO_CASES: list[ConfigCase] = [
             "sensor.threshold_n"),  # fmt: skip
     sc_case("sensor.sample_period=1.5e-4 (wrist)",
             _with(_setter("sensor.kind", "wrist"), _setter("sensor.sample_period", 1.5e-4)), "sensor.sample_period"),  # fmt: skip
-    sc_case("motion.standoff=start_height", _setter("motion.standoff", 0.025), "motion.standoff", load_only=True, found=POOR,
-            xfail="motion.standoff = start_height is accepted although allowed says 'in (0, start_height)' (open); "
-            "the check is in scenario.py (not editable here)"),  # fmt: skip
+    sc_case("motion.standoff=start_height", _setter("motion.standoff", 0.025), "motion.standoff", load_only=True, found=POOR),
     # NaN and infinities
     sc("limits.force", math.nan),
     sc("limits.force", math.inf),
@@ -415,27 +397,22 @@ SCENARIO_CASES: list[ConfigCase] = [
     sc("robot.masses[2]", math.inf),
     # absurd values
     sc("limits.force", -1e308),
-    sc("peg.width", 1e308, "hole.width", detail="peg.width"),
+    sc("peg.width", 1e308),
     sc("motion.settle_time", 1e9),
     sc("robot.quill_stiffness", 1e308),
     sc("contact.stiffness", -1e308),
-    sc("misalignment.dx", 1e308, found=BAD, xfail=_NO_MIS_RANGE),
-    sc("misalignment.dy", -1e308, found=BAD, xfail=_NO_MIS_RANGE),
-    sc("simulation.dt", 1e-308, found=POOR, xfail=_TINY_DT),
-    sc("hole.width", 1e308, found=BAD, xfail=_INTERNAL.format("hole.width", "overflow warnings, then t = (1,) (a profile's)")),
-    sc("hole.width", 2**63 - 1, found=BAD, xfail=_INTERNAL.format("hole.width", "t = (1,) (a profile's)")),
-    sc("hole.chamfer_width", 1e308, found=BAD,
-       xfail=_INTERNAL.format("hole.chamfer_width", "a warning, then t = (1,) (a profile's)")),  # fmt: skip
-    sc("misalignment.dyaw", 1e308, found=POOR,
-       xfail=_INTERNAL.format("misalignment.dyaw", "an overflow warning, then scenarios[0][2] (dyaw), the core's row,")),  # fmt: skip
-    sc("motion.insertion_depth", 1e-308, found=POOR,
-       xfail=_INTERNAL.format("motion.insertion_depth", "z1 (a profile's end: 'moves go down')")),  # fmt: skip
-    sc("simulation.dt", 1e-9, load_only=True, found=BAD,
-       xfail="simulation.dt = 1e-9 is accepted and the plan runs for hours (8.7e8 steps a verification); a "
-       "lower bound on dt belongs in scenario.py (not editable here)"),  # fmt: skip
-    sc("contact.friction_velocity", 1e-308, load_only=True, found=BAD,
-       xfail="contact.friction_velocity = 1e-308 is accepted and the plan does not end (over 60 s, killed); a "
-       "lower bound belongs in contact.py (not editable here)"),  # fmt: skip
+    # Fixed in scenario.py and contact.py after the census (documented bounds: |dx|, |dy| <= 0.05 m,
+    # |dyaw| < pi/4, parts up to 1 m, dt >= 1e-7 s, an insertion past the chamfer, eps >= 1e-6 m/s).
+    sc("misalignment.dx", 1e308, found=BAD),
+    sc("misalignment.dy", -1e308, found=BAD),
+    sc("simulation.dt", 1e-308, found=POOR),
+    sc("hole.width", 1e308, found=BAD),
+    sc("hole.width", 2**63 - 1, found=BAD),
+    sc("hole.chamfer_width", 1e308, found=BAD),
+    sc("misalignment.dyaw", 1e308, found=POOR),
+    sc("motion.insertion_depth", 1e-308, found=POOR),
+    sc("simulation.dt", 1e-9, load_only=True, found=BAD),
+    sc("contact.friction_velocity", 1e-308, load_only=True, found=BAD),
     # unknown keys
     sc("bogus_section", {"a": 1}, detail="sections"),
     sc("limits.extra", 1.0),
@@ -615,9 +592,7 @@ STUDY_CASES: list[ConfigCase] = [
         xfail="a chamfer wider than half the peg is refused only by the core on the sampled rows, after the "
         "nominal plan, as scenarios[0][5] (peg_chamfer_width) without the file, with an overflow warning: the "
         "cross-quantity check needs the core's row rules in StudyConfig"),  # fmt: skip
-    st_("tolerances.dx.bounds[0]", -1e308, load_only=True, found=POOR,
-        xfail="dx has no range (quantities.py, not editable here): bounds of -1e308 are studied, with overflow "
-        "warnings from the contributors' re-weighting"),  # fmt: skip
+    st_("tolerances.dx.bounds[0]", -1e308, load_only=True, found=POOR),  # fixed: |dx| <= 0.05 m
     # [sensor] and [simulation]
     st_("sensor.kind", "bogus"),
     st_("sensor.noise_n", -1.0),
@@ -951,7 +926,7 @@ API_CASES: list[ApiCase] = [
         "tolerances.dx.bounds"),  # fmt: skip
     api("Tolerance.normal 3 bounds", lambda: _tol("normal", "dx", 0.0, 1.0, (1.0, -1.0, 2.0)), pg.ConfigError,
         "tolerances.dx.bounds"),  # fmt: skip
-    api("Tolerance.normal mean outside bounds", lambda: _tol("normal", "dx", 5.0, 1.0, (-1.0, 1.0)), pg.ParameterError,
+    api("Tolerance.normal mean outside bounds", lambda: _tol("normal", "dx", 0.04, 0.01, (-0.01, 0.01)), pg.ParameterError,
         "tolerances.dx.mean"),  # fmt: skip
     api("Tolerance.normal dz too wide", lambda: _tol("normal", "dz", 0.0, 1.0), pg.ParameterError, "tolerances.dz.sigma"),
     api("Tolerance.uniform reversed", lambda: _tol("uniform", "dx", 1.0, -1.0), pg.ParameterError, "tolerances.dx.bounds"),
@@ -971,7 +946,7 @@ API_CASES: list[ApiCase] = [
     api("Tolerance fixed with sigma", lambda: _tol("", "dx", "fixed", value=0.0, sigma=1.0), pg.ConfigError,
         "tolerances.dx.sigma"),  # fmt: skip
     api("ToleranceSpec duplicate", lambda: _study_api().ToleranceSpec(
-        [_tol("fixed", "dx", 0.0), _tol("fixed", "dx", 1.0)]), pg.ConfigError, "tolerances.dx"),  # fmt: skip
+        [_tol("fixed", "dx", 0.0), _tol("fixed", "dx", 0.001)]), pg.ConfigError, "tolerances.dx"),  # fmt: skip
     api("ToleranceSpec of a number", lambda: _study_api().ToleranceSpec([3]),
         pg.ConfigError, "tolerances"),  # fmt: skip
     api("ToleranceSpec.from_mapping(3)", lambda: _study_api().ToleranceSpec.from_mapping(3),
@@ -1325,14 +1300,7 @@ _DROP = object()
 #: Mutations that hit a defect the tables above hold already (a strict xfail each), left out so
 #: that the properties look for new ones: (path in the document, value or _DROP).
 KNOWN_DEFECTS: tuple[tuple[tuple[Any, ...], tuple[Any, ...]], ...] = (
-    (("contact", "friction_velocity"), (1e-308,)),  # plans for minutes
-    (("simulation", "dt"), (1e-308,)),
-    (("hole", "width"), (1e308, 2**63 - 1)),
-    (("hole", "chamfer_width"), (1e308, 2**63 - 1)),
     (("robot",), ("",)),  # the scenario's own directory as the robot file
-    (("misalignment", "dyaw"), (1e308, -1e308, 2**63 - 1)),
-    (("motion", "insertion_depth"), (1e-308,)),
-    (("pose", "insertion_pose", 1), (0.0, 1e-308)),
     (("misalignment",), (_DROP, {})),  # no misalignment: dx = dy = 0
     (("tolerances", "peg_chamfer_width", "bounds", 1), (1e308, 2**63 - 1)),
     (("tolerances", "peg_width", "bounds", 0), (1e-308,)),

@@ -187,9 +187,9 @@ def test_settings_refuse_values_out_of_range() -> None:
 
 
 def test_nothing_fails_gives_no_failure_shares_but_force_shares() -> None:
-    spec = ToleranceSpec((Tolerance.uniform("dx", -1.0, 1.0), Tolerance.uniform("dy", -1.0, 1.0)))
+    spec = ToleranceSpec((Tolerance.uniform("dx", -0.05, 0.05), Tolerance.uniform("dy", -0.05, 0.05)))
     rng = np.random.default_rng(1)
-    x, y = rng.uniform(-1, 1, 2000), rng.uniform(-1, 1, 2000)
+    x, y = rng.uniform(-0.05, 0.05, 2000), rng.uniform(-0.05, 0.05, 2000)
     r = find_contributors(spec, {"dx": x, "dy": y}, np.ones(2000, dtype=bool), 3 * x + y)
     assert r.names == ("dx", "dy") and np.all(np.isnan(r.failure_share)) and r.failure_sign == ("", "")
     assert r.force_share[0] == pytest.approx(0.9, abs=0.05) and math.isfinite(r.force_share[1])

@@ -77,7 +77,7 @@ def test_nominal_and_limits() -> None:
         ({"dx": {"distribution": "uniform", "bounds": [1e-4]}}, "tolerances.dx.bounds", ConfigError),
         ({"dx": {"distribution": "uniform", "bounds": [0, 1], "value": 3}}, "tolerances.dx.value", ConfigError),
         (
-            {"dx": {"distribution": "normal", "mean": 1.0, "sigma": 0.1, "bounds": [-1, 0]}},
+            {"dx": {"distribution": "normal", "mean": 0.02, "sigma": 0.01, "bounds": [-0.01, 0]}},
             "tolerances.dx.mean",
             ParameterError,
         ),

@@ -16,7 +16,11 @@ from typing import Any
 
 from peginsert.errors import ParameterError
 
-__all__ = ["ContactModel"]
+__all__ = ["MIN_FRICTION_VELOCITY", "ContactModel"]
+
+#: The slowest friction regularisation speed (m/s): below it, no practical step resolves the
+#: friction's viscous coefficient ``mu N / eps``.
+MIN_FRICTION_VELOCITY = 1e-6
 
 
 @dataclass(frozen=True)
@@ -50,6 +54,11 @@ class ContactModel:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
                 raise ParameterError(f"contact.{name}", v, "finite and > 0" if positive else "finite and >= 0")
             object.__setattr__(self, name, float(v))
+        if not self.friction_velocity >= MIN_FRICTION_VELOCITY:
+            # A slower regularisation is a viscous coefficient mu N / eps no step resolves.
+            raise ParameterError(
+                "contact.friction_velocity", self.friction_velocity, f"finite and >= {MIN_FRICTION_VELOCITY:g} (m/s)"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """The fields by name."""

@@ -39,6 +39,17 @@ __all__ = ["FORCE_LIMIT_KINDS", "Scenario", "read_sensor_table"]
 FORCE_LIMIT_KINDS: tuple[str, ...] = ("resultant", "axial", "lateral", "normal")
 
 
+
+#: The finest step a scenario may ask for (s): finer, one verification takes over 1e8 steps.
+MIN_DT = 1e-7
+#: The largest lateral misalignment |dx|, |dy| (m): more than 50 mm is not a peg-in-hole
+#: misalignment but a wrong position.
+MAX_ABS_OFFSET = 0.05
+#: The largest part dimension (m): a peg or hole width, a chamfer width.
+MAX_PART_SIZE = 1.0
+#: The insertion pose keeps |sin theta2| at least this far from the elbow singularity.
+MIN_ABS_SIN_ELBOW = 0.01
+
 @dataclass(frozen=True)
 class Scenario:
     """Everything a plan needs.
@@ -118,6 +129,11 @@ class Scenario:
         if len(pose) != 3:
             raise ParameterError("insertion_pose", self.insertion_pose, "3 joint angles (rad)")
         self.robot.check_pose(pose, "insertion_pose")
+        if not abs(math.sin(pose[1])) >= MIN_ABS_SIN_ELBOW:
+            raise ParameterError(
+                "insertion_pose[1]", pose[1],
+                f"away from the elbow singularity: |sin theta2| >= {MIN_ABS_SIN_ELBOW:g} (rad; the arm cannot comply there)",
+            )  # fmt: skip
         object.__setattr__(self, "insertion_pose", pose)
         if self.misalignment.shape != ():
             raise ParameterError("misalignment", self.misalignment.shape, "a single misalignment (shape ())")
@@ -129,9 +145,15 @@ class Scenario:
             _check("moment_limit", self.moment_limit, 0.0, math.inf, "> 0 (N m)")
         _check("start_height", self.start_height, 0.0, 1.0, "in (0, 1] (m)")
         _check("standoff", self.standoff, 0.0, self.start_height, f"in (0, start_height = {self.start_height}) (m)")
+        if not float(self.standoff) < float(self.start_height):
+            raise ParameterError("standoff", self.standoff, f"in (0, start_height = {self.start_height}) (m)")
         _check("insertion_depth", self.insertion_depth, 0.0, 1.0, "in (0, 1] (m)")
         _check("settle_time", self.settle_time, 0.0, 60.0, "in [0, 60] (s)", closed=True)
-        _check("dt", self.dt, 0.0, 0.01, "in (0, 0.01] (s)")
+        _check("dt", self.dt, MIN_DT, 0.01, f"in [{MIN_DT:g}, 0.01] (s): finer, a verification takes over 1e8 steps", closed=True)
+        for name, value in (("peg.width", self.peg.width), ("hole.width", self.hole.width),
+                            ("peg.chamfer_width", self.peg.chamfer_width), ("hole.chamfer_width", self.hole.chamfer_width)):  # fmt: skip
+            if not value <= MAX_PART_SIZE:
+                raise ParameterError(name, value, f"<= {MAX_PART_SIZE:g} (m): parts up to a metre")
         if self.peg.width >= self.hole.width:
             raise ParameterError("hole.width", self.hole.width, f"> peg.width = {self.peg.width} (m): the peg must fit")
         if self.guard_speed is not None:
@@ -141,6 +163,18 @@ class Scenario:
         dz_max = float(_core.MAX_ABS_DZ)
         if not abs(float(self.misalignment.dz)) <= dz_max:
             raise ParameterError("misalignment.dz", float(self.misalignment.dz), f"in [-{dz_max:g}, {dz_max:g}] (m)")
+        for name in ("dx", "dy"):
+            v = float(getattr(self.misalignment, name))
+            if not abs(v) <= MAX_ABS_OFFSET:
+                raise ParameterError(f"misalignment.{name}", v, f"in [-{MAX_ABS_OFFSET:g}, {MAX_ABS_OFFSET:g}] (m)")
+        if not abs(float(self.misalignment.dyaw)) < math.pi / 4:
+            raise ParameterError("misalignment.dyaw", float(self.misalignment.dyaw), "in (-pi/4, pi/4) (rad)")
+        bore = crossing_depth(self.peg, self.hole)
+        if not float(self.insertion_depth) > bore:
+            raise ParameterError(
+                "insertion_depth", self.insertion_depth,
+                f"> {bore:.6g} (m), the depth below the top face where the chamfer crossing ends: the peg must enter the bore",
+            )  # fmt: skip
         if self.error_control is not None and not isinstance(self.error_control, ErrorControl):
             raise ParameterError("error_control", type(self.error_control).__name__, "a peginsert.integrator.ErrorControl or None")
         if self.sensor is not None:
@@ -304,6 +338,11 @@ class Scenario:
             "# robot believes it). [limits] force_kind: one of\n"
             f"# {', '.join(FORCE_LIMIT_KINDS)}. The robot's masses, inertias and gains are illustrative unless you\n"
             "# replace them with identified values.\n"
+            f"# Ranges: |dx|, |dy| <= {MAX_ABS_OFFSET:g} m, |dyaw| < pi/4 rad, |dz| <= {float(_core.MAX_ABS_DZ):g} m; part\n"
+            f"# widths up to {MAX_PART_SIZE:g} m, the hole wider than the peg; insertion_depth past the chamfer, at most 1 m;\n"
+            f"# insertion_pose theta2 with |sin theta2| >= {MIN_ABS_SIN_ELBOW:g}; simulation.dt in [{MIN_DT:g}, 0.01] s\n"
+            "# (a plan of fine steps says how long it will take); contact.stiffness: see docs/method.md,\n"
+            "# \"Choosing the contact stiffness\"; every value is checked, and an error names its key.\n"
         )
         text = header + tomli_w.dumps(data)
         if path is not None:

@@ -90,8 +90,8 @@ _QUARTER_PI = math.pi / 4
 QUANTITIES: dict[str, Quantity] = {
     q.name: q
     for q in (
-        Quantity("dx", "m", "offset of the peg axis from the hole axis along the hole's x side"),
-        Quantity("dy", "m", "offset of the peg axis from the hole axis along the hole's y side"),
+        Quantity("dx", "m", "offset of the peg axis from the hole axis along the hole's x side", -0.05, 0.05, True, True),
+        Quantity("dy", "m", "offset of the peg axis from the hole axis along the hole's y side", -0.05, 0.05, True, True),
         # Exclusive, as the core's scenario check: at +-pi/4 the square peg meets the hole corner first.
         Quantity("dyaw", "rad", "yaw of the peg relative to the hole", -_QUARTER_PI, _QUARTER_PI),
         Quantity(
