@@ -433,9 +433,7 @@ SCENARIO_CASES: list[ConfigCase] = [
     sc_missing("peg", "peg.width"),
     # the referenced robot file
     sc("robot", "missing.toml", detail="missing.toml"),
-    sc("robot", "", found=BAD,
-       xfail="robot = '' is read as the scenario's directory: refused naming that directory (exit 3 before the fixes "
-       "here), not the key robot in the scenario file; the check belongs in scenario.py (not editable here)"),  # fmt: skip
+    sc("robot", "", found=BAD),  # fixed: read as the scenario's own directory before
     sc_case("robot file: not TOML", _robot_file(lambda: b"masses = = 1\n"), "<file>", file="robot.toml", detail="valid TOML"),
     sc_case("robot file: not UTF-8", _robot_file(lambda: b"\xff\xfe masses"), "<file>", file="robot.toml", detail="UTF-8",
             found=POOR),  # fmt: skip
@@ -474,10 +472,6 @@ def test_a_bad_scenario_file_is_refused_naming_the_key_and_the_file(
     assert run.out == "" and planned == []
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "a scenario with no lateral misalignment (dx = dy = 0, e.g. no [misalignment] table) is valid but planning it "
-    "fails with the internal 't = (1,) is out of range: allowed 1-D, same shape as z, at least 2 samples' "
-    "(a profile's), exit 2 as bad input; the fix belongs in planner/* (not editable here)"))  # fmt: skip
 def test_a_perfectly_aligned_peg_is_planned_not_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Census (scenario TOML): BAD, a valid input refused with an internal message."""
     doc = scenario_doc()
@@ -1262,7 +1256,7 @@ class Extra:
 
 
 CATEGORIES: dict[str, Sequence[Any]] = {
-    "scenario TOML": [*SCENARIO_CASES, Extra("a perfectly aligned peg", BAD, xfail="planner")],
+    "scenario TOML": [*SCENARIO_CASES, Extra("a perfectly aligned peg", BAD)],
     "study TOML": STUDY_CASES,
     "CLI options": [*CLI_CASES, Extra("response at theta2 = 0", POOR)],
     "Python API": API_CASES,
@@ -1300,8 +1294,6 @@ _DROP = object()
 #: Mutations that hit a defect the tables above hold already (a strict xfail each), left out so
 #: that the properties look for new ones: (path in the document, value or _DROP).
 KNOWN_DEFECTS: tuple[tuple[tuple[Any, ...], tuple[Any, ...]], ...] = (
-    (("robot",), ("",)),  # the scenario's own directory as the robot file
-    (("misalignment",), (_DROP, {})),  # no misalignment: dx = dy = 0
     (("tolerances", "peg_chamfer_width", "bounds", 1), (1e308, 2**63 - 1)),
     (("tolerances", "peg_width", "bounds", 0), (1e-308,)),
 )

@@ -452,6 +452,11 @@ def _read_sensor(r: _Reader, table: Mapping[str, Any]) -> WristSensor | None:
 
 
 def _read_robot(value: Any, source: str | None, base: Path | None) -> Scara:
+    if isinstance(value, str) and not value.strip():
+        raise ConfigError(
+            "robot", value, 'a robot name (peginsert robots lists them), a robot TOML file, a [robot] table or '
+            '{ urdf = "arm.urdf", servo = "gains.toml" }', source,
+        )  # fmt: skip
     if isinstance(value, str):
         from peginsert.robots import load_robot, robot_names
 

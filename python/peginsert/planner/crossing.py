@@ -41,7 +41,9 @@ def crossing_profile(
     dz = float(mis.dz)
     if entered.size == 0:
         return response.t, np.minimum.accumulate(z_star[::-1])[::-1] - dz, math.inf
-    last = int(entered[0])
+    # A peg that can enter at once (aligned within the clearance) still gets a two-sample
+    # crossing: from the touch to the crossing's end within one sample.
+    last = max(int(entered[0]), 1) if response.t.size > 1 else 0
     envelope = np.minimum.accumulate(z_star[: last + 1][::-1])[::-1]
     z = np.minimum(np.maximum(envelope, envelope[0]), z_end)
     return response.t[: last + 1], z - dz, float(response.t[last])

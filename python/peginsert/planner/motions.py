@@ -107,7 +107,9 @@ def segments_profile(
     z_cross = s.crossing_end + crossing_margin
     approach = approach_profile(s, z_so)
     piece = CommandProfile.cruise(z_so, z_cross, v_cross, a, name="chamfer")
-    z_touch = max(s.contact_depth, z_so)
+    # A peg that enters without touching the chamfer (aligned within the clearance) still has a
+    # chamfer phase, a micrometre long, so that every candidate has the same phases.
+    z_touch = min(max(s.contact_depth, z_so), z_cross - 1e-6)
     t_touch = piece.time_to_reach(z_touch)
     piece = CommandProfile(piece.knots, ("touch", "chamfer"), (t_touch,))
     bore = CommandProfile.cruise(z_cross, s.insertion_depth, v_bore, a, name="bore")
