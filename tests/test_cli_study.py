@@ -378,7 +378,7 @@ def test_the_plot_draws_every_row_with_or_without_out(keep: bool, tmp_path: Path
     assert panels == [f"success by decile: {r['name']}" for r in summary["contributors"]["regions"]] and len(panels) == 3
     assert sum(p.get_height() for p in hist.patches) == np.isfinite(peaks).sum() > 0
     # One scatter per varied quantity, every row, against its peak force.
-    assert len(scatters) == len(StudyConfig.default().tolerances.varied) == 10
+    assert len(scatters) == len(StudyConfig.default().tolerances.varied) == 11
     for ax in scatters:
         name = ax.get_xlabel().split(" (")[0]
         (points,) = ax.collections

@@ -58,7 +58,10 @@ def test_the_leading_contributors_of_the_default_study(default_study: tuple[dict
     # The chamfer width fails parts at both ends of its range: a share without a monotone trend.
     w = _row(d, "peg_chamfer_width")
     assert w["failure_sign"] == "~" and w["failure_ci"][0] > 0
-    region = next(r for r in c["regions"] if r["name"] == "peg_chamfer_width")
+    # The third of failure is the hole's height (the chamfer width a close fourth since the
+    # contact stiffness is varied), failing parts at both ends too: its success by decile peaks inside.
+    assert [q["name"] for q in c["quantities"][:3]] == ["dy", "dx", "dz"]
+    region = next(r for r in c["regions"] if r["name"] == "dz")
     assert max(region["success"]) > region["success"][0] + 0.08 and max(region["success"]) > region["success"][-1] + 0.08
     assert all(r["success_range"] is None for r in c["regions"])  # no range of one quantity reaches 99 %
 
@@ -75,8 +78,10 @@ def test_the_reweighted_what_if_agrees_with_the_simulated_one(default_study: tup
     assert sim["success_ci"][0] > w["studied"]["success_ci"][1]
     assert w["studied"]["success_probability"] == d["success_probability"]
     assert sim["config_hash"] != w["studied"]["config_hash"]
-    # The contributors table's own what-if of the chamfer width is the same estimate.
-    assert _row(d, "peg_chamfer_width")["what_if"]["success_probability"] == rew["success_probability"]
+    # The contributors table re-weights its leading three the same way: halving the height's
+    # spread inserts more parts, by the same estimator.
+    dz = _row(d, "dz")["what_if"]
+    assert dz["success_probability"] > w["studied"]["success_probability"] and dz["ess"] > 1000
 
 
 def test_the_summary_leads_with_the_table_and_analyze_reprints_it(default_study: tuple[dict[str, Any], Path]) -> None:

@@ -58,7 +58,7 @@ def run(s: Scenario, rows: np.ndarray, command: TouchTriggered | CommandProfile,
 def test_without_a_sensor_the_default_plan_and_study_are_todays_bit_for_bit() -> None:
     """The reference was computed before the sensor, the touch-triggered commands and the hole's
     height entered the core (git 5085c87): the default plan's cycle times and peaks, and the
-    default study's first 512 rows (its specification then: without dz)."""
+    default study's first 512 rows (its specification then: without dz and the contact stiffness)."""
     ref = np.load(DATA / "pre_sensor_reference.npz")
     plan = plan_insertion(DEFAULT)
     assert plan.varying is not None and plan.segments is not None and plan.baseline is not None
@@ -66,7 +66,7 @@ def test_without_a_sensor_the_default_plan_and_study_are_todays_bit_for_bit() ->
            plan.baseline.cycle_time, plan.baseline.peak_force]  # fmt: skip
     assert [x.hex() for x in now] == [float(x).hex() for x in ref["plan"]]
     config = StudyConfig.default()
-    spec = ToleranceSpec([t for t in config.tolerances if t.name != "dz"])
+    spec = ToleranceSpec([t for t in config.tolerances if t.name not in ("dz", "contact_stiffness")])
     from peginsert.study.sampling import sample_inputs
 
     inputs = sample_inputs(spec, sampler="sobol", seed=config.seed, n=config.n, start=0, stop=512)
