@@ -137,7 +137,7 @@ def test_an_unreachable_scheduler_is_refused_before_the_disk_is_touched(tmp_path
     out = tmp_path / "s"
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), pytest.raises(ParameterError) as e:
         # A missing scheduler file used to hang: Dask waits for it to appear.
-        run_study(example_spec(), ClosedFormEvaluator(), n=N, out_dir=out, progress=False, **kwargs)
+        run_study(example_spec(), ClosedFormEvaluator(), n=N, out_dir=out, progress=False, scheduler_timeout_s=1.0, **kwargs)
     assert e.value.field == field and str(kwargs[field]) in str(e.value)
     assert not out.exists()
 
