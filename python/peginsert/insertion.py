@@ -37,6 +37,7 @@ __all__ = [
     "SCENARIO_COLUMNS",
     "Insertion",
     "InsertionBatch",
+    "latest_end",
     "scenario_rows",
     "simulate_insertion",
     "simulate_insertion_batch",
@@ -322,7 +323,7 @@ def simulate_insertion_batch(
         abort = (_kind_index(abort_above[0]), float(abort_above[1]))
     if duration is None:
         latency = 0.0 if sensor is None else sensor.latency
-        duration = max(_latest_end(p, latency) for p in commands) + 0.05
+        duration = max(latest_end(p, latency) for p in commands) + 0.05
     out: dict[str, Any] = _core.simulate_insertion(
         robot,
         as_vector(q0, "q0", 3),
@@ -345,7 +346,9 @@ def simulate_insertion_batch(
     return InsertionBatch(phase_names=names, **out)
 
 
-def _latest_end(command: Command, latency: float) -> float:
+def latest_end(command: Command, latency: float) -> float:
+    """The latest profile time (s) at which ``command`` can still be moving: a profile's end, or
+    a touch-triggered command's latest end with the sensor's ``latency`` (s)."""
     return command.end_time if isinstance(command, CommandProfile) else command.latest_end(latency)
 
 

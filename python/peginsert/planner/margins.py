@@ -20,11 +20,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.insertion import SCENARIO_COLUMNS, latest_end
 from peginsert.planner.results import Motion
 from peginsert.planner.settings import SETTINGS
 from peginsert.planner.verify import verify_rows
-from peginsert.profile import CommandProfile
 from peginsert.scenario import Scenario
 from peginsert.status import Status
 
@@ -111,11 +110,7 @@ def _assumed(s: Scenario, quantity: str) -> float:
 
 def _verdicts(s: Scenario, motion: Motion, quantity: str, values: NDArray[np.float64]) -> tuple[Any, NDArray[np.bool_]]:
     command = motion.commanded
-    if isinstance(command, CommandProfile):
-        latest = command.end_time
-    else:
-        latency = 0.0 if s.sensor is None else s.sensor.latency
-        latest = command.latest_end(latency)
+    latest = latest_end(command, 0.0 if s.sensor is None else s.sensor.latency)
     rows = np.tile(s.row(), (values.size, 1))
     rows[:, SCENARIO_COLUMNS.index(quantity)] = values
     v = verify_rows(s, rows, np.zeros(values.size, dtype=np.uint64), command, motion.window_start, latest)
@@ -153,9 +148,7 @@ def margin_of(s: Scenario, motion: Motion, quantity: str) -> Margin:
             k = int(bad[0]) if bad.size else _REFINE - 1
             safe_up_to = float(values[last] if k == 0 else fine[k - 1])
             step = (values[first] / values[last]) ** (1.0 / _REFINE) - 1.0
-    factor = safe_up_to / assumed if assumed > 0 else math.inf if safe_up_to > 0 else math.nan
-    if math.isnan(safe_up_to):
-        factor = math.nan
+    factor = safe_up_to / assumed if assumed > 0 else (math.inf if safe_up_to > 0 else math.nan)  # NaN stays NaN
     return Margin(
         quantity=quantity,
         assumed=assumed,
