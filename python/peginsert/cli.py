@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from peginsert import __version__
+from peginsert._core import __version__
 from peginsert.errors import ParameterError, PeginsertError
 from peginsert.files import check_input_file, check_output_file, write_text_atomic
 from peginsert.response import simulate_response

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from peginsert import __version__
+from peginsert._core import __version__
 from peginsert.errors import ParameterError
 from peginsert.files import atomic_output, write_text_atomic
 from peginsert.geometry import clearance, crossing_depth

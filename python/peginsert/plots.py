@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["check_plot_path", "plot_plan", "plot_response"]
+__all__ = ["check_plot_path", "matplotlib_classes", "plot_plan", "plot_response", "save_figure"]
 
 #: Figure width (in) and the default resolution (dots per inch).
 _WIDTH = 11.0
@@ -86,7 +86,7 @@ def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> None
     ParameterError
         On ``"path"`` for a suffix matplotlib cannot write.
     """
-    figure_cls, canvas_cls = _matplotlib()
+    figure_cls, canvas_cls = matplotlib_classes()
     motions = [(label, m) for attr, label in _MOTIONS if (m := getattr(plan, attr)) is not None]
     has_top = plan.response is not None
     has_text = plan.varying is None
@@ -110,7 +110,7 @@ def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> None
     if has_text:
         _draw_reasons(fig.add_subplot(grid[row, :]), plan)
     fig.suptitle(_plan_title(plan), fontsize=11)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def plot_response(
@@ -148,7 +148,7 @@ def plot_response(
     ParameterError
         On ``"path"`` for a suffix matplotlib cannot write.
     """
-    figure_cls, canvas_cls = _matplotlib()
+    figure_cls, canvas_cls = matplotlib_classes()
     fig = figure_cls(figsize=(_WIDTH, 7.0), dpi=dpi, layout="constrained")
     canvas_cls(fig)
     top, bottom = fig.subplots(2, 1, sharex=True)
@@ -168,7 +168,7 @@ def plot_response(
         if not response.ok:
             title += f" -- run ended: {response.status.label}"
     fig.suptitle(title, fontsize=11)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 # -- panels ----------------------------------------------------------------------------------------
@@ -409,7 +409,7 @@ def _plan_title(plan: Plan) -> str:
     return head + "\n" + ", ".join(parts) + ("" if plan.ok else " -- NOT SAFE")
 
 
-def _matplotlib() -> tuple[type[Figure], Any]:
+def matplotlib_classes() -> tuple[type[Figure], Any]:
     """matplotlib's ``Figure`` and Agg canvas, or an ImportError that says how to get them."""
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -433,7 +433,7 @@ def check_plot_path(path: str | PathLike[str], *, field: str = "path") -> str:
     ParameterError
         On ``field`` for a suffix matplotlib cannot write.
     """
-    _, canvas_cls = _matplotlib()
+    _, canvas_cls = matplotlib_classes()
     fmt = Path(fspath(path)).suffix.lower().lstrip(".") or "png"
     supported = canvas_cls.get_supported_filetypes()
     if fmt not in supported:
@@ -441,9 +441,14 @@ def check_plot_path(path: str | PathLike[str], *, field: str = "path") -> str:
     return fmt
 
 
-def _save(fig: Figure, path: str | PathLike[str]) -> None:
+def save_figure(fig: Figure, path: str | PathLike[str]) -> None:
     """Write ``fig`` in the format of ``path``'s suffix (PNG without one), atomically: a figure
     that fails mid-write leaves the old file as it was."""
     fmt = check_plot_path(path)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt)
+
+
+# The private names peginsert.identify.plot still imports, until it takes the public ones.
+_matplotlib = matplotlib_classes
+_save = save_figure

@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from peginsert.insertion import simulate_insertion_batch
-from peginsert.plots import _matplotlib, _save
+from peginsert.plots import matplotlib_classes as _matplotlib
+from peginsert.plots import save_figure as _save
 from peginsert.study.plan_evaluator import scenario_rows_of
 from peginsert.study.report import _UNITS, _trend
 from peginsert.study.runner import StudyResult

@@ -27,7 +27,7 @@ import numpy as np
 import scipy  # type: ignore[import-untyped, unused-ignore]
 from numpy.typing import NDArray
 
-from peginsert import __version__
+from peginsert._core import __version__
 from peginsert.errors import ParameterError
 from peginsert.study._hashing import canonical_json
 from peginsert.study.evaluator import (

@@ -52,7 +52,7 @@ import pyarrow as pa  # type: ignore[import-untyped, unused-ignore]
 import pyarrow.parquet as pq  # type: ignore[import-untyped, unused-ignore]
 from numpy.typing import NDArray
 
-from peginsert import __version__
+from peginsert._core import __version__
 from peginsert.errors import ConfigError
 from peginsert.study._hashing import sha256_hex
 
