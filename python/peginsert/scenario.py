@@ -307,7 +307,10 @@ class Scenario:
 
     def to_toml(self, path: str | PathLike[str] | None = None) -> str:
         """The scenario as TOML text (written to ``path`` too when given); the robot is inlined
-        as a ``[robot]`` table so that the file stands alone."""
+        as a ``[robot]`` table so that the file stands alone. Every key carries a comment with
+        its unit, and short arrays are on one line (:mod:`peginsert.config_text`)."""
+        from peginsert.config_text import SCENARIO_KEYS, toml_text
+
         mis = self.misalignment
         data: dict[str, Any] = {
             "robot": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.robot.to_dict().items()},
@@ -344,7 +347,7 @@ class Scenario:
             "# (a plan of fine steps says how long it will take); contact.stiffness: see docs/method.md,\n"
             "# \"Choosing the contact stiffness\"; every value is checked, and an error names its key.\n"
         )
-        text = header + tomli_w.dumps(data)
+        text = toml_text(data, SCENARIO_KEYS, header=header)
         if path is not None:
             write_text_atomic(path, text)
         return text
