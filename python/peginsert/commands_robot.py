@@ -17,18 +17,27 @@ def add_identify_parser(commands: Any) -> None:
     """Add ``identify`` to the command line's subparsers."""
     p = commands.add_parser(
         "identify",
-        help="fit the servo stiffness and damping of your robot to push tests and modal tests",
-        description="Fit each joint's servo stiffness Kp (from a static push test or a modal test) and "
-        "damping Kd (from a modal test) by least squares over the robot model, report each value with "
-        "its standard error, the correlations and the residuals, say which gains the data does not "
-        "determine, and write the identified robot TOML. CSV formats: docs/method.md, 'Identification'. "
+        help="fit the servo stiffness and damping of your robot to push tests, step responses and modal tests",
+        description="Fit each joint's servo stiffness Kp (from a static push test, a step response or a modal "
+        "test) and damping Kd (from a step response or a modal test; with --fit payload the wrist's mass and "
+        "inertia too) by least squares over the robot model (the Rust response model for a step), report "
+        "each value with its standard error, the correlations and the residuals, say which parameters the "
+        "data does not determine, write the identified robot TOML and plot the measured and fitted "
+        "responses. CSV formats: docs/method.md, 'Identification'. "
         "Exit code 0: fitted; 2: bad input (named file, row and column).",
     )
     p.add_argument("--static", metavar="FILE.csv", help="static push test: q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad")
+    p.add_argument("--step", metavar="FILE.csv",
+                   help="step response, one sample a row: test,t_s,q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad "
+                   "(a constant wrench from t = 0 per test)")  # fmt: skip
     p.add_argument("--modal", metavar="FILE.csv", help="modal test: q1_rad,q2_rad,q4_rad,mode,frequency_hz,damping_ratio")
+    p.add_argument("--fit", action="append", choices=["payload"], default=[],
+                   help="also fit 'payload': the wrist axis's mass m4 (kg) and spin inertia I4 (kg m^2); "
+                   "needs --step or --modal")  # fmt: skip
     p.add_argument("--robot", dest="robot_source", metavar="NAME|FILE",
                    help="the prior robot: a library name (peginsert robots) or a robot TOML (default: adept_one)")  # fmt: skip
     p.add_argument("--write", metavar="FILE.toml", help="write the identified robot")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the measured and fitted responses (needs peginsert[plot])")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
     p.set_defaults(run=_run_identify)
 
@@ -51,30 +60,40 @@ def _run_identify(args: argparse.Namespace) -> int:
     from peginsert.robot import Scara
     from peginsert.robots import load_robot, robot_names
 
-    if args.static is None and args.modal is None:
-        raise ConfigError("--static/--modal", None, "at least one data file: --static FILE.csv, --modal FILE.csv")
-    inputs = [f for f in (args.static, args.modal) if f is not None]
-    for flag, f in (("--static", args.static), ("--modal", args.modal)):
+    if args.static is None and args.modal is None and args.step is None:
+        raise ConfigError("--static/--step/--modal", None, "at least one data file: --static FILE.csv, --step FILE.csv, --modal FILE.csv")
+    inputs = [f for f in (args.static, args.step, args.modal) if f is not None]
+    for flag, f in (("--static", args.static), ("--step", args.step), ("--modal", args.modal)):
         if f is not None:
             check_input_file(flag, f)
     if args.write is not None:
         check_output_file("--write", args.write, inputs=inputs)
+    if args.plot is not None:
+        from peginsert.plots import check_plot_path
+
+        check_output_file("--plot", args.plot, inputs=inputs + ([args.write] if args.write else []))
+        check_plot_path(args.plot, field="--plot")
     if args.robot_source is None or args.robot_source in robot_names() or not Path(args.robot_source).exists():
         robot = load_robot(args.robot_source or "adept_one", field="--robot")
     else:
         check_input_file("--robot", args.robot_source)
         robot = Scara.from_toml(args.robot_source)
-    report = identify(robot, static=args.static, modal=args.modal)
+    report = identify(robot, static=args.static, modal=args.modal, step=args.step, fit=args.fit)
     if args.write is not None:
         report.to_toml(args.write)
+    if args.plot is not None:
+        report.plot(args.plot)
     if args.json:
         out = report.to_dict()
         out["written"] = args.write
+        out["plot"] = args.plot
         print(json.dumps(out, indent=2))
     else:
         print("\n".join(report.lines()))
         if args.write is not None:
             print(f"  wrote         {args.write}")
+        if args.plot is not None:
+            print(f"  plotted       {args.plot}")
     return 0
 
 

@@ -16,6 +16,20 @@ Modal test, one mode per row (``MODAL_COLUMNS``)::
 
 the pose (rad), the mode's rank by ascending frequency (1, 2 or 3), its measured natural
 frequency (Hz) and damping ratio (dimensionless).
+
+Step response, one sample per row (``STEP_COLUMNS``)::
+
+    test,t_s,q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad
+
+``test`` names the experiment the sample belongs to (any text: one pose, one step), ``t_s`` the
+time since the step's onset (s, >= 0, increasing within a test), then the pose held by the servo
+(rad, the same on every sample of a test), the applied wrench read at that sample (hand frame:
+N, N, N m) and the tool's measured deflection from its rest pose (hand frame: m, m, rad). The
+response model takes a step, a constant wrench from t = 0: the fitted step is the mean of the
+test's wrench readings, and a reading further from it than
+:attr:`~peginsert.identify.IdentifySettings.step_wrench_tolerance` (a tap, a ramp) is refused.
+The measured quantity is the deflection (a dial indicator, a laser sensor, a tracker); an
+accelerometer's record must be integrated to deflection first.
 """
 
 from __future__ import annotations
@@ -31,8 +45,19 @@ from numpy.typing import NDArray
 from peginsert import _core
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.files import check_input_file
+from peginsert.identify.settings import IdentifySettings
 
-__all__ = ["MODAL_COLUMNS", "STATIC_COLUMNS", "ModalData", "StaticData", "read_modal_csv", "read_static_csv"]
+__all__ = [
+    "MODAL_COLUMNS",
+    "STATIC_COLUMNS",
+    "STEP_COLUMNS",
+    "ModalData",
+    "StaticData",
+    "StepData",
+    "read_modal_csv",
+    "read_static_csv",
+    "read_step_csv",
+]
 
 _F64 = NDArray[np.float64]
 
@@ -47,7 +72,17 @@ MODAL_COLUMNS: dict[str, str] = {
     "q1_rad": "rad", "q2_rad": "rad", "q4_rad": "rad",
     "mode": "1, 2 or 3, by ascending frequency", "frequency_hz": "Hz", "damping_ratio": "dimensionless",
 }  # fmt: skip
+#: The step response's columns and their units.
+STEP_COLUMNS: dict[str, str] = {
+    "test": "a name", "t_s": "s",
+    "q1_rad": "rad", "q2_rad": "rad", "q4_rad": "rad",
+    "fx_n": "N", "fy_n": "N", "tz_nm": "N m",
+    "dx_m": "m", "dy_m": "m", "dpsi_rad": "rad",
+}  # fmt: skip
 _POSE = ("q1_rad", "q2_rad", "q4_rad")
+_WRENCH = ("fx_n", "fy_n", "tz_nm")
+_DEFLECTION = ("dx_m", "dy_m", "dpsi_rad")
+_UNITLESS = ("mode", "damping_ratio", "test")
 
 
 @dataclass(frozen=True)
@@ -76,6 +111,49 @@ class ModalData:
     rows: NDArray[np.int64]
 
 
+@dataclass(frozen=True)
+class StepData:
+    """A step response: ``T`` tests of ``N`` samples in all.
+
+    Attributes
+    ----------
+    source : str
+        The file.
+    tests : tuple of str
+        The tests' names, in the order they first appear, shape (T,).
+    q : ndarray, shape (T, 3)
+        Each test's pose (rad).
+    wrench_hand : ndarray, shape (T, 3)
+        Each test's step (N, N, N m), hand frame: the mean of its samples' readings.
+    test_index : ndarray of int, shape (N,)
+        Each sample's test (index into ``tests``).
+    t_s : ndarray, shape (N,)
+        Each sample's time since the step (s).
+    deflection_hand : ndarray, shape (N, 3)
+        The measured deflection (m, m, rad), hand frame.
+    rows : ndarray of int, shape (N,)
+        The file's row numbers (header = 1).
+    wrench_covariance : ndarray, shape (T, 3, 3), optional
+        The covariance of each test's step, the mean of its readings (the readings' covariance
+        over their number): the fit adds its effect to the parameters' standard errors. None:
+        the step is known exactly.
+    """
+
+    source: str
+    tests: tuple[str, ...]
+    q: _F64
+    wrench_hand: _F64
+    test_index: NDArray[np.int64]
+    t_s: _F64
+    deflection_hand: _F64
+    rows: NDArray[np.int64]
+    wrench_covariance: _F64 | None = None
+
+    def samples(self, k: int) -> NDArray[np.int64]:
+        """Indices of test ``k``'s samples, in time order."""
+        return np.flatnonzero(self.test_index == k)
+
+
 def read_static_csv(path: str | PathLike[str], robot: _core.Scara | None = None) -> StaticData:
     """Read a static push test (see the module's docstring for the columns).
 
@@ -83,7 +161,7 @@ def read_static_csv(path: str | PathLike[str], robot: _core.Scara | None = None)
     column, a column in other units, a value that is not a finite number, no data rows, or a
     pose at the elbow singularity or (when ``robot`` is given) outside its joint limits.
     """
-    source, rows, table = _read(path, STATIC_COLUMNS)
+    source, rows, table, _ = _read(path, STATIC_COLUMNS)
     _check_poses(source, rows, table, robot)
     return StaticData(
         source,
@@ -98,7 +176,7 @@ def read_modal_csv(path: str | PathLike[str], robot: _core.Scara | None = None) 
     """Read a modal test (see the module's docstring for the columns); errors as
     :func:`read_static_csv`, and a mode that is not 1, 2 or 3, a frequency that is not > 0 or a
     damping ratio that is not >= 0."""
-    source, rows, table = _read(path, MODAL_COLUMNS)
+    source, rows, table, _ = _read(path, MODAL_COLUMNS)
     _check_poses(source, rows, table, robot)
     for i, (row, m) in enumerate(zip(rows, table["mode"])):
         if m not in (1.0, 2.0, 3.0):
@@ -117,7 +195,86 @@ def read_modal_csv(path: str | PathLike[str], robot: _core.Scara | None = None) 
     )
 
 
-def _read(path: str | PathLike[str], columns: dict[str, str]) -> tuple[str, NDArray[np.int64], dict[str, _F64]]:
+def read_step_csv(
+    path: str | PathLike[str], robot: _core.Scara | None = None, settings: IdentifySettings | None = None
+) -> StepData:
+    """Read a step response (see the module's docstring for the columns).
+
+    Raises :class:`~peginsert.ConfigError` naming the file, the row and the column for the errors
+    of :func:`read_static_csv`, an empty ``test``, a time that is negative or not after the
+    test's previous sample, a pose that changes within a test, a wrench reading that is not
+    the test's step (``settings.step_wrench_tolerance``), or a test with fewer than
+    ``settings.min_step_samples`` samples.
+    """
+    cfg = IdentifySettings() if settings is None else settings
+    source, rows, table, text = _read(path, STEP_COLUMNS, text_columns=("test",))
+    _check_poses(source, rows, table, robot)
+    names = text["test"]
+    tests: list[str] = []
+    index = np.empty(rows.size, dtype=np.int64)
+    for i, name in enumerate(names):
+        if not name:
+            raise ConfigError(f"row {rows[i]}, column test", name, "the name of the test (experiment) the sample belongs to", source)
+        if name not in tests:
+            tests.append(name)
+        index[i] = tests.index(name)
+    q = np.column_stack([table[c] for c in _POSE])
+    w = np.column_stack([table[c] for c in _WRENCH])
+    t = table["t_s"]
+    poses = np.empty((len(tests), 3))
+    steps = np.empty((len(tests), 3))
+    step_cov = np.empty((len(tests), 3, 3))
+    for k, name in enumerate(tests):
+        idx = np.flatnonzero(index == k)
+        first = int(rows[idx[0]])
+        if idx.size < cfg.min_step_samples:
+            raise ConfigError(
+                f"rows {first}-{int(rows[idx[-1]])}, column t_s", int(idx.size),
+                f"at least {cfg.min_step_samples} samples in test {name!r} (IdentifySettings.min_step_samples)", source,
+            )  # fmt: skip
+        for a, b in zip(idx[:-1], idx[1:]):
+            if not t[b] > t[a]:
+                raise ConfigError(
+                    f"row {rows[b]}, column t_s", float(t[b]),
+                    f"> {t[a]:.9g} s, test {name!r}'s previous sample (row {rows[a]}): time increases within a test", source,
+                )  # fmt: skip
+        if t[idx[0]] < 0:
+            raise ConfigError(f"row {first}, column t_s", float(t[idx[0]]), ">= 0 (s): t = 0 is the step's onset", source)
+        for j, column in enumerate(_POSE):
+            off = np.flatnonzero(np.abs(q[idx, j] - q[idx[0], j]) > cfg.pose_tolerance_rad)
+            if off.size:
+                i = idx[off[0]]
+                raise ConfigError(
+                    f"row {rows[i]}, column {column}", float(q[i, j]),
+                    f"{q[idx[0], j]!r} rad, test {name!r}'s pose from row {first} (to {cfg.pose_tolerance_rad:g} rad): "
+                    "one test holds one pose; give another pose another test name", source,
+                )  # fmt: skip
+        mean = w[idx].mean(axis=0)
+        tol_f = max(cfg.step_wrench_tolerance * float(np.hypot(mean[0], mean[1])), cfg.step_force_floor_n)
+        tol_t = max(cfg.step_wrench_tolerance * abs(float(mean[2])), cfg.step_torque_floor_nm)
+        for j, (column, tol, unit) in enumerate(zip(_WRENCH, (tol_f, tol_f, tol_t), ("N", "N", "N m"))):
+            off = np.flatnonzero(np.abs(w[idx, j] - mean[j]) > tol)
+            if off.size:
+                i = idx[off[0]]
+                raise ConfigError(
+                    f"row {rows[i]}, column {column}", float(w[i, j]),
+                    f"{mean[j]:.6g} +- {tol:.3g} {unit}, test {name!r}'s step (the mean of its readings; "
+                    "IdentifySettings.step_wrench_tolerance): the response model takes a step, a constant wrench "
+                    "from t = 0, not a tap or a ramp", source,
+                )  # fmt: skip
+        poses[k] = q[idx[0]]
+        steps[k] = mean
+        step_cov[k] = np.cov(w[idx].T) / idx.size
+    order = np.lexsort((t, index))  # each test's samples together, in time order
+    return StepData(
+        source, tuple(tests), poses, steps, index[order], t[order],
+        np.column_stack([table[c] for c in _DEFLECTION])[order], rows[order], step_cov,
+    )  # fmt: skip
+
+
+def _read(
+    path: str | PathLike[str], columns: dict[str, str], text_columns: tuple[str, ...] = ()
+) -> tuple[str, NDArray[np.int64], dict[str, _F64], dict[str, list[str]]]:
     p = check_input_file(fspath(path), path)
     source = fspath(path)
     with open(p, encoding="utf-8-sig", newline="") as f:
@@ -130,13 +287,14 @@ def _read(path: str | PathLike[str], columns: dict[str, str]) -> tuple[str, NDAr
         if name in header:
             index[name] = header.index(name)
             continue
-        stem = name.rsplit("_", 1)[0] if name not in ("mode", "damping_ratio") else name
+        stem = name.rsplit("_", 1)[0] if name not in _UNITLESS else name
         other = next((h for h in header if h.rsplit("_", 1)[0] == stem), None)
         if other is not None:
             raise ConfigError(f"row 1, column {other}", other, f"the column {name} ({unit}): this column is in other units", source)
         raise ConfigError(f"row 1, column {name}", None, f"a column {name} ({unit}); the header needs {','.join(columns)}", source)
     rows: list[int] = []
-    values: dict[str, list[float]] = {name: [] for name in columns}
+    values: dict[str, list[float]] = {name: [] for name in columns if name not in text_columns}
+    text: dict[str, list[str]] = {name: [] for name in text_columns}
     for number, cells in enumerate(lines[1:], start=2):
         if not any(c.strip() for c in cells):
             continue  # a blank line
@@ -144,6 +302,9 @@ def _read(path: str | PathLike[str], columns: dict[str, str]) -> tuple[str, NDAr
         for name, unit in columns.items():
             j = index[name]
             cell = cells[j].strip() if j < len(cells) else ""
+            if name in text_columns:
+                text[name].append(cell)
+                continue
             try:
                 value = float(cell)
             except ValueError:
@@ -153,7 +314,7 @@ def _read(path: str | PathLike[str], columns: dict[str, str]) -> tuple[str, NDAr
             values[name].append(value)
     if not rows:
         raise ConfigError("row 2", None, "at least one data row under the header", source)
-    return source, np.asarray(rows, dtype=np.int64), {k: np.asarray(v, dtype=float) for k, v in values.items()}
+    return source, np.asarray(rows, dtype=np.int64), {k: np.asarray(v, dtype=float) for k, v in values.items()}, text
 
 
 def _check_poses(source: str, rows: NDArray[np.int64], table: dict[str, _F64], robot: _core.Scara | None) -> None:

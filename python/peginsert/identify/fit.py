@@ -1,8 +1,11 @@
 """The fit: servo gains by weighted, log-parametrised least squares over the Rust model.
 
-The model's static deflection of a push is ``compliance_hand(q) @ wrench_hand`` (m, m, rad) and
-its modes are ``natural_modes(q)`` (Hz, dimensionless), both from ``_core.Scara`` built with the
-trial gains. The parameters are ``log Kp`` (and ``log Kd``) so that they stay positive; their
+The model's static deflection of a push is ``compliance_hand(q) @ wrench_hand`` (m, m, rad), its
+modes are ``natural_modes(q)`` (Hz, dimensionless), and its step response is the Rust response
+model's (:func:`peginsert.simulate_response_batch`, every test in one batch call), all from
+``_core.Scara`` built with the trial parameters. The parameters are ``log Kp`` (and ``log Kd``,
+and with ``fit=("payload",)`` the payload mass ``log m4`` and wrist inertia ``log I4``) so that
+they stay positive; their
 covariance is ``inv(J^T J) s^2`` at the solution (``J`` the Jacobian of the weighted residuals,
 ``s^2`` their variance, sum of squares over n - p), carried to the gains by ``se(K) = K se(log K)``.
 """
@@ -20,7 +23,14 @@ from scipy.optimize import least_squares  # type: ignore[import-untyped, unused-
 
 from peginsert import _core
 from peginsert.errors import ConfigError
-from peginsert.identify.data import ModalData, StaticData, read_modal_csv, read_static_csv
+from peginsert.identify.data import (
+    ModalData,
+    StaticData,
+    StepData,
+    read_modal_csv,
+    read_static_csv,
+    read_step_csv,
+)
 from peginsert.identify.report import (
     DETERMINED,
     NOT_SEEN,
@@ -28,9 +38,11 @@ from peginsert.identify.report import (
     IdentificationReport,
     ParameterEstimate,
 )
+from peginsert.identify.settings import IdentifySettings
+from peginsert.response import simulate_response_batch
 from peginsert.robot import Scara
 
-__all__ = ["MAX_CORRELATION", "RESIDUAL_KINDS", "identify"]
+__all__ = ["FIT_GROUPS", "MAX_CORRELATION", "RESIDUAL_KINDS", "identify", "predict_modal", "predict_static", "predict_step"]
 
 _F64 = NDArray[np.float64]
 
@@ -42,11 +54,24 @@ RESIDUAL_KINDS: dict[str, str] = {
     "static rotation": "rad",
     "modal frequency": "Hz",
     "modal damping ratio": "dimensionless",
+    "step deflection": "m",
+    "step rotation": "rad",
 }
-_JOINTS = ("1", "2", "4")
-#: The model's range of a gain (N m/rad or N m s/rad), as log bounds.
-_LOG_BOUNDS = (math.log(1e-3), math.log(1e9))
-_FIELDS = {"servo_stiffness": ("Kp", "N m/rad"), "servo_damping": ("Kd", "N m s/rad")}
+#: The optional parameter groups ``identify(fit=...)`` (``--fit``) adds: ``"payload"``, the mass
+#: on the wrist axis ``masses[2]`` (m4, kg) and the wrist spin inertia ``inertias[2]`` (I4, kg m^2).
+FIT_GROUPS: dict[str, tuple[tuple[str, int], ...]] = {"payload": (("masses", 2), ("inertias", 2))}
+#: Every parameter the fit can take: (robot field, index) -> (label, unit, the model's range).
+_PARAMETERS: dict[tuple[str, int], tuple[str, str, tuple[float, float]]] = {
+    ("servo_stiffness", 0): ("Kp1", "N m/rad", (1e-3, 1e9)),
+    ("servo_stiffness", 1): ("Kp2", "N m/rad", (1e-3, 1e9)),
+    ("servo_stiffness", 2): ("Kp4", "N m/rad", (1e-3, 1e9)),
+    ("servo_damping", 0): ("Kd1", "N m s/rad", (1e-3, 1e9)),
+    ("servo_damping", 1): ("Kd2", "N m s/rad", (1e-3, 1e9)),
+    ("servo_damping", 2): ("Kd4", "N m s/rad", (1e-3, 1e9)),
+    ("masses", 2): ("m4", "kg", (1e-3, 1e4)),
+    ("inertias", 2): ("I4", "kg m^2", (1e-6, 1e4)),
+}
+_GAINS = tuple(k for k in _PARAMETERS if k[0] in ("servo_stiffness", "servo_damping"))
 
 
 def identify(
@@ -54,116 +79,146 @@ def identify(
     *,
     static: StaticData | str | PathLike[str] | None = None,
     modal: ModalData | str | PathLike[str] | None = None,
+    step: StepData | str | PathLike[str] | None = None,
+    fit: Sequence[str] = (),
+    settings: IdentifySettings | None = None,
 ) -> IdentificationReport:
-    """Fit the servo stiffness Kp (and, from a modal test, the damping Kd) of each joint.
+    """Fit the servo stiffness Kp and (from a step or modal test) the damping Kd of each joint.
 
     Parameters
     ----------
     robot : Scara, optional
-        The prior robot (default: the embedded Adept One): its gains are the fit's start, and
-        every other value (masses, inertias, link lengths) is taken as known.
+        The prior robot (default: the embedded Adept One): its values are the fit's start, and
+        every value not fitted (masses, inertias, link lengths) is taken as known.
     static : StaticData or path, optional
         A static push test (see :mod:`peginsert.identify.data`): determines Kp.
     modal : ModalData or path, optional
         A modal test: its frequencies determine Kp (given the robot's masses and inertias), its
         damping ratios Kd.
+    step : StepData or path, optional
+        A step response: its final deflection determines Kp, its transient Kd (and, fitted, the
+        payload's mass and inertia).
+    fit : sequence of str, default ()
+        Parameter groups fitted besides the gains (``FIT_GROUPS``): ``"payload"``, the wrist
+        axis's mass m4 (kg) and spin inertia I4 (kg m^2); needs a step or modal test.
+    settings : IdentifySettings, optional
+        The tunables (default ``IdentifySettings()``).
 
     Returns
     -------
     IdentificationReport
-        The identified robot, each gain's value and standard error, their correlations, the
-        residual RMS per kind, and which gains the data does not determine. A gain the data
-        cannot see (Kd from static data only) is left at its prior value.
+        The identified robot, each parameter's value and standard error, their correlations,
+        the residual RMS per kind, and which parameters the data does not determine. A gain the
+        data cannot see (Kd from static data only) is left at its prior value. The report keeps
+        the data, for :meth:`IdentificationReport.figure`.
 
     Raises
     ------
     ConfigError
-        Bad data (see the readers), no data, or fewer rows than fitted parameters.
+        Bad data (see the readers), no data, fewer data rows than fitted parameters, or an
+        unknown ``fit`` group.
     """
+    cfg = IdentifySettings() if settings is None else settings
     prior = Scara.adept_one() if robot is None else robot
-    if static is None and modal is None:
-        raise ConfigError("data", None, "a static push test or a modal test (or both)")
+    if static is None and modal is None and step is None:
+        raise ConfigError("data", None, "a static push test, a step response or a modal test (or several)")
+    groups = (fit,) if isinstance(fit, str) else tuple(fit)
+    for g in groups:
+        if g not in FIT_GROUPS:
+            raise ConfigError("fit", g, f"one of {', '.join(repr(k) for k in FIT_GROUPS)}")
     s = static if isinstance(static, StaticData) or static is None else read_static_csv(static, prior)
     m = modal if isinstance(modal, ModalData) or modal is None else read_modal_csv(modal, prior)
-    fitted = [("servo_stiffness", j) for j in range(3)]
-    if m is not None:
+    st = step if isinstance(step, StepData) or step is None else read_step_csv(step, prior, cfg)
+    fitted: list[tuple[str, int]] = [("servo_stiffness", j) for j in range(3)]
+    if m is not None or st is not None:
         fitted += [("servo_damping", j) for j in range(3)]
-    _check_counts(s, m, len(fitted))
+    if groups and m is None and st is None:
+        raise ConfigError("fit", groups[0], "a step response or a modal test as well: a static push does not see the payload")
+    for g in dict.fromkeys(groups):
+        fitted += list(FIT_GROUPS[g])
+    _check_counts(s, m, st, fitted)
 
     base: dict[str, Any] = prior.to_dict()
     x0 = np.log([base[f][j] for f, j in fitted])
+    lower = np.log([_PARAMETERS[k][2][0] for k in fitted])
+    upper = np.log([_PARAMETERS[k][2][1] for k in fitted])
 
     def robot_at(x: _F64) -> _core.Scara:
-        gains = {f: list(base[f]) for f in _FIELDS}
+        values = {f: list(base[f]) for f, _ in fitted}
         for (f, j), v in zip(fitted, np.exp(x)):
-            gains[f][j] = float(v)
-        return _core.Scara(**{**base, **{k: tuple(v) for k, v in gains.items()}})
+            values[f][j] = float(v)
+        return _core.Scara(**{**base, **{k: tuple(v) for k, v in values.items()}})
 
     def raw(x: _F64) -> tuple[_F64, NDArray[np.int64]]:
-        return _residuals(robot_at(x), s, m)
+        return _residuals(robot_at(x), s, m, st, cfg)
 
     r0, kinds = raw(x0)
     # Stage 1 weights: each kind by its measured values' size; stage 2: by its residual RMS at
     # the stage-1 solution (its noise), floored so that exact data does not divide by zero.
-    scale = _kind_scales(s, m)
+    scale = _kind_scales(s, m, st)
     result = None
-    for _ in range(2):
+    for tol in cfg.tolerances:
         sigma = scale[kinds]
-        result = least_squares(lambda x: raw(x)[0] / sigma, x0, method="trf", bounds=_LOG_BOUNDS,
-                               xtol=1e-12, ftol=1e-12, gtol=1e-12)  # fmt: skip
+        result = least_squares(lambda x: raw(x)[0] / sigma, x0, method="trf", bounds=(lower, upper),
+                               xtol=tol, ftol=tol, gtol=tol)  # fmt: skip
         x0 = result.x
         rk = raw(x0)[0]
-        scale = np.array([max(_rms(rk[kinds == k]), 1e-9 * _measured_scale(s, m, k)) if np.any(kinds == k) else 1.0
+        scale = np.array([max(_rms(rk[kinds == k]), 1e-9 * _measured_scale(s, m, st, k)) if np.any(kinds == k) else 1.0
                           for k in range(len(RESIDUAL_KINDS))])  # fmt: skip
     assert result is not None
     x = result.x
     sigma = scale[kinds]
-    jac = _jacobian(lambda y: raw(y)[0] / sigma, x)
-    r_w = raw(x)[0] / sigma
+    jac = _jacobian(lambda y: raw(y)[0] / sigma, x, cfg.jacobian_step)
+    r_units = raw(x)[0]
+    r_w = r_units / sigma
     n, p = r_w.size, x.size
     s2 = float(r_w @ r_w) / max(n - p, 1)
-    se_log, corr, unseen = _covariance(jac, s2)
+    inputs = None
+    if st is not None and st.wrench_covariance is not None:
+        a = np.zeros((n, 3 * len(st.tests)))
+        a[n - 3 * st.t_s.size :] = _wrench_sensitivity(robot_at(x), st, cfg) / sigma[n - 3 * st.t_s.size :, None]
+        blocks = np.zeros((3 * len(st.tests), 3 * len(st.tests)))
+        for k in range(len(st.tests)):
+            blocks[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = st.wrench_covariance[k]
+        inputs = (a, blocks)
+    se_log, corr, unseen = _covariance(jac, s2, inputs)
     values = np.exp(x)
     se = values * se_log  # delta method through K = exp(log K)
 
     estimates = []
     names = []
-    for field, (symbol, unit) in _FIELDS.items():
-        for j in range(3):
-            label = f"{symbol}{_JOINTS[j]}"
-            name = f"{field}[{j}]"
-            prior_value = float(base[field][j])
-            if (field, j) not in fitted:
-                estimates.append(ParameterEstimate(name, label, unit, prior_value, prior_value, math.nan, NOT_SEEN,
-                                                   "no data of this kind sees it: left at its prior value"))  # fmt: skip
-                continue
-            i = fitted.index((field, j))
-            names.append(label)
-            reasons = []
-            if unseen[i]:
-                reasons.append("the data does not see it: a null direction of the residuals' Jacobian")
-            elif not se[i] <= values[i]:
-                reasons.append(f"standard error {se[i]:.3g} > value {values[i]:.3g}")
-            for k in range(p):
-                if k != i and np.isfinite(corr[i, k]) and abs(corr[i, k]) > MAX_CORRELATION:
-                    other = fitted[k]
-                    reasons.append(f"correlation {corr[i, k]:+.3f} with {_FIELDS[other[0]][0]}{_JOINTS[other[1]]}")
-            status = UNDETERMINED if reasons else DETERMINED
-            estimates.append(ParameterEstimate(name, label, unit, prior_value, float(values[i]), float(se[i]), status, "; ".join(reasons)))
+    for key in _GAINS + tuple(k for k in fitted if k not in _GAINS):
+        field, j = key
+        label, unit, _ = _PARAMETERS[key]
+        name = f"{field}[{j}]"
+        prior_value = float(base[field][j])
+        if key not in fitted:
+            estimates.append(ParameterEstimate(name, label, unit, prior_value, prior_value, math.nan, NOT_SEEN,
+                                               "no data of this kind sees it: left at its prior value"))  # fmt: skip
+            continue
+        i = fitted.index(key)
+        names.append(label)
+        reasons = []
+        if unseen[i]:
+            reasons.append("the data does not see it: a null direction of the residuals' Jacobian")
+        elif not se[i] <= values[i]:
+            reasons.append(f"standard error {se[i]:.3g} > value {values[i]:.3g}")
+        for k in range(p):
+            if k != i and np.isfinite(corr[i, k]) and abs(corr[i, k]) > MAX_CORRELATION:
+                reasons.append(f"correlation {corr[i, k]:+.3f} with {_PARAMETERS[fitted[k]][0]}")
+        status = UNDETERMINED if reasons else DETERMINED
+        estimates.append(ParameterEstimate(name, label, unit, prior_value, float(values[i]), float(se[i]), status, "; ".join(reasons)))
 
     identified = robot_at(x)
-    r_units = raw(x)[0]
     residual_rms = {kind: _rms(r_units[kinds == k]) for k, kind in enumerate(RESIDUAL_KINDS) if np.any(kinds == k)}
     rows = {}
     sources = []
-    if s is not None:
-        rows["static"] = int(s.q.shape[0])
-        sources.append(s.source)
-    if m is not None:
-        rows["modal"] = int(m.q.shape[0])
-        sources.append(m.source)
-    name = f"{prior.name}, servo gains identified"
-    robot_out = Scara.from_mapping({**identified.to_dict(), "name": name})
+    for kind, d in (("static", s), ("step", st), ("modal", m)):
+        if d is not None:
+            rows[kind] = int(d.rows.size)
+            sources.append(d.source)
+    what = "servo gains" if len(fitted) <= 6 else "servo gains and payload"
+    robot_out = Scara.from_mapping({**identified.to_dict(), "name": f"{prior.name}, {what} identified"})
     return IdentificationReport(
         robot=robot_out,
         prior_name=prior.name,
@@ -177,18 +232,76 @@ def identify(
         residual_dof=n - p,
         converged=bool(result.success),
         message=str(result.message),
+        static=s,
+        modal=m,
+        step=st,
+        settings=cfg,
     )
 
 
-def _covariance(jac: _F64, s2: float) -> tuple[_F64, _F64, NDArray[np.bool_]]:
+def predict_static(robot: _core.Scara, data: StaticData) -> _F64:
+    """The model's deflection of each push, ``compliance_hand(q) @ wrench_hand``, shape (N, 3)
+    (m, m, rad), hand frame."""
+    return np.array([robot.compliance_hand(q) @ w for q, w in zip(data.q, data.wrench_hand)]).reshape(-1, 3)
+
+
+def predict_modal(robot: _core.Scara, data: ModalData) -> tuple[_F64, _F64]:
+    """The model's frequency (Hz) and damping ratio of each row's mode, each shape (N,)."""
+    f = np.empty(data.q.shape[0])
+    z = np.empty(data.q.shape[0])
+    for i, q in enumerate(data.q):
+        freq, zeta = robot.natural_modes(q)
+        order = np.argsort(freq)
+        f[i] = freq[order][data.mode[i]]
+        z[i] = zeta[order][data.mode[i]]
+    return f, z
+
+
+def predict_step(robot: _core.Scara, data: StepData, settings: IdentifySettings | None = None) -> _F64:
+    """The Rust response model's deflection at every sample, shape (N, 3) (m, m, rad), hand frame.
+
+    Every test runs in one :func:`peginsert.simulate_response_batch` call (its pose, its step,
+    from rest), at the step ``min(settings.dt_s, settings.max_step_rate / fastest rate)``,
+    sampled at every step, and is interpolated to the measured times by cubic Hermite
+    interpolation from the deflection and its rate. NaN where the model failed (status not OK).
+    """
+    cfg = IdentifySettings() if settings is None else settings
+    rate = max(robot.fastest_rate(q) for q in data.q)
+    dt = min(cfg.dt_s, cfg.max_step_rate / rate) if rate > 0 else cfg.dt_s
+    duration = max(float(data.t_s.max()), dt)
+    b = simulate_response_batch(robot, data.q, data.wrench_hand, duration=duration, dt=dt, threads=cfg.threads)
+    t = b.t
+    j = np.clip(np.searchsorted(t, data.t_s, side="right") - 1, 0, t.size - 2)
+    h = (t[j + 1] - t[j])[:, None]
+    u = (data.t_s - t[j])[:, None] / h
+    k = data.test_index
+    y0, y1 = b.deflection[k, j], b.deflection[k, j + 1]
+    v0, v1 = b.deflection_rate[k, j], b.deflection_rate[k, j + 1]
+    u2, u3 = u * u, u * u * u
+    out: _F64 = (2 * u3 - 3 * u2 + 1) * y0 + (u3 - 2 * u2 + u) * h * v0 + (3 * u2 - 2 * u3) * y1 + (u3 - u2) * h * v1
+    return out
+
+
+def _covariance(
+    jac: _F64, s2: float, inputs: tuple[_F64, _F64] | None = None
+) -> tuple[_F64, _F64, NDArray[np.bool_]]:
     """Standard errors and correlations of the log parameters from the weighted residuals'
     Jacobian ``jac`` (n, p): ``inv(J^T J) s^2`` over the directions the data sees (singular
     values above 1e-8 of the largest); a parameter with a share of a null direction gets an
-    infinite standard error and NaN correlations, and is flagged in the third array."""
-    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    infinite standard error and NaN correlations, and is flagged in the third array.
+
+    ``inputs``, ``(A, S)``: the weighted residuals' derivative ``A`` (n, m) with respect to
+    ``m`` inputs the fit took as known but that were estimated (a step test's wrench, the mean of
+    its readings), and those estimates' covariance ``S`` (m, m): their error moves the solution
+    by ``G = -pinv(J) A``, and ``G S G^T`` is added to the covariance.
+    """
+    u, sv, vt = np.linalg.svd(jac, full_matrices=False)
     p = jac.shape[1]
     keep = sv > 1e-8 * (sv[0] if sv.size and sv[0] > 0 else 1.0)
     cov = (vt[keep].T / sv[keep] ** 2) @ vt[keep] * s2
+    if inputs is not None:
+        g = ((vt[keep].T / sv[keep]) @ u[:, keep].T) @ inputs[0]
+        cov = cov + g @ inputs[1] @ g.T
     unseen = np.sum(vt[~keep] ** 2, axis=0) > 1e-6 if np.any(~keep) else np.zeros(p, dtype=bool)
     se_log = np.where(unseen, math.inf, np.sqrt(np.clip(np.diag(cov), 0.0, None)))
     corr = np.full((p, p), math.nan)
@@ -197,43 +310,83 @@ def _covariance(jac: _F64, s2: float) -> tuple[_F64, _F64, NDArray[np.bool_]]:
     return se_log, corr, unseen
 
 
-def _residuals(robot: _core.Scara, s: StaticData | None, m: ModalData | None) -> tuple[_F64, NDArray[np.int64]]:
+def _wrench_sensitivity(robot: _core.Scara, st: StepData, settings: IdentifySettings) -> _F64:
+    """The step model's deflection's derivative with respect to each test's wrench, shape
+    (N * 3, T * 3): central differences, every test and every component perturbed both ways in
+    one batch call of the response model."""
+    n_tests = len(st.tests)
+    h = 1e-3 * np.maximum(np.abs(st.wrench_hand), np.array([1.0, 1.0, 0.1]))
+    qs: list[_F64] = []
+    ws: list[_F64] = []
+    index: list[NDArray[np.int64]] = []
+    times: list[_F64] = []
+    for k in range(n_tests):
+        samples = st.samples(k)
+        for c in range(3):
+            for sign in (1.0, -1.0):
+                w = st.wrench_hand[k].copy()
+                w[c] += sign * h[k, c]
+                index.append(np.full(samples.size, len(qs), dtype=np.int64))
+                times.append(st.t_s[samples])
+                qs.append(st.q[k])
+                ws.append(w)
+    t_all = np.concatenate(times)
+    zeros = np.zeros((t_all.size, 3))
+    cases = StepData(st.source, tuple(str(i) for i in range(len(qs))), np.array(qs), np.array(ws),
+                     np.concatenate(index), t_all, zeros, np.zeros(t_all.size, dtype=np.int64))  # fmt: skip
+    pred = predict_step(robot, cases, settings)
+    out = np.zeros((st.t_s.size, 3, 3 * n_tests))
+    case = 0
+    for k in range(n_tests):
+        samples = st.samples(k)
+        for c in range(3):
+            plus = pred[cases.samples(case)]
+            minus = pred[cases.samples(case + 1)]
+            out[samples, :, 3 * k + c] = (plus - minus) / (2 * h[k, c])
+            case += 2
+    return out.reshape(-1, 3 * n_tests)
+
+
+def _residuals(
+    robot: _core.Scara, s: StaticData | None, m: ModalData | None, st: StepData | None, settings: IdentifySettings
+) -> tuple[_F64, NDArray[np.int64]]:
     """Model minus measurement, in the data's units, and each entry's kind (index into
-    ``RESIDUAL_KINDS``)."""
+    ``RESIDUAL_KINDS``). A step the model could not run (NaN) counts as a 1 m or 1 rad miss, so
+    that the least squares steps back from it."""
     parts: list[_F64] = []
     kinds: list[NDArray[np.int64]] = []
     if s is not None:
-        d = np.array([robot.compliance_hand(q) @ w for q, w in zip(s.q, s.wrench_hand)]) - s.deflection_hand
-        parts.append(d.ravel())
+        parts.append((predict_static(robot, s) - s.deflection_hand).ravel())
         kinds.append(np.tile(np.array([0, 0, 1]), s.q.shape[0]))
     if m is not None:
-        f = np.empty(m.q.shape[0])
-        z = np.empty(m.q.shape[0])
-        for i, q in enumerate(m.q):
-            freq, zeta = robot.natural_modes(q)
-            order = np.argsort(freq)
-            f[i] = freq[order][m.mode[i]]
-            z[i] = zeta[order][m.mode[i]]
+        f, z = predict_modal(robot, m)
         parts += [f - m.frequency_hz, z - m.damping_ratio]
         kinds += [np.full(f.size, 2), np.full(z.size, 3)]
+    if st is not None:
+        d = (predict_step(robot, st, settings) - st.deflection_hand).ravel()
+        parts.append(np.where(np.isfinite(d), d, 1.0))
+        kinds.append(np.tile(np.array([4, 4, 5]), st.t_s.size))
     return np.concatenate(parts), np.concatenate(kinds)
 
 
-def _measured_scale(s: StaticData | None, m: ModalData | None, kind: int) -> float:
+def _measured_scale(s: StaticData | None, m: ModalData | None, st: StepData | None, kind: int) -> float:
+    v: Any
     if kind in (0, 1) and s is not None:
         v = s.deflection_hand[:, :2] if kind == 0 else s.deflection_hand[:, 2]
     elif kind == 2 and m is not None:
         v = m.frequency_hz
     elif kind == 3 and m is not None:
         v = m.damping_ratio
+    elif kind in (4, 5) and st is not None:
+        v = st.deflection_hand[:, :2] if kind == 4 else st.deflection_hand[:, 2]
     else:
         return 1.0
     size = _rms(np.asarray(v, dtype=float))
     return size if size > 0 else 1.0
 
 
-def _kind_scales(s: StaticData | None, m: ModalData | None) -> _F64:
-    return np.array([_measured_scale(s, m, k) for k in range(len(RESIDUAL_KINDS))])
+def _kind_scales(s: StaticData | None, m: ModalData | None, st: StepData | None) -> _F64:
+    return np.array([_measured_scale(s, m, st, k) for k in range(len(RESIDUAL_KINDS))])
 
 
 def _rms(v: _F64) -> float:
@@ -250,14 +403,17 @@ def _jacobian(fun: Callable[[_F64], _F64], x: _F64, step: float = 1e-6) -> _F64:
     return np.column_stack(cols)
 
 
-def _check_counts(s: StaticData | None, m: ModalData | None, n_params: int) -> None:
-    n_rows = (0 if s is None else s.q.shape[0]) + (0 if m is None else m.q.shape[0])
-    sources: Sequence[str] = [d.source for d in (s, m) if d is not None]
+def _check_counts(s: StaticData | None, m: ModalData | None, st: StepData | None, fitted: list[tuple[str, int]]) -> None:
+    data = [d for d in (s, st, m) if d is not None]
+    n_rows = sum(int(d.rows.size) for d in data)
+    sources: Sequence[str] = [d.source for d in data]
+    n_params = len(fitted)
     if n_rows < n_params:
+        labels = ", ".join(_PARAMETERS[k][0] for k in fitted)
         raise ConfigError(
             "rows", n_rows,
-            f"at least {n_params} data rows in all, one per fitted parameter (Kp1, Kp2, Kp4"
-            f"{', Kd1, Kd2, Kd4' if n_params > 3 else ''}); add rows at other poses", ", ".join(sources),
+            f"at least {n_params} data rows in all, one per fitted parameter ({labels}); add rows at other poses",
+            ", ".join(sources),
         )  # fmt: skip
-    if m is not None and m.q.shape[0] < 3:
+    if m is not None and st is None and m.q.shape[0] < 3:
         raise ConfigError("rows", int(m.q.shape[0]), "at least 3 modal rows: the damping ratios alone determine Kd1, Kd2, Kd4", m.source)

@@ -1,18 +1,24 @@
-"""What an identification found: each gain with its standard error, and the robot TOML."""
+"""What an identification found: each parameter with its standard error, the robot TOML and
+the figure of the measured and fitted responses."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from os import PathLike
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import tomli_w
 from numpy.typing import NDArray
 
 from peginsert.files import write_text_atomic
+from peginsert.identify.data import ModalData, StaticData, StepData
+from peginsert.identify.settings import IdentifySettings
 from peginsert.robot import ROBOT_FIELDS, Scara
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["DETERMINED", "NOT_SEEN", "UNDETERMINED", "IdentificationReport", "ParameterEstimate"]
 
@@ -58,7 +64,7 @@ class IdentificationReport:
     prior_name : str
         The prior robot's name.
     parameters : tuple of ParameterEstimate
-        Kp1, Kp2, Kp4, Kd1, Kd2, Kd4, fitted or not.
+        Kp1, Kp2, Kp4, Kd1, Kd2, Kd4, fitted or not, then m4 and I4 when the payload is fitted.
     correlation_names, correlation : tuple of str, (p, p) array
         The fitted gains' labels and their correlation matrix (of the log gains, equal to that of
         the gains to first order).
@@ -66,13 +72,17 @@ class IdentificationReport:
         Per residual kind (``"static deflection"``...), the RMS of model minus measurement at the
         solution and its unit.
     rows : dict
-        Data rows per input kind (``"static"``, ``"modal"``).
+        Data rows per input kind (``"static"``, ``"step"``, ``"modal"``; a step test's samples).
     sources : tuple of str
         The data files.
     residual_dof : int
         Residuals minus fitted parameters.
     converged : bool
         Whether the least squares met its tolerances; ``message`` its reason.
+    static, modal, step : data or None
+        The data fitted (for :meth:`figure`).
+    settings : IdentifySettings
+        The tunables of the fit (the step model's time step).
     """
 
     robot: Scara
@@ -87,6 +97,10 @@ class IdentificationReport:
     residual_dof: int
     converged: bool
     message: str
+    static: StaticData | None = None
+    modal: ModalData | None = None
+    step: StepData | None = None
+    settings: IdentifySettings = IdentifySettings()
 
     def parameter(self, label: str) -> ParameterEstimate:
         """The estimate labelled ``label`` (``"Kp1"``)."""
@@ -104,6 +118,19 @@ class IdentificationReport:
     def not_seen(self) -> tuple[str, ...]:
         """Labels of the gains no data of the kinds given sees (left at their prior)."""
         return tuple(p.label for p in self.parameters if p.status == NOT_SEEN)
+
+    def figure(self) -> Figure:
+        """The measured and the fitted responses, one panel per kind of data (see
+        :func:`peginsert.identify.plot.identification_figure`); needs matplotlib."""
+        from peginsert.identify.plot import identification_figure
+
+        return identification_figure(self)
+
+    def plot(self, path: str | PathLike[str]) -> None:
+        """Write :meth:`figure` to ``path`` (its suffix gives the format; PNG without one)."""
+        from peginsert.identify.plot import plot_identification
+
+        plot_identification(self, path)
 
     def to_dict(self) -> dict[str, Any]:
         """The report as JSON-ready values."""
@@ -127,7 +154,7 @@ class IdentificationReport:
         """The report as text lines."""
         data = ", ".join(f"{s} ({n} rows)" for s, n in zip(self.sources, self.rows.values()))
         out = [f"peginsert identify: {self.prior_name}", f"  data          {data}"]
-        out.append(f"  {'gain':<6}{'prior':>12}{'identified':>14}{'std error':>12}  unit        status")
+        out.append(f"  {'param':<6}{'prior':>12}{'identified':>14}{'std error':>12}  unit        status")
         for p in self.parameters:
             se = f"{p.standard_error:12.4g}" if not math.isnan(p.standard_error) else f"{'-':>12}"
             why = f" ({p.reason})" if p.reason and p.status != NOT_SEEN else ""
@@ -171,8 +198,9 @@ class IdentificationReport:
         for key in ROBOT_FIELDS:
             value = data[key]
             line = f"{key} = {_toml_value(value)}"
-            if key in ("servo_stiffness", "servo_damping"):
-                line += "  # " + _gain_comment([p for p in self.parameters if p.name.startswith(key + "[")])
+            estimates = [p for p in self.parameters if p.name.startswith(key + "[")]
+            if estimates:
+                line += "  # " + _gain_comment(estimates)
             body.append(line)
         text = "\n".join(head + body) + "\n"
         if path is not None:
