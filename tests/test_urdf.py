@@ -233,3 +233,31 @@ def test_a_scenario_names_a_urdf_and_a_servo_file(tmp_path: Path) -> None:
     (cell / "missing.toml").write_text(text.replace('"arm.urdf"', '"nowhere.urdf"'))
     with pytest.raises(ConfigError, match=r"missing\.toml: robot\.urdf = 'nowhere\.urdf'"):
         Scenario.from_toml(cell / "missing.toml")
+
+
+def six_axis_urdf(path: Path) -> Path:
+    """A 6-axis arm (a UR5's layout: pan about z, lift, elbow and wrist 1 about y, wrist 2 about
+    z, wrist 3 about y), every link with an inertial: a well-formed URDF that is not a SCARA."""
+    links = ["base_link", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"]
+    joints = [
+        ("shoulder_pan", "0 0 0.089", "0 0 1"), ("shoulder_lift", "0 0.136 0", "0 1 0"),
+        ("elbow", "0 -0.12 0.425", "0 1 0"), ("wrist_1", "0 0 0.392", "0 1 0"),
+        ("wrist_2", "0 0.093 0", "0 0 1"), ("wrist_3", "0 0 0.095", "0 1 0"),
+    ]  # fmt: skip
+    parts = [f'<link name="{name}">{_inertial(2.0, (0.0, 0.0, 0.05), 0.01)}</link>' for name in links]
+    for (name, xyz, axis), parent, child in zip(joints, links[:-1], links[1:]):
+        parts.append(_joint(name, "revolute", parent, child, xyz, axis, (-3.0, 3.0)))
+    path.write_text('<?xml version="1.0"?>\n<robot name="six_axis">\n' + "\n".join(parts) + "\n</robot>\n")
+    return path
+
+
+def test_a_six_axis_arm_is_refused_with_the_reason(tmp_path: Path) -> None:
+    path = six_axis_urdf(tmp_path / "ur_like.urdf")
+    with pytest.raises(ConfigError) as e:
+        robot_from_urdf(path, SERVO)
+    message = str(e.value)
+    assert e.value.source == str(path) and e.value.field == "joints"
+    assert "6 revolute and 0 prismatic" in message and "'shoulder_lift' (revolute)" in message
+    assert "a SCARA chain from the base: 3 revolute joints and 1 prismatic" in message
+    with pytest.raises(ConfigError, match="6 revolute and 0 prismatic"):
+        Scara.from_urdf(path, servo=SERVO)
