@@ -1,0 +1,55 @@
+"""The packaging facts that must agree: the abi3 floor, the Python floor, the release matrix."""
+
+from __future__ import annotations
+
+import importlib.machinery
+import re
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import peginsert._core
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _abi3_floor() -> tuple[int, int]:
+    text = (ROOT / "rust/python/Cargo.toml").read_text(encoding="utf-8")
+    m = re.search(r'"abi3-py3(\d+)"', text)
+    assert m is not None, "rust/python/Cargo.toml: pyo3 has no abi3-py3XX feature"
+    return (3, int(m.group(1)))
+
+
+def test_abi3_floor_is_the_python_floor() -> None:
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    m = re.fullmatch(r">=\s*3\.(\d+)", project["requires-python"])
+    assert m is not None, project["requires-python"]
+    assert _abi3_floor() == (3, int(m.group(1)))
+
+
+def test_the_extension_is_built_for_the_stable_abi() -> None:
+    path = Path(peginsert._core.__file__ or "")
+    if sys.platform == "win32":
+        assert path.name.endswith(".pyd")
+    else:
+        assert path.name.endswith(".abi3.so"), path.name
+        assert ".abi3.so" in importlib.machinery.EXTENSION_SUFFIXES
+
+
+def test_release_workflow_covers_the_platforms() -> None:
+    yaml = pytest.importorskip("yaml")
+    flow = yaml.safe_load((ROOT / ".github/workflows/release.yml").read_text(encoding="utf-8"))
+    jobs = flow["jobs"]
+    assert set(jobs) >= {"linux", "macos", "windows", "sdist", "publish"}
+    assert set(jobs["linux"]["strategy"]["matrix"]["target"]) == {"x86_64", "aarch64"}
+    assert {m["target"] for m in jobs["macos"]["strategy"]["matrix"]["include"]} == {"x86_64", "aarch64"}
+    built = [s for job in ("linux", "macos", "windows") for s in jobs[job]["steps"]
+             if str(s.get("uses", "")).startswith("PyO3/maturin-action")]  # fmt: skip
+    assert len(built) == 3 and all("--release" in s["with"]["args"] for s in built)
+    # Each platform's wheel is installed and runs the main job before it is published.
+    for job in ("linux", "macos", "windows"):
+        runs = " ".join(str(s.get("run", "")) + str(s.get("with", {}).get("run", "")) for s in jobs[job]["steps"])
+        assert "peginsert plan" in runs, job
+    assert set(jobs["publish"]["needs"]) == {"linux", "macos", "windows", "sdist"}
