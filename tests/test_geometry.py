@@ -8,7 +8,7 @@ from typing import Any, Literal
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from peginsert import ParameterError, ShapeError
@@ -241,8 +241,8 @@ def _check_depth_against_brute_force(case: tuple[Peg, Hole, float, float, float]
     assert isinstance(z, float)
     brute = _brute_depth(peg, hole, dx, dy, psi, z_end, n)
     cap = capture(peg, hole, Misalignment(dx, dy, psi))
-    if abs(float(cap.margin)) < 1e-9 * peg.width:
-        return  # on the capture boundary the two tests may round differently
+    # On the capture boundary the two tests may round differently.
+    assume(abs(float(cap.margin)) >= 1e-9 * peg.width)
     if math.isnan(brute):
         assert math.isnan(z) and not cap.captured
         return
@@ -522,8 +522,7 @@ def test_eq7_corrected_equals_the_change_of_the_exact_depth(
     assert isinstance(z0, float) and isinstance(z1, float)
     z_end = crossing_depth(peg, hole)
     on_chamfer = [not math.isnan(z) and 1e-9 * z_end < z < z_end * (1 - 1e-9) for z in (z0, z1)]
-    if not all(on_chamfer):
-        return
+    assume(all(on_chamfer))
     if peg.chamfered:
         inc = depth_increment(start, end, hole.width, peg.chamfer_angle, chamfer="peg")
     else:

@@ -340,9 +340,32 @@ def test_vplus_errors(plan: Plan, over_limit: Plan) -> None:
 
 
 def _assert_png(path: Path) -> None:
-    data = path.read_bytes()
-    assert data[:8] == PNG_SIGNATURE
-    assert len(data) > 10_000
+    assert path.read_bytes()[:8] == PNG_SIGNATURE
+
+
+def _line(ax: Any, label: str) -> Any:
+    """The one line of ``ax`` labelled ``label``."""
+    lines = [ln for ln in ax.get_lines() if ln.get_label() == label]
+    assert len(lines) == 1, (label, [ln.get_label() for ln in ax.get_lines()])
+    return lines[0]
+
+
+def _assert_line(ax: Any, label: str, x: Any, y: Any) -> None:
+    line = _line(ax, label)
+    np.testing.assert_array_equal(np.asarray(line.get_xdata(), dtype=float), np.asarray(x, dtype=float))
+    np.testing.assert_array_equal(np.asarray(line.get_ydata(), dtype=float), np.asarray(y, dtype=float))
+
+
+def _assert_response_panel(ax: Any, twin: Any, t: Any, v: Any) -> None:
+    """x and y (mm) on ``ax``, yaw (mrad) on its twin, the samples of ``(t, v)``."""
+    ok = np.isfinite(v).all(axis=1)
+    _assert_line(ax, "x", t[ok], 1e3 * v[ok, 0])
+    _assert_line(ax, "y", t[ok], 1e3 * v[ok, 1])
+    _assert_line(twin, "yaw", t[ok], 1e3 * v[ok, 2])
+
+
+def _text(fig: Any) -> str:
+    return "\n".join(t.get_text() for ax in fig.axes for t in ax.texts)
 
 
 def test_plot_plan_feasible(plan: Plan, tmp_path: Path) -> None:
@@ -350,8 +373,42 @@ def test_plot_plan_feasible(plan: Plan, tmp_path: Path) -> None:
     from peginsert.plots import plot_plan
 
     path = tmp_path / "plan.png"
-    plot_plan(plan, path)
+    fig = plot_plan(plan, path)
     _assert_png(path)
+    assert plan.response is not None and plan.crossing is not None and plan.varying is not None
+    s = plan.scenario
+    # The top row (deflection and its yaw twin, the crossing), then per motion force, depth and
+    # the depth's speed twin.
+    assert len(fig.axes) == 3 + 3 * 3
+    deflection, yaw, crossing = fig.axes[:3]
+    assert deflection.get_title().startswith("step response to (Fx, Fy, tau_z) = ")
+    assert (deflection.get_xlabel(), deflection.get_ylabel(), yaw.get_ylabel()) == (
+        "time since the step (s)", "deflection x, y (mm)", "yaw (mrad)"
+    )
+    _assert_response_panel(deflection, yaw, plan.response.t, plan.response.deflection)
+    assert crossing.get_title() == "chamfer crossing: planned tip depth from the response"
+    assert crossing.get_ylabel() == "tip depth (mm)"
+    _assert_line(crossing, "z_plan(t): crossing profile", plan.crossing[0], 1e3 * plan.crossing[1])
+    motions = [("varying-speed plan", plan.varying), ("constant-speed segments", plan.segments),
+               ("baseline (constant speed)", plan.baseline)]  # fmt: skip
+    for i, (label, m) in enumerate(motions):
+        assert m is not None
+        force, depth, speed = fig.axes[3 + 3 * i : 6 + 3 * i]
+        assert force.get_title().startswith(f"{label}: {m.cycle_time:.3f} s, verified peak resultant {m.peak_force:.4g} N, safe")
+        assert (force.get_xlabel(), force.get_ylabel()) == ("time since first contact (s)", "contact force (N)")
+        t = m.verification.t + m.window_start - (m.window_start + m.verification.first_contact)
+        _assert_line(force, "resultant |F|", t, np.linalg.norm(m.verification.force_hand, axis=1))
+        _assert_line(force, "axial |Fz|", t, np.abs(m.verification.force_hand[:, 2]))
+        assert _line(force, f"limit {s.force_limit:g} N (resultant)").get_ydata()[0] == s.force_limit
+        assert depth.get_title() == f"depth and speed: final depth {m.final_depth * 1e3:.3f} mm (target {s.insertion_depth * 1e3:g} mm)"
+        _assert_line(depth, "actual tip depth", t, 1e3 * m.verification.depth)
+        _assert_line(depth, "commanded depth", t, 1e3 * m.verification.depth_cmd)
+        assert speed.get_ylabel() == "speed (% of full)" and speed.get_yscale() == "log"
+        pct = np.asarray(_line(speed, "commanded speed").get_ydata(), dtype=float)
+        assert np.nanmax(pct) <= 100.0 + 1e-9 and np.nanmin(pct) > 0.0
+    title = fig._suptitle.get_text()
+    assert f"varying-speed plan {plan.varying.cycle_time:.3f} s" in title
+    assert f"speedup {plan.speedup:.1f}x" in title and "NOT SAFE" not in title
 
 
 @pytest.mark.parametrize("which", ["over_limit", "not_captured"])
@@ -359,9 +416,17 @@ def test_plot_plan_infeasible(which: str, request: pytest.FixtureRequest, tmp_pa
     pytest.importorskip("matplotlib")
     from peginsert.plots import plot_plan
 
+    p: Plan = request.getfixturevalue(which)
     path = tmp_path / "infeasible.png"
-    plot_plan(request.getfixturevalue(which), str(path))
+    fig = plot_plan(p, str(path))
     _assert_png(path)
+    # No response, no motion: one text panel saying why, with the numbers.
+    assert len(fig.axes) == 1 and not fig.axes[0].axison
+    text = _text(fig)
+    assert " ".join(p.verdict.split()[:6]) in " ".join(text.split())
+    assert f"capture: {'yes' if bool(p.feasibility.capture.captured) else 'NO'}" in text
+    assert f"limit: {p.scenario.force_limit:g} N ({p.scenario.force_limit_kind})" in text
+    assert fig._suptitle.get_text().endswith("INFEASIBLE")
 
 
 def test_plot_plan_partial(plan: Plan, tmp_path: Path) -> None:
@@ -370,18 +435,45 @@ def test_plot_plan_partial(plan: Plan, tmp_path: Path) -> None:
     from peginsert.plots import plot_plan
 
     path = tmp_path / "partial.png"
-    plot_plan(dataclasses.replace(plan, varying=None, segments=None, baseline=None), path)
+    partial = dataclasses.replace(plan, varying=None, segments=None, baseline=None)
+    fig = plot_plan(partial, path)
     _assert_png(path)
+    assert plan.response is not None and plan.crossing is not None
+    assert len(fig.axes) == 4
+    deflection, yaw, crossing, reasons = fig.axes
+    _assert_response_panel(deflection, yaw, plan.response.t, plan.response.deflection)
+    _assert_line(crossing, "z_plan(t): crossing profile", plan.crossing[0], 1e3 * plan.crossing[1])
+    # Without a varying plan, no command is drawn over the profile.
+    assert [ln.get_label() for ln in crossing.get_lines() if not ln.get_label().startswith("_")] == [
+        "z_plan(t): crossing profile"
+    ]
+    assert not reasons.axison and " ".join(partial.verdict.split()[:6]) in " ".join(_text(fig).split())
+    assert fig._suptitle.get_text().endswith("NO SAFE PLAN")
 
 
 def test_plot_response(plan: Plan, tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     from peginsert.plots import plot_response
 
-    assert plan.response is not None
+    r = plan.response
+    assert r is not None and plan.step_wrench is not None
     path = tmp_path / "response.png"
-    plot_response(plan.response, path, wrench=plan.step_wrench)
+    fig = plot_response(r, path, wrench=plan.step_wrench)
     _assert_png(path)
+    assert len(fig.axes) == 4
+    top, bottom, top_twin, bottom_twin = fig.axes
+    _assert_response_panel(top, top_twin, r.t, r.deflection)
+    assert (top.get_ylabel(), top_twin.get_ylabel()) == ("deflection x, y (mm)", "yaw (mrad)")
+    ok = np.isfinite(r.deflection_rate).all(axis=1)
+    _assert_line(bottom, "dx/dt", r.t[ok], 1e3 * r.deflection_rate[ok, 0])
+    _assert_line(bottom, "dy/dt", r.t[ok], 1e3 * r.deflection_rate[ok, 1])
+    _assert_line(bottom_twin, "dyaw/dt", r.t[ok], 1e3 * r.deflection_rate[ok, 2])
+    assert (bottom.get_xlabel(), bottom.get_ylabel()) == ("time since the step (s)", "rate x, y (mm/s)")
+    title = fig._suptitle.get_text()
+    assert title.startswith(f"step response to (Fx, Fy, tau_z) = ({plan.step_wrench[0]:.1f} N, ")
+    assert "run ended" not in title
+    # A title given is the title drawn.
+    assert plot_response(r, tmp_path / "r.png", title="mine")._suptitle.get_text() == "mine"
 
 
 def test_plots_leave_pyplot_alone(plan: Plan, tmp_path: Path) -> None:

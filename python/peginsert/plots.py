@@ -55,7 +55,7 @@ _MOTIONS = (
 _SPEED_FLOOR = 0.1
 
 
-def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> None:
+def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> Figure:
     """Draw a plan into one image file.
 
     Top row (if the planner got that far): the arm's response to the step wrench at the
@@ -78,6 +78,12 @@ def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> None
         ...; PNG without one).
     dpi : int, default 120
         Resolution of raster formats.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure written, on its own Agg canvas: its axes in the order drawn (each panel
+        followed by its twin axis, if any), for a caller to inspect or save again.
 
     Raises
     ------
@@ -111,6 +117,7 @@ def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> None
         _draw_reasons(fig.add_subplot(grid[row, :]), plan)
     fig.suptitle(_plan_title(plan), fontsize=11)
     save_figure(fig, path)
+    return fig
 
 
 def plot_response(
@@ -121,7 +128,7 @@ def plot_response(
     frame: str = "hand",
     title: str | None = None,
     dpi: int = _DPI,
-) -> None:
+) -> Figure:
     """Draw a step response (the paper's Fig. 3): the tool's deflection ``x, y`` (mm) and yaw
     (mrad) against time, and below them their rates (mm/s, mrad/s).
 
@@ -140,6 +147,11 @@ def plot_response(
         The figure's title (default: one naming the wrench and the status).
     dpi : int, default 120
         Resolution of raster formats.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure written; its axes: the deflection's, the rates', then the yaw twin of each.
 
     Raises
     ------
@@ -169,6 +181,7 @@ def plot_response(
             title += f" -- run ended: {response.status.label}"
     fig.suptitle(title, fontsize=11)
     save_figure(fig, path)
+    return fig
 
 
 # -- panels ----------------------------------------------------------------------------------------

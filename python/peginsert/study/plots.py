@@ -21,6 +21,8 @@ from peginsert.study.storage import iter_chunks, read_manifest
 from peginsert.trigger import TouchTriggered
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from peginsert.study.config import StudyConfig
     from peginsert.study.robust import RobustForms
 
@@ -40,7 +42,7 @@ def plot_study(
     max_points: int = 20000,
     robust: RobustForms | None = None,
     config: StudyConfig | None = None,
-) -> None:
+) -> Figure:
     """Draw a finished study: a histogram of the peak force with the limit, the outcome counts,
     and scatter plots of peak force against each varied quantity (at most ``max_points``
     points, spread evenly over the indices). Needs the study's rows, read from
@@ -48,7 +50,8 @@ def plot_study(
     directory when no ``--out`` is given); without them only the summary panels are drawn. With
     the study's ``robust`` plans and ``config``, a last row: the force histories of every robust
     form over the same few held-out parts (re-simulated with samples), and each form's held-out
-    success against its cycle time."""
+    success against its cycle time. Returns the figure written (matplotlib's ``Figure``, on its
+    own Agg canvas)."""
     figure_cls, canvas_cls = _matplotlib()
     rows = None if result.out_dir is None else _plot_rows(result.out_dir, max_points)
     varied = [] if rows is None else [k for k in rows["sample"] if np.ptp(rows["sample"][k]) > 0]
@@ -102,6 +105,7 @@ def plot_study(
         _plot_tradeoff(fig.add_subplot(n_rows, cols, first + 2), robust)
     fig.tight_layout()
     _save(fig, path)
+    return fig
 
 
 def _plot_tornado(ax: Any, c: dict[str, Any]) -> None:
