@@ -6,6 +6,7 @@ command line and the named bad-input errors."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -239,8 +240,8 @@ def test_the_figure_shows_the_measured_and_the_fitted_responses(tmp_path: Path) 
     np.testing.assert_array_equal(line(axes[-1], "measured frequency")[1], report.modal.frequency_hz)
     f_fit = [sorted(report.robot.natural_modes(q)[0])[m] for q, m in zip(report.modal.q, report.modal.mode)]
     np.testing.assert_allclose(line(axes[-1], "fitted frequency")[1], f_fit, rtol=1e-12)
-    only_step = identify(PRIOR, step=report.step).figure()
-    assert len(only_step.axes) == 3
+    only_step = dataclasses.replace(report, static=None, modal=None).figure()
+    assert len(only_step.axes) == 3 and only_step.axes[0].get_title().startswith("step response pose1")
 
 
 def test_the_cli_fits_a_step_writes_the_robot_and_the_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

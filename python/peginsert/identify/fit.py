@@ -13,7 +13,9 @@ covariance is ``inv(J^T J) s^2`` at the solution (``J`` the Jacobian of the weig
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from os import PathLike
 from typing import Any
 
@@ -71,6 +73,7 @@ _PARAMETERS: dict[tuple[str, int], tuple[str, str, tuple[float, float]]] = {
     ("masses", 2): ("m4", "kg", (1e-3, 1e4)),
     ("inertias", 2): ("I4", "kg m^2", (1e-6, 1e4)),
 }
+_EPS_SQRT = math.sqrt(float(np.finfo(float).eps))
 _GAINS = tuple(k for k in _PARAMETERS if k[0] in ("servo_stiffness", "servo_damping"))
 
 
@@ -157,9 +160,24 @@ def identify(
     # the stage-1 solution (its noise), floored so that exact data does not divide by zero.
     scale = _kind_scales(s, m, st)
     result = None
+    workers = _workers(cfg)
     for tol in cfg.tolerances:
         sigma = scale[kinds]
-        result = least_squares(lambda x: raw(x)[0] / sigma, x0, method="trf", bounds=(lower, upper),
+        last: dict[str, _F64] = {}
+
+        def weighted(x: _F64, sigma: _F64 = sigma, last: dict[str, _F64] = last) -> _F64:
+            r = raw(x)[0] / sigma
+            last["x"], last["r"] = x.copy(), r
+            return r
+
+        def forward(x: _F64, sigma: _F64 = sigma, last: dict[str, _F64] = last) -> _F64:
+            # scipy's "2-point" steps, the p evaluations on `workers` threads.
+            f0 = last["r"] if "x" in last and np.array_equal(last["x"], x) else weighted(x)
+            h = _EPS_SQRT * np.maximum(1.0, np.abs(x))
+            h = np.where(x + h > upper, -h, h)
+            return _columns(lambda y: raw(y)[0] / sigma, x, h, f0, workers)
+
+        result = least_squares(weighted, x0, jac=forward, method="trf", bounds=(lower, upper),
                                xtol=tol, ftol=tol, gtol=tol)  # fmt: skip
         x0 = result.x
         rk = raw(x0)[0]
@@ -168,7 +186,7 @@ def identify(
     assert result is not None
     x = result.x
     sigma = scale[kinds]
-    jac = _jacobian(lambda y: raw(y)[0] / sigma, x, cfg.jacobian_step)
+    jac = _jacobian(lambda y: raw(y)[0] / sigma, x, cfg.jacobian_step, workers)
     r_units = raw(x)[0]
     r_w = r_units / sigma
     n, p = r_w.size, x.size
@@ -261,25 +279,48 @@ def predict_step(robot: _core.Scara, data: StepData, settings: IdentifySettings 
     """The Rust response model's deflection at every sample, shape (N, 3) (m, m, rad), hand frame.
 
     Every test runs in one :func:`peginsert.simulate_response_batch` call (its pose, its step,
-    from rest), at the step ``min(settings.dt_s, settings.max_step_rate / fastest rate)``,
-    sampled at every step, and is interpolated to the measured times by cubic Hermite
-    interpolation from the deflection and its rate. NaN where the model failed (status not OK).
+    from rest), at a step of at most ``min(settings.dt_s, settings.max_step_rate / fastest
+    rate)``. When the measured times are multiples of one spacing (a sampled record), the step
+    divides that spacing and the model is sampled at the measured times themselves; otherwise
+    it is sampled at every step and interpolated to the measured times (cubic Hermite, from the
+    deflection and its rate). NaN where the model failed (status not OK).
     """
     cfg = IdentifySettings() if settings is None else settings
     rate = max(robot.fastest_rate(q) for q in data.q)
     dt = min(cfg.dt_s, cfg.max_step_rate / rate) if rate > 0 else cfg.dt_s
     duration = max(float(data.t_s.max()), dt)
+    k = data.test_index
+    spacing = _common_spacing(data.t_s)
+    if spacing is not None:
+        every = max(1, math.ceil(spacing / dt - 1e-9))
+        b = simulate_response_batch(robot, data.q, data.wrench_hand, duration=duration, dt=spacing / every,
+                                    sample_every=every, threads=cfg.threads)  # fmt: skip
+        j = np.rint(data.t_s / spacing).astype(np.int64)
+        if int(j.max()) < b.t.size and np.all(np.abs(b.t[j] - data.t_s) <= 1e-9 * spacing):
+            on_grid: _F64 = b.deflection[k, j]
+            return on_grid
     b = simulate_response_batch(robot, data.q, data.wrench_hand, duration=duration, dt=dt, threads=cfg.threads)
     t = b.t
     j = np.clip(np.searchsorted(t, data.t_s, side="right") - 1, 0, t.size - 2)
     h = (t[j + 1] - t[j])[:, None]
     u = (data.t_s - t[j])[:, None] / h
-    k = data.test_index
     y0, y1 = b.deflection[k, j], b.deflection[k, j + 1]
     v0, v1 = b.deflection_rate[k, j], b.deflection_rate[k, j + 1]
     u2, u3 = u * u, u * u * u
     out: _F64 = (2 * u3 - 3 * u2 + 1) * y0 + (u3 - 2 * u2 + u) * h * v0 + (3 * u2 - 2 * u3) * y1 + (u3 - u2) * h * v1
     return out
+
+
+def _common_spacing(t_s: _F64) -> float | None:
+    """The spacing (s) of which every time in ``t_s`` is a multiple (to 1e-6 of it), or None."""
+    gaps = np.diff(np.unique(t_s))
+    if gaps.size == 0 or not gaps[0] >= 0:
+        return None
+    spacing = float(gaps.min())
+    if not spacing > 0:
+        return None
+    r = t_s / spacing
+    return spacing if bool(np.all(np.abs(r - np.rint(r)) < 1e-6)) else None
 
 
 def _covariance(
@@ -393,14 +434,32 @@ def _rms(v: _F64) -> float:
     return float(np.sqrt(np.mean(np.square(v)))) if v.size else 0.0
 
 
-def _jacobian(fun: Callable[[_F64], _F64], x: _F64, step: float = 1e-6) -> _F64:
-    """Central differences in the log parameters, shape (n residuals, p)."""
-    cols = []
+def _jacobian(fun: Callable[[_F64], _F64], x: _F64, step: float = 1e-6, workers: int = 1) -> _F64:
+    """Central differences in the log parameters, shape (n residuals, p); the 2 p evaluations
+    on ``workers`` threads (the response model releases the GIL)."""
+    return _columns(fun, x, np.full(x.size, step), None, workers)
+
+
+def _columns(fun: Callable[[_F64], _F64], x: _F64, h: _F64, f0: _F64 | None, workers: int) -> _F64:
+    """Finite-difference columns of ``fun`` at ``x`` with steps ``h`` (p,): forward from ``f0``,
+    or central when ``f0`` is None; the evaluations run on ``workers`` threads."""
+    points = []
     for i in range(x.size):
         e = np.zeros_like(x)
-        e[i] = step
-        cols.append((fun(x + e) - fun(x - e)) / (2 * step))
-    return np.column_stack(cols)
+        e[i] = h[i]
+        points += [x + e] if f0 is not None else [x + e, x - e]
+    if workers > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            values = list(pool.map(fun, points))
+    else:
+        values = [fun(y) for y in points]
+    if f0 is not None:
+        return np.column_stack([(v - f0) / h[i] for i, v in enumerate(values)])
+    return np.column_stack([(values[2 * i] - values[2 * i + 1]) / (2 * h[i]) for i in range(x.size)])
+
+
+def _workers(settings: IdentifySettings) -> int:
+    return max(1, settings.threads if settings.threads is not None else (os.cpu_count() or 1))
 
 
 def _check_counts(s: StaticData | None, m: ModalData | None, st: StepData | None, fitted: list[tuple[str, int]]) -> None:
