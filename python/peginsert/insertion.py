@@ -45,9 +45,10 @@ __all__ = [
 
 #: Columns of a scenario row (what a Monte Carlo study samples per case), in order.
 SCENARIO_COLUMNS: tuple[str, ...] = tuple(_core.SCENARIO_COLUMNS)
-#: Force measures whose peaks the verifier records per phase: ``resultant`` |F| (N), ``axial``
-#: |Fz| (N), ``lateral`` |(Fx, Fy)| (N), ``normal`` the largest normal force of one contact (N),
-#: ``yaw_torque`` |tau_z| (N m), ``sensor_moment`` |M| at the wrist sensor (N m).
+#: Force measures whose peaks the verifier records per phase: ``resultant`` ``|F|`` (N),
+#: ``axial`` ``|Fz|`` (N), ``lateral`` ``|(Fx, Fy)|`` (N), ``normal`` the largest normal force of
+#: one contact (N), ``yaw_torque`` ``|tau_z|`` (N m), ``sensor_moment`` ``|M|`` at the wrist
+#: sensor (N m).
 PEAK_KINDS: tuple[str, ...] = tuple(_core.PEAK_KINDS)
 
 

@@ -178,6 +178,8 @@ def simulate_response_batch(
     threads : int or None, default None
         Worker threads; ``None`` uses every core. The result does not depend on it.
 
+    Notes
+    -----
     Other parameters are those of :func:`simulate_response`. The whole batch runs in Rust with
     the GIL released; each case is identical, bit for bit, to the case run alone.
     """

@@ -71,6 +71,8 @@ def robot_from_urdf(
     name
         The robot's label; default the URDF's robot name.
 
+    Notes
+    -----
     What is read (all at the URDF's zero configuration, in the frame of its root link, "the
     base"; fixed joints merge a link into its parent's body):
 

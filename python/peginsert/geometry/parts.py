@@ -178,6 +178,16 @@ class Misalignment:
         (capture, :func:`chamfer_depth`, measured from the real top face) does not depend on it;
         a depth in the robot's frame is the real one minus ``dz``.
 
+    Raises
+    ------
+    ParameterError
+        For a non-numeric or non-finite entry, naming it (``"mis.dx"``, or ``"mis.dx[12]"`` for
+        one entry of an array).
+    ShapeError
+        When the fields' shapes do not broadcast together (``field`` is ``"mis"``).
+
+    Notes
+    -----
     The four fields may be numbers or arrays of any shapes that broadcast together; that is
     how many misalignments are passed at once (e.g. ``Misalignment(dx, dy, dyaw)`` with three
     arrays of shape ``(10**6,)``). On construction, if the common shape is ``()`` the fields
@@ -186,14 +196,6 @@ class Misalignment:
 
     Two misalignments are equal when their fields are equal elementwise and of equal shape; a
     scalar misalignment is hashable, an array-valued one is not.
-
-    Raises
-    ------
-    ParameterError
-        For a non-numeric or non-finite entry, naming it (``"mis.dx"``, or ``"mis.dx[12]"`` for
-        one entry of an array).
-    ShapeError
-        When the fields' shapes do not broadcast together (``field`` is ``"mis"``).
     """
 
     dx: float | NDArray[np.float64]

@@ -64,6 +64,7 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
     5. The same plan in constant-speed segments, each speed the fastest that verifies safe
        (tried whether or not a crossing profile verified).
     6. The baseline: the fastest safe constant speed over the whole motion.
+
     With a wrist sensor (``scenario.sensor``) steps 2-5 are touch-triggered instead
     (:func:`plan_touch_triggered`). Outcomes are data: an infeasible scenario gives a plan whose
     ``feasibility`` says why; the plan's :attr:`~Plan.recommended` motion is the fastest that
