@@ -45,9 +45,9 @@ def identification_figure(report: IdentificationReport) -> Figure:
     ValueError
         When the report carries no data (built by hand without it).
     """
-    from peginsert.plots import _matplotlib
+    from peginsert.plots import matplotlib_classes
 
-    figure_cls, canvas_cls = _matplotlib()
+    figure_cls, canvas_cls = matplotlib_classes()
     robot = report.robot
     panels = (1 if report.static is not None else 0) + (len(report.step.tests) if report.step is not None else 0)
     panels += 1 if report.modal is not None else 0
@@ -111,6 +111,6 @@ def identification_figure(report: IdentificationReport) -> Figure:
 def plot_identification(report: IdentificationReport, path: str | PathLike[str]) -> None:
     """Write :func:`identification_figure` to ``path`` (its suffix gives the format; PNG
     without one), atomically."""
-    from peginsert.plots import _save
+    from peginsert.plots import save_figure
 
-    _save(identification_figure(report), path)
+    save_figure(identification_figure(report), path)
