@@ -1,7 +1,7 @@
 """``peginsert identify`` on a step response (issue 11): 2,000 samples at each of three poses,
 in at most 5 s. Run on demand, never in CI::
 
-    python benches/bench_identify.py [--samples 2000] [--rate 2000] [--repeat 3] [--json out.json]
+    python benches/bench_identify.py [--samples 2000] [--rate 2000] [--repeat 3] [--wait-quiet S] [--json out.json]
 
 The data: the Adept One with its servo gains perturbed (Kp x 0.7, 1.3, 0.9; Kd x 1.2, 0.8, 1.1)
 holds three poses and takes a step of wrench at each (the response model's own step response,
@@ -17,6 +17,10 @@ Timed, each ``--repeat`` times (best and worst):
 - **fit**: ``identify(robot, step=data)`` in process on the data already read (the least
   squares alone), with the number of response-model calls.
 
+Each row also gives ``other``: the cores' worth of CPU other processes used during its runs
+(from ``/proc/stat``; the machine is shared), the worst of the runs; ``--wait-quiet S`` waits up
+to S seconds for a quiet machine before each run.
+
 The check beside the timing (``correct``): every gain is recovered within three reported
 standard errors of the truth, and reported determined (with the payload fitted, the wrench
 readings' noise correlates Kp1 with m4 above 0.95, and the report says so: there the check is
@@ -28,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -39,6 +44,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np  # noqa: E402
 
 from bench_response import machine_info  # noqa: E402
+from response_bench.harness import _busy_cpu_seconds, wait_until_quiet  # noqa: E402
 
 KP_FACTORS = (0.7, 1.3, 0.9)
 KD_FACTORS = (1.2, 0.8, 1.1)
@@ -99,6 +105,24 @@ def check(parameters: list[dict[str, Any]], determined: bool = True) -> tuple[bo
     return ok, worst
 
 
+class Other:
+    """Cores' worth of CPU other processes use between ``start()`` and ``stop()``."""
+
+    def start(self) -> None:
+        self.busy, self.own, self.t = _busy_cpu_seconds(), _cpu_self_and_children(), time.perf_counter()
+
+    def stop(self) -> float:
+        busy, own, t = _busy_cpu_seconds(), _cpu_self_and_children(), time.perf_counter()
+        if busy is None or self.busy is None:
+            return float("nan")
+        return max(0.0, (busy - self.busy) - (own - self.own)) / (t - self.t)
+
+
+def _cpu_self_and_children() -> float:
+    r, c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime + c.ru_utime + c.ru_stime
+
+
 def run_cli(args: list[str]) -> tuple[float, dict[str, Any]]:
     t = time.perf_counter()
     script = os.path.join(os.path.dirname(sys.executable), "peginsert")
@@ -115,6 +139,7 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=2000, help="samples per pose (default 2000)")
     ap.add_argument("--rate", type=float, default=2000.0, help="sample rate (Hz, default 2000)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--wait-quiet", type=float, default=0.0, metavar="S", help="wait up to S s for a quiet machine before each run")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args()
 
@@ -126,6 +151,7 @@ def main() -> int:
     print(f"machine: {machine['cpu']}, {machine['logical_cpus']} logical CPUs, simd_isa() = {machine['simd_isa']}, "
           f"Python {machine['python']}, numpy {machine['numpy']}, load average {os.getloadavg()[0]:.1f}")  # fmt: skip
     results: dict[str, Any] = {"machine": machine, "samples_per_pose": args.samples, "rate_hz": args.rate, "runs": {}}
+    meter = Other()
     with tempfile.TemporaryDirectory() as tmp:
         csv_path = os.path.join(tmp, "step.csv")
         write_step_csv(csv_path, args.samples, args.rate)
@@ -135,13 +161,17 @@ def main() -> int:
             "cli + payload + plot": ["--step", csv_path, "--fit", "payload", "--plot", os.path.join(tmp, "fit.png")],
         }
         for name, cli_args in variants.items():
-            times, correct, worst = [], True, 0.0
+            times, others, correct, worst = [], [], True, 0.0
             for _ in range(args.repeat):
+                wait_until_quiet(args.wait_quiet)
+                meter.start()
                 elapsed, doc = run_cli(cli_args)
+                others.append(meter.stop())
                 ok, z = check(doc["parameters"], determined="payload" not in name)
                 times.append(elapsed)
                 correct, worst = correct and ok, max(worst, z)
-            results["runs"][name] = {"wall_s": times, "correct": correct, "max_abs_z": worst, "undetermined": doc["undetermined"]}
+            results["runs"][name] = {"wall_s": times, "other_cores": others, "correct": correct, "max_abs_z": worst,
+                                     "undetermined": doc["undetermined"]}  # fmt: skip
         data = read_step_csv(csv_path, pg.Scara.adept_one())
         calls = [0]
         original = fit_module.predict_step
@@ -151,24 +181,27 @@ def main() -> int:
             return original(*a, **k)
 
         fit_module.predict_step = counted  # type: ignore[assignment]
-        times, correct, worst = [], True, 0.0
+        times, others, correct, worst = [], [], True, 0.0
         for _ in range(args.repeat):
+            wait_until_quiet(args.wait_quiet)
             calls[0] = 0
+            meter.start()
             t = time.perf_counter()
             report = identify(pg.Scara.adept_one(), step=data)
             times.append(time.perf_counter() - t)
+            others.append(meter.stop())
             ok, z = check([p.to_dict() for p in report.parameters])
             correct, worst = correct and ok, max(worst, z)
         fit_module.predict_step = original  # type: ignore[assignment]
-        results["runs"]["fit"] = {"wall_s": times, "correct": correct, "max_abs_z": worst, "model_calls": calls[0],
+        results["runs"]["fit"] = {"wall_s": times, "other_cores": others, "correct": correct, "max_abs_z": worst, "model_calls": calls[0],
                                   "undetermined": list(report.undetermined)}  # fmt: skip
 
     print(f"step response: {args.samples} samples at {args.rate:g} Hz at each of 3 poses ({rows} rows)")
-    print(f"| run | wall s, best - worst of {args.repeat} (target {TARGET_S:g}) | correct (max abs z) | undetermined |")
-    print("|---|---|---|---|")
+    print(f"| run | wall s, best - worst of {args.repeat} (target {TARGET_S:g}) | other | correct (max abs z) | undetermined |")
+    print("|---|---|---|---|---|")
     for name, r in results["runs"].items():
         extra = f", {r['model_calls']} response-model calls" if "model_calls" in r else ""
-        print(f"| {name} | {min(r['wall_s']):.2f} - {max(r['wall_s']):.2f}{extra} | "
+        print(f"| {name} | {min(r['wall_s']):.2f} - {max(r['wall_s']):.2f}{extra} | {max(r['other_cores']):.2f} | "
               f"{'yes' if r['correct'] else 'NO'} ({r['max_abs_z']:.2f}) | {', '.join(r['undetermined']) or 'none'} |")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:

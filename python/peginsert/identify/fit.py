@@ -155,11 +155,12 @@ def identify(
     def raw(x: _F64) -> tuple[_F64, NDArray[np.int64]]:
         return _residuals(robot_at(x), s, m, st, cfg)
 
-    r0, kinds = raw(x0)
+    _, kinds = raw(x0)
     # Stage 1 weights: each kind by its measured values' size; stage 2: by its residual RMS at
     # the stage-1 solution (its noise), floored so that exact data does not divide by zero.
     scale = _kind_scales(s, m, st)
     result = None
+    r_units = np.zeros(kinds.size)
     workers = _workers(cfg)
     for tol in cfg.tolerances:
         sigma = scale[kinds]
@@ -180,14 +181,13 @@ def identify(
         result = least_squares(weighted, x0, jac=forward, method="trf", bounds=(lower, upper),
                                xtol=tol, ftol=tol, gtol=tol)  # fmt: skip
         x0 = result.x
-        rk = raw(x0)[0]
-        scale = np.array([max(_rms(rk[kinds == k]), 1e-9 * _measured_scale(s, m, st, k)) if np.any(kinds == k) else 1.0
+        r_units = result.fun * sigma  # the residuals at result.x, in the data's units
+        scale = np.array([max(_rms(r_units[kinds == k]), 1e-9 * _measured_scale(s, m, st, k)) if np.any(kinds == k) else 1.0
                           for k in range(len(RESIDUAL_KINDS))])  # fmt: skip
     assert result is not None
     x = result.x
     sigma = scale[kinds]
     jac = _jacobian(lambda y: raw(y)[0] / sigma, x, cfg.jacobian_step, workers)
-    r_units = raw(x)[0]
     r_w = r_units / sigma
     n, p = r_w.size, x.size
     s2 = float(r_w @ r_w) / max(n - p, 1)
