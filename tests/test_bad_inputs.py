@@ -270,9 +270,9 @@ def _scenario_file(content: Callable[[], bytes]) -> Mutation:
 
 def _bad_peg_scenario() -> bytes:
     """The default scenario with ``[peg] width = -1.0``."""
-    text = _scenario_text()
-    assert "[peg]\nwidth = 0.02\n" in text
-    return text.replace("[peg]\nwidth = 0.02\n", "[peg]\nwidth = -1.0\n").encode()
+    text, n = re.subn(r"(?m)^(\[peg\]\nwidth = )0\.02\b", r"\g<1>-1.0", _scenario_text())
+    assert n == 1, "the written scenario's [peg] table starts with width = 0.02"
+    return text.encode()
 
 
 def _short(value: Any) -> str:
@@ -463,7 +463,7 @@ def test_a_bad_scenario_file_is_refused_naming_the_key_and_the_file(
 
     path = write_config(case, scenario_doc, tmp_path, "scenario.toml")
     if case.load_only:
-        with pytest.raises(pg.ParameterError) as info:
+        with pytest.raises((pg.ParameterError, pg.ConfigError)) as info:
             Scenario.from_toml(path)
         assert info.value.field == case.field and info.value.source is not None and case.file in info.value.source
         return
@@ -582,10 +582,9 @@ STUDY_CASES: list[ConfigCase] = [
     st_("tolerances.servo_stiffness_scale.bounds", [0.0, 1.0], "tolerances.servo_stiffness_scale.bounds[0]"),
     st_("tolerances.friction", -1.0, "tolerances.friction.value"),
     st_("tolerances.dz", {"distribution": "normal", "mean": 0.0, "sigma": 0.01}, "tolerances.dz.sigma", detail="bounds"),
-    st_("tolerances.peg_chamfer_width.bounds[1]", 1e308, load_only=True, found=POOR,
-        xfail="a chamfer wider than half the peg is refused only by the core on the sampled rows, after the "
-        "nominal plan, as scenarios[0][5] (peg_chamfer_width) without the file, with an overflow warning: the "
-        "cross-quantity check needs the core's row rules in StudyConfig"),  # fmt: skip
+    # fixed: parts up to 1 m, and a chamfer narrower than half the peg (the core's row rule) at config time
+    st_("tolerances.peg_chamfer_width.bounds[1]", 1e308, load_only=True, found=POOR),
+    st_("tolerances.peg_chamfer_width.bounds[1]", 0.015, found=POOR, detail="peg_width/2 = "),
     st_("tolerances.dx.bounds[0]", -1e308, load_only=True, found=POOR),  # fixed: |dx| <= 0.05 m
     # [sensor] and [simulation]
     st_("sensor.kind", "bogus"),
@@ -610,7 +609,7 @@ def test_a_bad_study_file_is_refused_naming_the_key_and_the_file(
 
     path = write_config(case, study_doc, tmp_path, "study.toml")
     if case.load_only:
-        with pytest.raises(pg.ParameterError) as info:
+        with pytest.raises((pg.ParameterError, pg.ConfigError)) as info:
             StudyConfig.from_toml(path)
         assert info.value.field == case.field and info.value.source is not None and case.file in info.value.source
         return
@@ -1022,7 +1021,7 @@ def test_a_bad_argument_raises_the_class_naming_the_field(case: ApiCase) -> None
     err = info.value
     assert isinstance(err, case.cls), (type(err).__name__, err)
     if isinstance(err, pg.PeginsertError):
-        assert isinstance(err, pg.ParameterError)
+        assert isinstance(err, (pg.ParameterError, pg.ConfigError))  # the classes with fields
         assert err.field == case.field, (err.field, str(err))
         assert err.field in str(err) and err.allowed and err.allowed in str(err)
     else:

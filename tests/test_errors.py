@@ -29,12 +29,13 @@ Q0S = np.array([Q, Q, Q])
 WRENCHES = np.zeros((3, 3))
 
 
-def raises(cls: type[pg.PeginsertError], call: Callable[[], Any]) -> pg.ParameterError:
+def raises(cls: type[pg.PeginsertError], call: Callable[[], Any]) -> pg.ParameterError | pg.ConfigError:
     with pytest.raises(cls) as info:
         call()
     err = info.value
     assert isinstance(err, pg.PeginsertError)
-    assert isinstance(err, pg.ParameterError)  # every leaf class carries field, value, allowed
+    # Every leaf class carries field, value, allowed: a ParameterError or its sibling ConfigError.
+    assert isinstance(err, (pg.ParameterError, pg.ConfigError))
     assert isinstance(err, ValueError)
     assert err.field and err.allowed
     assert err.field in str(err) and err.allowed in str(err)
@@ -421,7 +422,7 @@ def test_robot_mapping_with_a_prefix(adept: pg.Scara) -> None:
 
 
 def test_exceptions_pickle_with_their_fields(adept: pg.Scara, tmp_path: Path) -> None:
-    errors: list[pg.ParameterError] = []
+    errors: list[pg.ParameterError | pg.ConfigError] = []
     for call in (
         lambda: adept.replace(masses=(0.0, 1.0, 1.0)),
         lambda: pg.simulate_response_batch(adept, np.zeros((3, 2)), WRENCHES, duration=0.01),
@@ -430,10 +431,28 @@ def test_exceptions_pickle_with_their_fields(adept: pg.Scara, tmp_path: Path) ->
     ):
         with pytest.raises(pg.PeginsertError) as info:
             call()
-        assert isinstance(info.value, pg.ParameterError)
+        assert isinstance(info.value, (pg.ParameterError, pg.ConfigError))
         errors.append(info.value)
     assert [type(e) for e in errors] == [pg.ParameterError, pg.ShapeError, pg.SingularPoseError, pg.ConfigError]
     for e in errors:
         back = pickle.loads(pickle.dumps(e))
         assert type(back) is type(e) and str(back) == str(e)
         assert (back.field, back.value, back.allowed) == (e.field, e.value, e.allowed)
+
+
+def test_config_error_is_a_sibling_of_parameter_error() -> None:
+    """A malformed file (ConfigError) and a value out of range (ParameterError) are told apart by
+    class; both are PeginsertErrors and ValueErrors, and both carry field, value, allowed, source."""
+    assert not issubclass(pg.ConfigError, pg.ParameterError)
+    assert not issubclass(pg.ParameterError, pg.ConfigError)
+    for cls in (pg.ConfigError, pg.ParameterError):
+        assert issubclass(cls, pg.PeginsertError) and issubclass(cls, ValueError)
+        err = cls("peg.width", "x", "a number", "s.toml")
+        assert (err.field, err.value, err.allowed, err.source) == ("peg.width", "x", "a number", "s.toml")
+    assert str(pg.ConfigError("peg.width", "x", "a number", "s.toml")) == "s.toml: peg.width = 'x' is invalid: expected a number"
+    assert str(pg.ParameterError("peg.width", -1.0, "> 0 (m)")) == "peg.width = -1.0 is out of range: allowed > 0 (m)"
+    with pytest.raises(pg.ConfigError):
+        try:
+            raise pg.ConfigError("k", 1, "a string")
+        except pg.ParameterError:  # pragma: no cover - the point: it does not catch a ConfigError
+            pytest.fail("a ParameterError handler caught a ConfigError")

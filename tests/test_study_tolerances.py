@@ -105,7 +105,7 @@ def test_nominal_and_limits() -> None:
 def test_bad_tables_name_the_key(table: dict[str, object], field: str, kind: type[Exception], tmp_path: Path) -> None:
     with pytest.raises(kind) as info:
         ToleranceSpec.from_mapping(table)
-    assert isinstance(info.value, ParameterError) and info.value.field == field
+    assert isinstance(info.value, (ParameterError, ConfigError)) and info.value.field == field
     assert field in str(info.value)
     # From a file, every error is a ConfigError that names the file too.
     path = tmp_path / "bad.toml"

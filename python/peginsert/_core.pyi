@@ -23,6 +23,9 @@ __all__ = [
     "simulate_response",
     "simulate_insertion",
     "resolved_force_scales",
+    "scenario_columns",
+    "scenario_rules",
+    "validate_scenarios",
     "simd_isa",
     "select_simd_isa",
 ]
@@ -237,6 +240,22 @@ def resolved_force_scales(
     (s) resolves the row's fastest linearised mode at the pose ``q0``: the ``force_scale`` up to
     which ``simulate_insertion``'s step check passes; shape (N,). ``inf`` for a frictionless
     row, ``-inf`` where ``dt`` does not resolve the row even without a normal force."""
+
+_Column = tuple[str, str, float, float, bool, bool, str]
+
+def scenario_columns() -> tuple[_Column, ...]:
+    """The scenario row's columns in order, ``(name, unit, lower, upper, lower_closed,
+    upper_closed, doc)`` each: a value is allowed when finite and within the limits (``-inf`` /
+    ``inf``: none on that side; ``*_closed``: the limit itself allowed)."""
+
+def scenario_rules() -> tuple[tuple[str, float, str, str, str], ...]:
+    """The rules between columns, ``(column, factor, of, words, doc)`` each: ``row[column] <
+    factor * row[of]`` (column names; ``words`` is the limit as messages write it,
+    ``"peg_width/2"``)."""
+
+def validate_scenarios(scenarios: NDArray[np.float64]) -> None:
+    """Checks scenario rows, shape (N, 15) float64, as ``simulate_insertion`` does; raises the
+    ParameterError it would (``scenarios[i][j] (column)``) or a ShapeError."""
 
 def simd_isa() -> str:
     """The SIMD instruction set the kernels run on."""

@@ -13,21 +13,9 @@ class PeginsertError(Exception):
     """Root of every exception peginsert raises."""
 
 
-class ParameterError(PeginsertError, ValueError):
-    """A parameter is non-finite or out of its allowed range.
-
-    Attributes
-    ----------
-    field : str
-        The parameter's name, with an index where it is one entry of a tuple
-        (``"masses[1]"``) or one case of a batch (``"q0s[12][1] (theta2)"``).
-    value : object
-        The offending value.
-    allowed : str
-        The allowed range in words, with units (``"finite and > 0 (kg)"``).
-    source : str or None
-        The file the value was read from (then ``field`` is its key there), or None.
-    """
+class _FieldError(PeginsertError, ValueError):
+    """The fields and message machinery shared by :class:`ParameterError` and
+    :class:`ConfigError` (not raised itself)."""
 
     def __init__(self, field: str, value: object, allowed: str, source: str | None = None) -> None:
         self.field = field
@@ -44,6 +32,23 @@ class ParameterError(PeginsertError, ValueError):
 
     def __reduce__(self) -> tuple[object, ...]:
         return (type(self), (self.field, self.value, self.allowed, self.source))
+
+
+class ParameterError(_FieldError):
+    """A parameter is non-finite or out of its allowed range.
+
+    Attributes
+    ----------
+    field : str
+        The parameter's name, with an index where it is one entry of a tuple
+        (``"masses[1]"``) or one case of a batch (``"q0s[12][1] (theta2)"``).
+    value : object
+        The offending value.
+    allowed : str
+        The allowed range in words, with units (``"finite and > 0 (kg)"``).
+    source : str or None
+        The file the value was read from (then ``field`` is its key there), or None.
+    """
 
 
 class ShapeError(ParameterError):
@@ -65,9 +70,22 @@ class SingularPoseError(ParameterError):
         )
 
 
-class ConfigError(ParameterError):
+class ConfigError(_FieldError):
     """A configuration file or mapping is malformed: an unknown key, a missing one, or a value
-    of the wrong type. ``field`` is the dotted key (``"robot.masses"``); ``source`` the file."""
+    of the wrong type. A sibling of :class:`ParameterError`, not a kind of it: catch
+    :class:`PeginsertError` (or ``ValueError``) for both.
+
+    Attributes
+    ----------
+    field : str
+        The dotted key (``"robot.masses"``).
+    value : object
+        The offending value (None for a missing key).
+    allowed : str
+        What the key takes, in words (``"a number"``).
+    source : str or None
+        The file, or None.
+    """
 
     def _message(self) -> str:
         return f"{self.field} = {self.value!r} is invalid: expected {self.allowed}"

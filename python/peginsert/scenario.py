@@ -30,6 +30,7 @@ from peginsert.geometry import Hole, Misalignment, Peg, chamfer_depth, crossing_
 from peginsert.insertion import PEAK_KINDS, scenario_rows
 from peginsert.integrator import INTEGRATORS, ErrorControl
 from peginsert.robot import Scara
+from peginsert.scenario_columns import check_column, column
 from peginsert.sensor import SENSOR_KINDS, WristSensor
 
 __all__ = ["FORCE_LIMIT_KINDS", "Scenario", "read_sensor_table"]
@@ -43,10 +44,10 @@ FORCE_LIMIT_KINDS: tuple[str, ...] = ("resultant", "axial", "lateral", "normal")
 #: The finest step a scenario may ask for (s): finer, one verification takes over 1e8 steps.
 MIN_DT = 1e-7
 #: The largest lateral misalignment |dx|, |dy| (m): more than 50 mm is not a peg-in-hole
-#: misalignment but a wrong position.
-MAX_ABS_OFFSET = 0.05
-#: The largest part dimension (m): a peg or hole width, a chamfer width.
-MAX_PART_SIZE = 1.0
+#: misalignment but a wrong position (the core's column table).
+MAX_ABS_OFFSET = column("dx").upper
+#: The largest part dimension (m): a peg or hole width, a chamfer width (the core's column table).
+MAX_PART_SIZE = column("peg_width").upper
 #: The insertion pose keeps |sin theta2| at least this far from the elbow singularity.
 MIN_ABS_SIN_ELBOW = 0.01
 
@@ -137,7 +138,7 @@ class Scenario:
         object.__setattr__(self, "insertion_pose", pose)
         if self.misalignment.shape != ():
             raise ParameterError("misalignment", self.misalignment.shape, "a single misalignment (shape ())")
-        _check("friction", self.friction, 0.0, math.inf, "finite and >= 0", closed=True)
+        check_column("friction", self.friction)
         _check("force_limit", self.force_limit, 0.0, math.inf, "finite and > 0 (N)")
         if self.force_limit_kind not in FORCE_LIMIT_KINDS:
             raise ParameterError("force_limit_kind", self.force_limit_kind, f"one of {', '.join(FORCE_LIMIT_KINDS)}")
@@ -152,23 +153,17 @@ class Scenario:
         _check("dt", self.dt, MIN_DT, 0.01, f"in [{MIN_DT:g}, 0.01] (s): finer, a verification takes over 1e8 steps", closed=True)
         for name, value in (("peg.width", self.peg.width), ("hole.width", self.hole.width),
                             ("peg.chamfer_width", self.peg.chamfer_width), ("hole.chamfer_width", self.hole.chamfer_width)):  # fmt: skip
-            if not value <= MAX_PART_SIZE:
-                raise ParameterError(name, value, f"<= {MAX_PART_SIZE:g} (m): parts up to a metre")
+            top = column(name.replace(".", "_")).upper  # the parts' other limits: Peg and Hole
+            if not value <= top:
+                raise ParameterError(name, value, f"<= {top:g} (m): parts up to a metre")
         if self.peg.width >= self.hole.width:
             raise ParameterError("hole.width", self.hole.width, f"> peg.width = {self.peg.width} (m): the peg must fit")
         if self.guard_speed is not None:
             _check("guard_speed", self.guard_speed, 0.0, self.robot.quill_full_speed,
                    f"in (0, the robot's full quill speed {self.robot.quill_full_speed:g}] (m/s)")
             object.__setattr__(self, "guard_speed", float(self.guard_speed))
-        dz_max = float(_core.MAX_ABS_DZ)
-        if not abs(float(self.misalignment.dz)) <= dz_max:
-            raise ParameterError("misalignment.dz", float(self.misalignment.dz), f"in [-{dz_max:g}, {dz_max:g}] (m)")
-        for name in ("dx", "dy"):
-            v = float(getattr(self.misalignment, name))
-            if not abs(v) <= MAX_ABS_OFFSET:
-                raise ParameterError(f"misalignment.{name}", v, f"in [-{MAX_ABS_OFFSET:g}, {MAX_ABS_OFFSET:g}] (m)")
-        if not abs(float(self.misalignment.dyaw)) < math.pi / 4:
-            raise ParameterError("misalignment.dyaw", float(self.misalignment.dyaw), "in (-pi/4, pi/4) (rad)")
+        for name in ("dz", "dx", "dy", "dyaw"):
+            check_column(name, float(getattr(self.misalignment, name)), field=f"misalignment.{name}")
         bore = crossing_depth(self.peg, self.hole)
         if not float(self.insertion_depth) > bore:
             raise ParameterError(
@@ -297,9 +292,7 @@ class Scenario:
             kwargs["sensor"] = _read_sensor(r, sensor)
             assert set(kwargs) <= set(defaults)
             return cls(**kwargs)
-        except ConfigError:
-            raise
-        except ParameterError as e:
+        except ParameterError as e:  # a ConfigError (a key or a type) passes as raised
             # Named as the user wrote it: the TOML key, in the file (the same class; a sensor
             # the controller cannot run, a ConfigError).
             cls_e = ConfigError if e.field.startswith("sensor.") else type(e)
@@ -478,8 +471,6 @@ def _read_robot(value: Any, source: str | None, base: Path | None) -> Scara:
     if isinstance(value, Mapping):
         try:
             return Scara.from_mapping(value, source=source, prefix="robot.")
-        except ConfigError:
-            raise
         except ParameterError as e:
             if e.source is not None:
                 raise

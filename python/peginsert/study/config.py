@@ -11,14 +11,18 @@ from os import PathLike
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
+from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.scenario import Scenario, read_simulation_table, read_sensor_table
+from peginsert.scenario_columns import RULES, check_column, column
 from peginsert.sensor import WristSensor
 from peginsert.study.sampling import MAX_SAMPLES, SAMPLERS
-from peginsert.study.tolerances import ToleranceSpec, check_spec_not_empty
+from peginsert.study.tolerances import Tolerance, ToleranceSpec, check_spec_not_empty
 
-__all__ = ["PLAN_FORMS", "StudyConfig"]
+__all__ = ["PLAN_FORMS", "StudyConfig", "check_rows_of"]
 
 #: Which motion of the nominal plan a study verifies.
 PLAN_FORMS: tuple[str, ...] = ("varying", "segments", "baseline")
@@ -94,6 +98,7 @@ class StudyConfig:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
             self.sensor.check_step(self.scenario.dt)
+        check_rows_of(self.tolerances, self.scenario)
 
     def replace(self, **changes: Any) -> StudyConfig:
         """A copy with some fields changed."""
@@ -167,8 +172,48 @@ class StudyConfig:
             kwargs["sensor"] = read_sensor_table(data["sensor"], source)
         try:
             return cls(scenario, spec, **kwargs)
-        except ConfigError:
-            raise
         except ParameterError as e:  # a value out of range: name the key and the file
             key = f"study.{e.field}" if e.field in _STUDY_KEYS else e.field  # "sensor.sample_period" as it is
             raise ConfigError(key, e.value, e.allowed, source) from None
+
+
+def check_rows_of(spec: ToleranceSpec, scenario: Scenario) -> None:
+    """Checks that every row the study can sample is one the core accepts: each tolerance's
+    support (its smallest and largest sample) inside its column's range, and every rule between
+    columns (:data:`~peginsert.scenario_columns.RULES`) kept by the worst pair of ends, a
+    quantity the spec does not list taking the scenario's value. Raises
+    :class:`~peginsert.ParameterError` naming the tolerance's key (``tolerances.NAME.bounds[1]``)
+    before anything is planned."""
+    nominal = dict(zip(SCENARIO_COLUMNS, (float(v) for v in scenario.row()), strict=True))
+    ends: dict[str, tuple[float, float]] = {}
+    for t in spec:
+        lo, hi = (float(v) for v in t.ppf(np.array([0.0, 1.0])))  # the samplers' extreme uniforms
+        for side, v in ((0, lo), (1, hi)):
+            check_column(t.name, v, field=_end_field(t, side))
+        ends[t.name] = (lo, hi)
+    for r in RULES:
+        assert r.factor > 0, r  # then the worst row has the largest column and the smallest of
+        if r.column not in ends and r.of not in ends:
+            continue  # the scenario's own values, checked by Scenario
+        value = ends.get(r.column, (nominal[r.column],) * 2)[1]
+        of_value = ends.get(r.of, (nominal[r.of],) * 2)[0]
+        if r.holds(value, of_value):
+            continue
+        if r.column in ends:
+            t = spec[r.column]
+            raise ParameterError(_end_field(t, 1), _end_value(t, 1, value), f"{r.allowed(of_value)}: {r.doc}")
+        t = spec[r.of]
+        allowed = f"> {r.column} / {r.factor:g} = {value / r.factor:g} ({column(r.of).unit}): {r.doc}"
+        raise ParameterError(_end_field(t, 0), _end_value(t, 0, of_value), allowed)
+
+
+def _end_value(t: Tolerance, side: int, sampled: float) -> float:
+    """The value of the key :func:`_end_field` names: the bound as written, else the sample."""
+    return t.bounds[side] if t.bounds is not None else sampled
+
+
+def _end_field(t: Tolerance, side: int) -> str:
+    """The key that sets a tolerance's lower (0) or upper (1) end."""
+    if t.bounds is not None:
+        return f"tolerances.{t.name}.bounds[{side}]"
+    return f"tolerances.{t.name}.{'value' if t.distribution == 'fixed' else 'sigma'}"

@@ -1,9 +1,10 @@
-"""The quantities a study may sample: name, unit, meaning and allowed range, in one table.
+"""The quantities a study may sample: name, unit, meaning and allowed range, derived from the
+core's scenario column table (:mod:`peginsert.scenario_columns`).
 
 The names are the keys of a ``[tolerances]`` TOML table, the keys of the input mapping an
 :class:`~peginsert.study.evaluator.Evaluator` receives and the column names of the results'
 Parquet files. Every value a tolerance specification can produce is checked against the range
-given here.
+given here, which is the range the core accepts in a row.
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from peginsert import _core
 from peginsert.errors import ConfigError, ParameterError
+from peginsert.scenario_columns import COLUMNS
 
 __all__ = ["QUANTITIES", "Quantity"]
 
@@ -81,55 +82,9 @@ def _num(x: float) -> str:
     return f"{x:g}"
 
 
-_HALF_PI = math.pi / 2
-_MAX_ABS_DZ = float(_core.MAX_ABS_DZ)
-_QUARTER_PI = math.pi / 4
-
 #: Every quantity a study may sample, in canonical order (the order of Parquet columns, of
-#: evaluator inputs and of the dimensions of the samplers).
+#: evaluator inputs and of the dimensions of the samplers): the scenario row's columns, with
+#: the core's ranges (:data:`peginsert.scenario_columns.COLUMNS`).
 QUANTITIES: dict[str, Quantity] = {
-    q.name: q
-    for q in (
-        Quantity("dx", "m", "offset of the peg axis from the hole axis along the hole's x side", -0.05, 0.05, True, True),
-        Quantity("dy", "m", "offset of the peg axis from the hole axis along the hole's y side", -0.05, 0.05, True, True),
-        # Exclusive, as the core's scenario check: at +-pi/4 the square peg meets the hole corner first.
-        Quantity("dyaw", "rad", "yaw of the peg relative to the hole", -_QUARTER_PI, _QUARTER_PI),
-        Quantity(
-            "dz",
-            "m",
-            "height of the hole's top face above (+) or below where the robot believes it",
-            -_MAX_ABS_DZ,
-            _MAX_ABS_DZ,
-            True,
-            True,
-        ),
-        Quantity("peg_width", "m", "peg body width p", 0.0),
-        Quantity(
-            "peg_chamfer_width",
-            "m",
-            "horizontal width of the peg's chamfer per side, (p - B)/2",
-            0.0,
-            lower_inclusive=True,
-        ),
-        Quantity("peg_chamfer_angle", "rad", "peg chamfer angle from the horizontal", 0.0, _HALF_PI),
-        Quantity("hole_width", "m", "hole bore width W", 0.0),
-        Quantity(
-            "hole_chamfer_width",
-            "m",
-            "horizontal width of the hole's chamfer per side, (b - W)/2",
-            0.0,
-            lower_inclusive=True,
-        ),
-        Quantity("hole_chamfer_angle", "rad", "hole chamfer angle from the horizontal", 0.0, _HALF_PI),
-        Quantity("friction", "1", "Coulomb friction coefficient between peg and hole", 0.0, lower_inclusive=True),
-        Quantity("servo_stiffness_scale", "1", "multiplier of the robot's servo stiffness Kp", 0.0),
-        Quantity("servo_damping_scale", "1", "multiplier of the robot's servo damping Kd", 0.0),
-        Quantity(
-            "contact_stiffness",
-            "N/m",
-            "penalty stiffness of each contact: the series compliance of holder, parts and fixture",
-            0.0,
-        ),
-        Quantity("contact_damping", "N s/m", "penalty damping of each contact", 0.0, lower_inclusive=True),
-    )
+    c.name: Quantity(c.name, c.unit, c.doc, c.lower, c.upper, c.lower_closed, c.upper_closed) for c in COLUMNS
 }

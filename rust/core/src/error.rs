@@ -11,8 +11,12 @@
 use thiserror::Error;
 
 /// Everything that can go wrong before a computation starts.
+///
+/// Deliberately not `#[non_exhaustive]`: that attribute forces a wildcard arm on every `match`
+/// outside this crate, and the bindings' match (variant to Python class) must be exhaustive, so
+/// that a new variant fails to compile there until it is given its class instead of falling
+/// through to a generic one.
 #[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
 pub enum Error {
     /// A scalar parameter is non-finite or outside its allowed range.
     #[error("{field} = {value} is out of range: allowed {allowed}")]
@@ -154,7 +158,7 @@ pub(crate) mod check {
     }
 
     /// A bound as a person writes it: `1e9`, `1e-6`, but `0.001` and `10000`.
-    fn num(v: f64) -> String {
+    pub(crate) fn num(v: f64) -> String {
         if v != 0.0 && (v.abs() >= 1e5 || v.abs() < 1e-3) {
             format!("{v:e}")
         } else {

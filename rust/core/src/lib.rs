@@ -46,6 +46,6 @@ pub use kinematics::Mat3;
 pub use model::{Scara, ScaraParams};
 pub use profile::Profile;
 pub use response::{ResponseBuffers, WrenchFrame, simulate_response_batch};
-pub use scenario::{N_COLUMNS, SCENARIO_COLUMNS, Scenario};
+pub use scenario::{ColumnRule, ColumnSpec, N_COLUMNS, SCENARIO_COLUMNS, SCENARIO_RULES, Scenario};
 pub use sensor::{Measure, WristSensor};
 pub use status::Status;

@@ -4,12 +4,7 @@
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use crate::errors::raise;
-
-fn shape_error(py: Python<'_>, field: &str, found: String, expected: &str) -> PyErr {
-    let message = format!("{field} has shape {found}: expected {expected}");
-    raise(py, "ShapeError", (field, found, expected), &message)
-}
+use crate::errors::{parameter_error, shape_error};
 
 /// A length-3 vector of finite floats from any sequence or array.
 pub fn vec3(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; 3]> {
@@ -23,13 +18,7 @@ pub fn vec3(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; 3]> {
         .map_err(|_| shape_error(py, field, format!("({},)", values.len()), "(3,)"))?;
     for (j, &x) in v.iter().enumerate() {
         if !x.is_finite() {
-            let name = format!("{field}[{j}]");
-            return Err(raise(
-                py,
-                "ParameterError",
-                (name.clone(), x, "finite"),
-                &format!("{name} = {x} is out of range: allowed finite"),
-            ));
+            return Err(parameter_error(py, format!("{field}[{j}]"), x, "finite"));
         }
     }
     Ok(v)
@@ -55,7 +44,7 @@ pub fn rows<const K: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vec
         shape_error(
             py,
             field,
-            "a non-contiguous array".into(),
+            "a non-contiguous array",
             "a C-contiguous array",
         )
     })?;

@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{rows, vec3};
-use crate::errors::{IntoPyResult, raise};
+use crate::errors::{IntoPyResult, parameter_error, shape_error};
 use crate::robot::PyScara;
 
 /// A profile spec from Python: `knots (K, 4)` and `phase_ends (P-1,)`.
@@ -32,23 +32,14 @@ fn profile(py: Python<'_>, field: &str, (knots, ends): ProfileSpec<'_>) -> PyRes
     let shape = knots.shape();
     if shape[1] != 4 {
         let found = format!("({}, {})", shape[0], shape[1]);
-        return Err(raise(
-            py,
-            "ShapeError",
-            (format!("{field}.knots"), found.clone(), "(K, 4)"),
-            &format!("{field}.knots has shape {found}: expected (K, 4)"),
-        ));
+        return Err(shape_error(py, format!("{field}.knots"), found, "(K, 4)"));
     }
     let flat = knots.as_slice().map_err(|_| {
-        raise(
+        shape_error(
             py,
-            "ShapeError",
-            (
-                format!("{field}.knots"),
-                "non-contiguous",
-                "a C-contiguous array",
-            ),
-            "non-contiguous knots",
+            format!("{field}.knots"),
+            "non-contiguous",
+            "a C-contiguous array",
         )
     })?;
     let knots = flat
@@ -110,11 +101,11 @@ fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSens
         return Ok(None);
     };
     let Some(measure) = Measure::from_name(&measure) else {
-        return Err(raise(
+        return Err(parameter_error(
             py,
-            "ParameterError",
-            ("sensor.measure", measure.clone(), "'resultant' or 'axial'"),
-            &format!("sensor.measure = {measure:?}: allowed 'resultant' or 'axial'"),
+            "sensor.measure",
+            measure,
+            "'resultant' or 'axial'",
         ));
     };
     Ok(Some(WristSensor {
@@ -156,16 +147,7 @@ pub fn simulate_insertion<'py>(
     let sensor = sensor(py, sensor_)?;
     let commands = commands(py, commands_, sensor.as_ref())?;
     let contiguous = |name: &str| {
-        raise(
-            py,
-            "ShapeError",
-            (
-                name.to_owned(),
-                "non-contiguous",
-                "a C-contiguous 1-D array",
-            ),
-            name,
-        )
+        shape_error(py, name, "non-contiguous", "a C-contiguous 1-D array")
     };
     let ids_raw = command_ids
         .as_slice()
@@ -174,12 +156,7 @@ pub fn simulate_insertion<'py>(
     let mut ids = Vec::with_capacity(ids_raw.len());
     for (i, &p) in ids_raw.iter().enumerate() {
         let Ok(p) = usize::try_from(p) else {
-            return Err(raise(
-                py,
-                "ParameterError",
-                (format!("command_ids[{i}]"), p, ">= 0"),
-                "negative command id",
-            ));
+            return Err(parameter_error(py, format!("command_ids[{i}]"), p, ">= 0"));
         };
         ids.push(p);
     }

@@ -8,9 +8,60 @@ mod insertion;
 mod response;
 mod robot;
 
-use peginsert_core::Status;
 use peginsert_core::lanes::Isa;
+use peginsert_core::scenario::N_COLUMNS;
+use peginsert_core::{SCENARIO_COLUMNS, SCENARIO_RULES, Scenario, Status};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use crate::errors::IntoPyResult;
+
+/// The scenario row's columns, in order: `(name, unit, lower, upper, lower_closed,
+/// upper_closed, doc)` each; a value is allowed when finite and within the limits (`-inf` /
+/// `inf`: none on that side).
+#[pyfunction]
+fn scenario_columns(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
+    PyTuple::new(
+        py,
+        SCENARIO_COLUMNS.iter().map(|c| {
+            (
+                c.name,
+                c.unit,
+                c.lower,
+                c.upper,
+                c.lower_closed,
+                c.upper_closed,
+                c.doc,
+            )
+        }),
+    )
+}
+
+/// The rules between columns of a row: `(column, factor, of, words, doc)` each, meaning
+/// `row[column] < factor * row[of]` (column names; `words` is the limit as messages write it).
+#[pyfunction]
+fn scenario_rules(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
+    PyTuple::new(
+        py,
+        SCENARIO_RULES.iter().map(|r| {
+            (
+                SCENARIO_COLUMNS[r.column].name,
+                r.factor,
+                SCENARIO_COLUMNS[r.of].name,
+                r.words,
+                r.doc,
+            )
+        }),
+    )
+}
+
+/// Checks scenario rows `(N, 15)` as `simulate_insertion` does; raises the ParameterError it
+/// would (`scenarios[i][j] (column)`).
+#[pyfunction]
+fn validate_scenarios(py: Python<'_>, scenarios: &Bound<'_, PyAny>) -> PyResult<()> {
+    let rows = convert::rows::<N_COLUMNS>(scenarios, "scenarios")?;
+    Scenario::validate_rows(&rows).into_py_result(py)
+}
 
 /// The SIMD instruction set the kernels run on: "avx512", "avx2" or "portable".
 #[pyfunction]
@@ -28,11 +79,11 @@ fn select_simd_isa(py: Python<'_>, name: &str) -> PyResult<&'static str> {
         "avx512" => Isa::Avx512,
         "auto" => Isa::detect(),
         other => {
-            return Err(errors::raise(
+            return Err(errors::parameter_error(
                 py,
-                "ParameterError",
-                ("name", other, "'auto', 'avx512', 'avx2' or 'portable'"),
-                &format!("name = {other:?}: allowed 'auto', 'avx512', 'avx2' or 'portable'"),
+                "name",
+                other,
+                "'auto', 'avx512', 'avx2' or 'portable'",
             ));
         }
     };
@@ -41,6 +92,7 @@ fn select_simd_isa(py: Python<'_>, name: &str) -> PyResult<&'static str> {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::init(m.py())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("STATUS_NAMES", Status::ALL.map(Status::name).to_vec())?;
     m.add("MAX_RATE_DT", peginsert_core::modes::MAX_RATE_DT)?;
@@ -52,15 +104,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_DECAY_DT", peginsert_core::modes::MAX_DECAY_DT)?;
     m.add(
         "SCENARIO_COLUMNS",
-        peginsert_core::SCENARIO_COLUMNS
-            .map(|(name, _)| name)
-            .to_vec(),
+        SCENARIO_COLUMNS.map(|c| c.name).to_vec(),
     )?;
     m.add(
         "SCENARIO_UNITS",
-        peginsert_core::SCENARIO_COLUMNS
-            .map(|(_, unit)| unit)
-            .to_vec(),
+        SCENARIO_COLUMNS.map(|c| c.unit).to_vec(),
     )?;
     m.add("PEAK_KINDS", peginsert_core::PEAK_KINDS.to_vec())?;
     m.add(
@@ -72,6 +120,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(response::simulate_response, m)?)?;
     m.add_function(wrap_pyfunction!(insertion::simulate_insertion, m)?)?;
     m.add_function(wrap_pyfunction!(insertion::resolved_force_scales, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario_rules, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(simd_isa, m)?)?;
     m.add_function(wrap_pyfunction!(select_simd_isa, m)?)?;
     Ok(())

@@ -5,7 +5,7 @@ use peginsert_core::{ResponseBuffers, TimeGrid, WrenchFrame, batch, simulate_res
 use pyo3::prelude::*;
 
 use crate::convert::rows;
-use crate::errors::{IntoPyResult, raise};
+use crate::errors::{IntoPyResult, parameter_error};
 use crate::robot::PyScara;
 
 /// Output arrays of a response batch: `(t, q, qd, deflection, deflection_rate, status, steps,
@@ -40,11 +40,11 @@ pub fn simulate_response<'py>(
         "hand" => WrenchFrame::Hand,
         "base" | "world" => WrenchFrame::Base,
         other => {
-            return Err(raise(
+            return Err(parameter_error(
                 py,
-                "ParameterError",
-                ("wrench_frame", other, "'hand' or 'world'"),
-                &format!("wrench_frame = {other:?}: allowed 'hand' or 'world'"),
+                "wrench_frame",
+                other,
+                "'hand' or 'world'",
             ));
         }
     };

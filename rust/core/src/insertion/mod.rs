@@ -294,9 +294,7 @@ pub fn resolved_force_scales(
     robot.check_pose(format_args!("q0"), q0)?;
     check_friction_velocity(friction_velocity)?;
     check::positive("dt", dt, "s")?;
-    for (i, row) in scenarios.iter().enumerate() {
-        Scenario::validate(row, format_args!("scenarios[{i}]"))?;
-    }
+    Scenario::validate_rows(scenarios)?;
     let rates = RateBound::of(robot, q0, friction_velocity, 0.0);
     Ok(scenarios
         .iter()
@@ -356,9 +354,7 @@ fn validate(
             ));
         }
     }
-    for (i, row) in scenarios.iter().enumerate() {
-        Scenario::validate(row, format_args!("scenarios[{i}]"))?;
-    }
+    Scenario::validate_rows(scenarios)?;
     for (name, len) in [
         ("command_ids", command_ids.len()),
         ("case_keys", case_keys.len()),

@@ -1,0 +1,248 @@
+"""The copies that must remain between the Python package and the Rust core agree.
+
+- the scenario column table: Python's (``peginsert.scenario_columns``, the study's quantities)
+  is the core's, and both refuse the same values with the same field and the same words;
+- every study quantity just inside its range limits is accepted by the core, just outside
+  refused by both;
+- the Python command profile is the core's ``depth_cmd`` over a spliced plan;
+- the embedded Adept One TOML is what the core's robot holds.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from importlib import resources
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+import peginsert as pg
+from peginsert import _core
+from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.scenario import Scenario
+from peginsert.scenario_columns import COLUMNS, RULES, check_column, check_rules, column
+from peginsert.study import StudyConfig, Tolerance, ToleranceSpec
+from peginsert.study.quantities import QUANTITIES
+
+if True:  # tomllib on 3.11+, tomli before
+    try:
+        import tomllib
+    except ImportError:  # pragma: no cover
+        import tomli as tomllib  # type: ignore[no-redef]
+
+
+@pytest.fixture(scope="module")
+def nominal() -> np.ndarray:
+    """The default scenario's row, which the core accepts."""
+    row = Scenario.default().row()
+    _core.validate_scenarios(row[None, :])
+    return row
+
+
+def core_refusal(row: np.ndarray) -> pg.ParameterError | None:
+    """What the core says about one row: None when it accepts it."""
+    try:
+        _core.validate_scenarios(np.ascontiguousarray(row[None, :], dtype=np.float64))
+    except pg.ParameterError as e:
+        return e
+    return None
+
+
+def core_field(name: str) -> str:
+    return f"scenarios[0][{SCENARIO_COLUMNS.index(name)}] ({name})"
+
+
+def with_value(row: np.ndarray, name: str, value: float) -> np.ndarray:
+    out = row.copy()
+    out[SCENARIO_COLUMNS.index(name)] = value
+    if name == "peg_width":  # the chamfer rule is the other column's; keep it out of the way
+        out[SCENARIO_COLUMNS.index("peg_chamfer_width")] = 0.0
+    return out
+
+
+# -- the table ----------------------------------------------------------------------------------
+
+
+def test_the_python_table_is_the_core_table() -> None:
+    assert tuple(c.name for c in COLUMNS) == SCENARIO_COLUMNS == tuple(_core.SCENARIO_COLUMNS)
+    assert [c.unit for c in COLUMNS] == list(_core.SCENARIO_UNITS)
+    assert [tuple(vars(c).values()) for c in COLUMNS] == [tuple(c) for c in _core.scenario_columns()]
+    assert [tuple(vars(r).values()) for r in RULES] == [tuple(r) for r in _core.scenario_rules()]
+    assert len(COLUMNS) == 15 and RULES, "a table and at least the chamfer rule"
+    # The study's quantities are the columns, with the same ranges.
+    assert list(QUANTITIES) == list(SCENARIO_COLUMNS)
+    for c in COLUMNS:
+        q = QUANTITIES[c.name]
+        assert (q.unit, q.lower, q.upper, q.lower_inclusive, q.upper_inclusive, q.description) == (
+            c.unit, c.lower, c.upper, c.lower_closed, c.upper_closed, c.doc,
+        )  # fmt: skip
+    assert column("dz").upper == _core.MAX_ABS_DZ
+
+
+def _limits() -> list[tuple[str, float, bool, float]]:
+    """(column, limit, closed, direction into the range) for every finite limit."""
+    out = []
+    for c in COLUMNS:
+        if math.isfinite(c.lower):
+            out.append((c.name, c.lower, c.lower_closed, math.inf))
+        if math.isfinite(c.upper):
+            out.append((c.name, c.upper, c.upper_closed, -math.inf))
+    return out
+
+
+@pytest.mark.parametrize("name, limit, closed, inward", _limits(), ids=[f"{n}@{v:g}" for n, v, _, _ in _limits()])
+def test_each_quantity_at_its_limits(nominal: np.ndarray, name: str, limit: float, closed: bool, inward: float) -> None:
+    """Just inside: the core accepts the row and a study may fix the quantity there. On the
+    limit: both accept exactly when the side is closed. Just outside: the core refuses it naming
+    the column, and Python refuses it (the study's tolerance, the column check) with the core's
+    words."""
+    inside = math.nextafter(limit, inward)
+    if name == "peg_chamfer_width" and inward < 0:
+        pytest.skip("the chamfer's own 1 m limit is behind the rule (< peg_width/2 <= 0.5 m)")
+    if limit == 0.0:
+        inside = math.copysign(2.2250738585072014e-308, inward)  # a normal float: half of it is not 0
+    assert core_refusal(with_value(nominal, name, inside)) is None
+    Tolerance.fixed(name, inside)
+    assert check_column(name, inside) == inside
+
+    on = core_refusal(with_value(nominal, name, limit))
+    assert (on is None) == closed == QUANTITIES[name].contains(limit) == column(name).contains(limit)
+
+    outside = math.nextafter(limit, -inward)
+    refused = core_refusal(with_value(nominal, name, outside))
+    assert refused is not None and refused.field == core_field(name)
+    with pytest.raises(pg.ParameterError) as py:
+        check_column(name, outside, field=core_field(name))
+    assert (py.value.field, py.value.value, py.value.allowed) == (refused.field, refused.value, refused.allowed)
+    assert str(py.value) == str(refused)
+    with pytest.raises(pg.ParameterError) as tol:
+        Tolerance.fixed(name, outside)
+    assert tol.value.field == f"tolerances.{name}.value"
+
+
+_values = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(-1.0, 1.0),
+    st.sampled_from([0.0, -0.0, math.pi / 4, -math.pi / 4, math.pi / 2, 0.05, -0.05, 1.0]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(j=st.integers(0, len(COLUMNS) - 1), value=_values)
+def test_python_and_the_core_agree_on_any_value(j: int, value: float) -> None:
+    """Any value of any column: Python accepts it exactly when the core does, and refuses it
+    with the core's field, value and words."""
+    name = COLUMNS[j].name
+    row = with_value(Scenario.default().row(), name, value)
+    assume(name != "peg_chamfer_width" or not value >= 0.005)  # the rule's, tested below
+    refused = core_refusal(row)
+    try:
+        check_column(name, value, field=core_field(name))
+    except pg.ParameterError as e:
+        assert refused is not None, (name, value)
+        assert (e.field, e.allowed) == (refused.field, refused.allowed)
+        assert e.value == refused.value or (math.isnan(e.value) and math.isnan(refused.value))
+    else:
+        assert refused is None, (name, value, refused)
+
+
+@settings(max_examples=300, deadline=None)
+@given(width=st.floats(1e-6, 1.0), fraction=st.floats(0.0, 1.0))
+def test_the_chamfer_rule_is_the_core_rule(width: float, fraction: float) -> None:
+    chamfer = fraction * width
+    row = Scenario.default().row()
+    row[SCENARIO_COLUMNS.index("peg_width")] = width
+    row[SCENARIO_COLUMNS.index("peg_chamfer_width")] = chamfer
+    refused = core_refusal(row)
+    try:
+        check_rules({"peg_width": width, "peg_chamfer_width": chamfer}, {"peg_chamfer_width": core_field("peg_chamfer_width")})
+    except pg.ParameterError as e:
+        assert refused is not None
+        assert (e.field, e.value, e.allowed) == (refused.field, refused.value, refused.allowed)
+    else:
+        assert refused is None, refused
+
+
+def test_a_study_whose_rows_break_the_rule_is_refused_at_config_time() -> None:
+    """A chamfer tolerance reaching half the (fixed) peg width: refused by StudyConfig, naming
+    the tolerance's key, before any plan; the same spec within the rule is accepted."""
+    s = Scenario.default()
+    p = s.peg.width
+    bad = ToleranceSpec([Tolerance.uniform("peg_chamfer_width", 0.0, 0.75 * p)])
+    with pytest.raises(pg.ParameterError) as e:
+        StudyConfig(s, bad)
+    assert e.value.field == "tolerances.peg_chamfer_width.bounds[1]"
+    assert f"peg_width/2 = {0.5 * p:g}" in e.value.allowed
+    # The limit comes from the peg tolerance's smallest width when the peg varies too.
+    both = ToleranceSpec([Tolerance.uniform("peg_width", 0.8 * p, p), Tolerance.uniform("peg_chamfer_width", 0.0, 0.45 * p)])
+    with pytest.raises(pg.ParameterError) as e2:
+        StudyConfig(s, both)
+    assert e2.value.field == "tolerances.peg_chamfer_width.bounds[1]"
+    # Only the peg varies, narrower than twice the scenario's chamfer: the peg's key is named.
+    narrow = ToleranceSpec([Tolerance.uniform("peg_width", 1.5 * s.peg.chamfer_width, p)])
+    with pytest.raises(pg.ParameterError) as e3:
+        StudyConfig(s, narrow)
+    assert e3.value.field == "tolerances.peg_width.bounds[0]"
+    StudyConfig(s, ToleranceSpec([Tolerance.uniform("peg_chamfer_width", 0.0, 0.45 * p)]))
+
+
+# -- the command profile ------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def plan() -> Any:
+    from peginsert.planner import plan_insertion
+
+    return plan_insertion(Scenario.default(), baseline=False)
+
+
+def test_the_python_profile_is_the_core_depth_cmd(plan: Any) -> None:
+    """Over the spliced varying-speed plan (approach, touch, the sampled crossing, the bore,
+    the settle) and its constant-speed segments, the command the core followed, sample by
+    sample, is the profile the planner built."""
+    for motion in (plan.varying, plan.segments):
+        assert motion is not None
+        v = motion.verification
+        profile = motion.profile.window(motion.window_start) if motion.window_start > 0 else motion.profile
+        z, _ = profile.sample(v.t)
+        assert v.depth_cmd.shape == v.t.shape and v.t.size > 100
+        assert len(profile.knots) >= 4 and np.ptp(z) > 0.005, "a real multi-segment command"
+        np.testing.assert_allclose(v.depth_cmd, z, rtol=0.0, atol=1e-12)
+
+
+# -- the Adept One --------------------------------------------------------------------------------
+
+
+def test_the_adept_one_toml_is_what_the_core_holds(tmp_path: Any) -> None:
+    text = resources.files("peginsert").joinpath("data/adept_one.toml").read_text(encoding="utf-8")
+    data = tomllib.loads(text)
+    table = data.get("robot", data)
+    for robot in (pg.Scara.adept_one(), pg.Scara.from_toml(Path(pg.__file__).parent / "data" / "adept_one.toml")):
+        held = robot.to_dict()
+        for key, value in table.items():
+            got = getattr(robot, key)
+            if isinstance(value, str):
+                assert got == value, key
+            else:
+                assert np.array_equal(np.asarray(got, dtype=float), np.asarray(value, dtype=float)), key
+        assert set(table) <= set(held)
+    # The Rust tests and bench read the same file with a flat reader (tests/common/adept_one.rs):
+    # every key it reads is a number or a list of numbers that it parses to the same values.
+    flat: dict[str, list[float]] = {}
+    entry = ""
+    for line in text.splitlines():
+        entry += line.split("#")[0] + " "
+        if entry.count("[") > entry.count("]"):
+            continue
+        if "=" in entry and '"' not in entry.split("=", 1)[1]:
+            key, value = entry.split("=", 1)
+            flat[key.strip()] = [float(t) for t in re.split(r"[\s,\[\]]+", value) if t]
+        entry = ""
+    assert flat, "the reader found the numbers"
+    for key, numbers in flat.items():
+        assert numbers == list(np.ravel(np.asarray(table[key], dtype=float))), key
