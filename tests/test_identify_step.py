@@ -183,6 +183,16 @@ def test_with_a_noisy_force_gauge_the_payload_is_reported_undetermined(tmp_path:
     assert abs(m4.value - 2.6) < 3 * m4.standard_error  # still consistent with the truth
 
 
+def test_the_fit_does_not_depend_on_the_thread_count(tmp_path: Path) -> None:
+    # The Jacobian's columns run on threads; the response model gives the same bits on any
+    # number of them: so does the fit.
+    data = read_step_csv(step_csv(tmp_path), PRIOR)
+    one = identify(PRIOR, step=data, settings=IdentifySettings(threads=1))
+    two = identify(PRIOR, step=data, settings=IdentifySettings(threads=2))
+    assert [p.value for p in one.parameters] == [p.value for p in two.parameters]
+    assert [p.standard_error for p in one.parameters] == [p.standard_error for p in two.parameters]
+
+
 def test_the_model_is_interpolated_exactly_at_its_own_steps() -> None:
     # Samples on the model's grid read the simulated response itself; between, the cubic
     # Hermite interpolation is within 1e-9 m of a response sampled there.
