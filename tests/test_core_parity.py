@@ -246,3 +246,56 @@ def test_the_adept_one_toml_is_what_the_core_holds(tmp_path: Any) -> None:
     assert flat, "the reader found the numbers"
     for key, numbers in flat.items():
         assert numbers == list(np.ravel(np.asarray(table[key], dtype=float))), key
+
+
+# -- the per-case output table --------------------------------------------------------------------
+
+
+def test_the_outputs_have_the_shapes_and_dtypes_of_the_core_table() -> None:
+    """The batch's arrays, and the one-case view of it, are shaped as the core's output table
+    says (not by their names), with its dtypes; the result classes hold exactly those fields."""
+    import dataclasses
+
+    from peginsert.insertion import OUTPUT_FIELDS, Insertion, InsertionBatch, simulate_insertion_batch
+    from peginsert.profile import CommandProfile
+
+    s = Scenario.default()
+    names = tuple(name for name, _, _ in OUTPUT_FIELDS)
+    assert OUTPUT_FIELDS == tuple(_core.OUTPUT_FIELDS) and len(set(names)) == len(names) == 14
+    for cls in (InsertionBatch, Insertion):
+        assert tuple(f.name for f in dataclasses.fields(cls)) == ("t", *names, "phase_names")
+    cmd = CommandProfile.move(-0.001, 0.002, 0.02, 1.0).then(CommandProfile.hold(0.002, name="hold"))
+    rows = np.tile(s.row(), (3, 1))
+    for every in (2, None):
+        batch = simulate_insertion_batch(s.robot, s.q0, rows, [cmd], duration=0.02, sample_every=every)
+        n, ns, p = 3, batch.t.size, len(cmd.phase_names)
+        assert (ns > 0) == (every is not None)
+        per_case = {"sample_vector": (ns, 3), "sample": (ns,), "phase_kinds": (p, len(_core.PEAK_KINDS)), "scalar": ()}
+        for name, shape, dtype in OUTPUT_FIELDS:
+            a = getattr(batch, name)
+            assert a.shape == (n, *per_case[shape]) and a.dtype == np.dtype(dtype), name
+            one = getattr(batch[1], name)
+            if shape == "scalar":
+                assert np.ndim(one) == 0 and (one == a[1] or (math.isnan(one) and math.isnan(a[1]))), name
+            else:
+                assert np.shape(one) == per_case[shape] and np.array_equal(one, a[1], equal_nan=True), name
+
+
+def test_an_absurd_output_request_is_a_memory_error_before_anything_is_allocated() -> None:
+    """10^4 cases sampled every step for 10^9 steps need about 10^15 bytes: a MemoryError
+    naming the request, at once, rather than an abort of the interpreter."""
+    import time
+
+    from peginsert.insertion import simulate_insertion_batch
+    from peginsert.profile import CommandProfile
+
+    s = Scenario.default()
+    rows = np.tile(s.row(), (10_000, 1))
+    cmd = CommandProfile.move(-0.001, 0.002, 0.02, 1.0)
+    start = time.perf_counter()
+    with pytest.raises(MemoryError, match="simulate_insertion"):
+        simulate_insertion_batch(s.robot, s.q0, rows, [cmd], duration=1e5, dt=1e-4, sample_every=1)
+    q0s = np.tile(s.q0, (10_000, 1))
+    with pytest.raises(MemoryError, match="bytes"):
+        pg.simulate_response_batch(s.robot, q0s, np.zeros((10_000, 3)), duration=1e5, dt=1e-4, sample_every=1)
+    assert time.perf_counter() - start < 10.0, "refused before any work"

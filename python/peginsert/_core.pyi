@@ -17,6 +17,7 @@ __all__ = [
     "SCENARIO_COLUMNS",
     "SCENARIO_UNITS",
     "PEAK_KINDS",
+    "OUTPUT_FIELDS",
     "MIN_THRESHOLD_TO_NOISE",
     "MAX_ABS_DZ",
     "Scara",
@@ -39,6 +40,10 @@ MAX_DECAY_DT: Final[float]
 SCENARIO_COLUMNS: Final[list[str]]
 SCENARIO_UNITS: Final[list[str]]
 PEAK_KINDS: Final[list[str]]
+#: ``simulate_insertion``'s per-case outputs in order: ``(name, per-case shape, dtype)``, the
+#: shape one of ``"sample_vector"`` (S, 3), ``"sample"`` (S,), ``"phase_kinds"`` (P, K),
+#: ``"scalar"`` ().
+OUTPUT_FIELDS: Final[tuple[tuple[str, str, str], ...]]
 MIN_THRESHOLD_TO_NOISE: Final[float]
 MAX_ABS_DZ: Final[float]
 
@@ -226,7 +231,9 @@ def simulate_insertion(
     ``pose_hole`` (N, S, 3), ``depth``, ``depth_cmd``, ``penetration`` (N, S), ``peaks``
     (N, P, len(PEAK_KINDS)), ``final_depth``, ``first_contact``, ``detect_time``, ``steps``,
     ``rejected``, ``status`` (N,); the per-sample arrays have S = 0 when ``sample_every`` is
-    None."""
+    None. The shapes are those of ``OUTPUT_FIELDS``; a request whose outputs cannot be
+    allocated (their size overflows, or exceeds the machine's memory) raises MemoryError before
+    anything is allocated."""
 
 def resolved_force_scales(
     robot: Scara,

@@ -33,6 +33,7 @@ from peginsert.status import Status
 from peginsert.trigger import Command, TouchTriggered
 
 __all__ = [
+    "OUTPUT_FIELDS",
     "PEAK_KINDS",
     "SCENARIO_COLUMNS",
     "Insertion",
@@ -50,6 +51,11 @@ SCENARIO_COLUMNS: tuple[str, ...] = tuple(_core.SCENARIO_COLUMNS)
 #: one contact (N), ``yaw_torque`` ``|tau_z|`` (N m), ``sensor_moment`` ``|M|`` at the wrist
 #: sensor (N m).
 PEAK_KINDS: tuple[str, ...] = tuple(_core.PEAK_KINDS)
+#: The verifier's per-case outputs, in order, as the core's table gives them: ``(name, per-case
+#: shape, dtype)``, the shape one of ``"sample_vector"`` (S, 3), ``"sample"`` (S,),
+#: ``"phase_kinds"`` (P, len(PEAK_KINDS)) and ``"scalar"`` (); the fields of
+#: :class:`InsertionBatch` (with a case axis first) and :class:`Insertion` (without), after ``t``.
+OUTPUT_FIELDS: tuple[tuple[str, str, str], ...] = tuple(_core.OUTPUT_FIELDS)
 
 
 def scenario_rows(
@@ -126,29 +132,15 @@ class InsertionBatch:
         return int(self.status.shape[0])
 
     def __getitem__(self, i: int) -> Insertion:
-        has = self.t.size > 0
-
-        def pick(a: NDArray[np.float64]) -> NDArray[np.float64]:
-            return np.asarray(a[i] if has else a[i][:0])
-
-        return Insertion(
-            self.t,
-            pick(self.force_hand),
-            pick(self.moment_hand),
-            pick(self.sensor_moment),
-            pick(self.pose_hole),
-            pick(self.depth),
-            pick(self.depth_cmd),
-            pick(self.penetration),
-            self.peaks[i],
-            float(self.final_depth[i]),
-            float(self.first_contact[i]),
-            float(self.detect_time[i]),
-            int(self.steps[i]),
-            int(self.rejected[i]),
-            Status(int(self.status[i])),
-            self.phase_names,
-        )
+        case: dict[str, Any] = {}
+        for name, per_case, dtype in OUTPUT_FIELDS:  # the shapes by the core's table
+            a = getattr(self, name)[i]
+            if per_case == "scalar":
+                case[name] = float(a) if dtype == "float64" else int(a)
+            else:
+                case[name] = np.asarray(a)
+        case["status"] = Status(case["status"])
+        return Insertion(self.t, **case, phase_names=self.phase_names)
 
     def peak(self, kind: str = "resultant", phase: str | None = None) -> NDArray[np.float64]:
         """Per case, the peak of measure ``kind`` over all phases or in one, shape (N,)."""

@@ -38,8 +38,8 @@ pub use contact::ContactLaw;
 pub use error::{Error, Result};
 pub use grid::TimeGrid;
 pub use insertion::{
-    Abort, InsertionBuffers, InsertionSetup, PEAK_KINDS, resolved_force_scales,
-    simulate_insertion_batch,
+    Abort, Dtype, InsertionBuffers, InsertionSetup, OUTPUT_FIELDS, OutputColumns, OutputField,
+    PEAK_KINDS, PerCase, resolved_force_scales, simulate_insertion_batch,
 };
 pub use integrator::{Integrator, Tolerances};
 pub use kinematics::Mat3;

@@ -3,13 +3,14 @@
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use peginsert_core::scenario::N_COLUMNS;
 use peginsert_core::{
-    Abort, Command, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure,
-    PEAK_KINDS, Profile, Reaction, TimeGrid, Tolerances, WristSensor, batch,
-    simulate_insertion_batch,
+    Abort, Command, Dtype, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure,
+    OUTPUT_FIELDS, OutputColumns, OutputField, Profile, Reaction, TimeGrid, Tolerances,
+    WristSensor, batch, simulate_insertion_batch,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::alloc;
 use crate::convert::{rows, vec3};
 use crate::errors::{IntoPyResult, parameter_error, shape_error};
 use crate::robot::PyScara;
@@ -170,24 +171,37 @@ pub fn simulate_insertion<'py>(
         },
     );
     let n_phases = commands.first().map_or(1, Command::n_phases);
+    // Every output buffer, as the table sizes it, checked before anything is allocated.
+    let dims = |f: &OutputField| {
+        let mut d = vec![n];
+        d.extend(f.per_case.dims(ns, n_phases));
+        d
+    };
+    let mut total: usize = 0;
+    for f in &OUTPUT_FIELDS {
+        let bytes = alloc::elements("simulate_insertion", &dims(f), f.dtype.size())? * f.dtype.size();
+        total = total
+            .checked_add(bytes)
+            .filter(|&t| t <= isize::MAX as usize)
+            .ok_or_else(|| {
+                pyo3::exceptions::PyMemoryError::new_err(
+                    "simulate_insertion: the outputs together overflow the address space",
+                )
+            })?;
+    }
+    alloc::check_total("simulate_insertion", total)?;
+    let of = |d: Dtype| OUTPUT_FIELDS.iter().filter(move |f| f.dtype == d);
+    let mut f64s: Vec<Vec<f64>> = of(Dtype::F64)
+        .map(|f| alloc::zeroed(f.name, &dims(f)))
+        .collect::<PyResult<_>>()?;
+    let mut u32s: Vec<Vec<u32>> = of(Dtype::U32)
+        .map(|f| alloc::zeroed(f.name, &dims(f)))
+        .collect::<PyResult<_>>()?;
+    let mut u8s: Vec<Vec<u8>> = of(Dtype::U8)
+        .map(|f| alloc::zeroed(f.name, &dims(f)))
+        .collect::<PyResult<_>>()?;
     let model = &robot.inner;
     let computed = py.detach(|| {
-        let mut per_sample: [Vec<f64>; 7] = [
-            vec![0.0; n * ns * 3],
-            vec![0.0; n * ns * 3],
-            vec![0.0; n * ns * 3],
-            vec![0.0; n * ns * 3],
-            vec![0.0; n * ns],
-            vec![0.0; n * ns],
-            vec![0.0; n * ns],
-        ];
-        let mut peaks = vec![0.0; n * n_phases * PEAK_KINDS.len()];
-        let mut final_depth = vec![0.0; n];
-        let mut first_contact = vec![0.0; n];
-        let mut detect_time = vec![0.0; n];
-        let mut steps = vec![0u32; n];
-        let mut rejected = vec![0u32; n];
-        let mut status = vec![0u8; n];
         let setup = InsertionSetup {
             robot: model,
             q0,
@@ -200,54 +214,24 @@ pub fn simulate_insertion<'py>(
             abort: abort.map(|(kind, level)| Abort { kind, level }),
             integrator: integrator(tolerances),
         };
-        let [
-            force_hand,
-            moment_hand,
-            sensor_moment,
-            pose_hole,
-            depth,
-            depth_cmd,
-            penetration,
-        ] = &mut per_sample;
+        let (mut fi, mut ui, mut bi) = (f64s.iter_mut(), u32s.iter_mut(), u8s.iter_mut());
+        let columns: OutputColumns<'_> = (
+            std::array::from_fn(|_| fi.next().map_or(&mut [][..], |v| v.as_mut_slice())),
+            std::array::from_fn(|_| ui.next().map_or(&mut [][..], |v| v.as_mut_slice())),
+            std::array::from_fn(|_| bi.next().map_or(&mut [][..], |v| v.as_mut_slice())),
+        );
         batch::install(threads, || {
             simulate_insertion_batch(
                 &setup,
                 &rows,
                 &ids,
                 keys,
-                InsertionBuffers {
-                    force_hand,
-                    moment_hand,
-                    sensor_moment,
-                    pose_hole,
-                    depth,
-                    depth_cmd,
-                    penetration,
-                    peaks: &mut peaks,
-                    final_depth: &mut final_depth,
-                    first_contact: &mut first_contact,
-                    detect_time: &mut detect_time,
-                    steps: &mut steps,
-                    rejected: &mut rejected,
-                    status: &mut status,
-                },
+                InsertionBuffers::from_columns(columns),
             )
         })
         .and_then(|r| r)
-        .map(|()| {
-            (
-                per_sample,
-                peaks,
-                final_depth,
-                first_contact,
-                detect_time,
-                (steps, rejected),
-                status,
-            )
-        })
     });
-    let (per_sample, peaks, final_depth, first_contact, detect_time, (steps, rejected), status) =
-        computed.into_py_result(py)?;
+    computed.into_py_result(py)?;
     let out = PyDict::new(py);
     let t = if ns > 0 {
         grid.sample_times()
@@ -255,34 +239,35 @@ pub fn simulate_insertion<'py>(
         Vec::new()
     };
     out.set_item("t", PyArray1::from_vec(py, t))?;
-    let names = [
-        "force_hand",
-        "moment_hand",
-        "sensor_moment",
-        "pose_hole",
-        "depth",
-        "depth_cmd",
-        "penetration",
-    ];
-    for (name, data) in names.into_iter().zip(per_sample) {
-        let array = PyArray1::from_vec(py, data);
-        if name.starts_with("depth") || name == "penetration" {
-            out.set_item(name, array.reshape([n, ns])?)?;
-        } else {
-            out.set_item(name, array.reshape([n, ns, 3])?)?;
-        }
+    let (mut f64s, mut u32s, mut u8s) = (f64s.into_iter(), u32s.into_iter(), u8s.into_iter());
+    for f in &OUTPUT_FIELDS {
+        let shape = dims(f);
+        let array = match f.dtype {
+            Dtype::F64 => PyArray1::from_vec(py, f64s.next().unwrap_or_default())
+                .reshape(shape)?
+                .into_any(),
+            Dtype::U32 => PyArray1::from_vec(py, u32s.next().unwrap_or_default())
+                .reshape(shape)?
+                .into_any(),
+            Dtype::U8 => PyArray1::from_vec(py, u8s.next().unwrap_or_default())
+                .reshape(shape)?
+                .into_any(),
+        };
+        out.set_item(f.name, array)?;
     }
-    out.set_item(
-        "peaks",
-        PyArray1::from_vec(py, peaks).reshape([n, n_phases, PEAK_KINDS.len()])?,
-    )?;
-    out.set_item("final_depth", PyArray1::from_vec(py, final_depth))?;
-    out.set_item("first_contact", PyArray1::from_vec(py, first_contact))?;
-    out.set_item("detect_time", PyArray1::from_vec(py, detect_time))?;
-    out.set_item("steps", PyArray1::from_vec(py, steps))?;
-    out.set_item("rejected", PyArray1::from_vec(py, rejected))?;
-    out.set_item("status", PyArray1::from_vec(py, status))?;
     Ok(out)
+}
+
+/// The per-case output fields of `simulate_insertion`, in order: `(name, per-case shape,
+/// dtype)` each, the shape one of `"sample_vector"` (S, 3), `"sample"` (S,), `"phase_kinds"`
+/// (P, len(PEAK_KINDS)), `"scalar"` ().
+pub fn output_fields(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyTuple>> {
+    pyo3::types::PyTuple::new(
+        py,
+        OUTPUT_FIELDS
+            .iter()
+            .map(|f| (f.name, f.per_case.name(), f.dtype.name())),
+    )
 }
 
 /// The largest total normal force (N) at which the step `dt` resolves each scenario row: the

@@ -2,6 +2,7 @@
 //! arguments, release the GIL, call the core, convert back. The public API is the
 //! `peginsert` package, which imports from here name by name.
 
+mod alloc;
 mod convert;
 mod errors;
 mod insertion;
@@ -111,6 +112,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         SCENARIO_COLUMNS.map(|c| c.unit).to_vec(),
     )?;
     m.add("PEAK_KINDS", peginsert_core::PEAK_KINDS.to_vec())?;
+    m.add("OUTPUT_FIELDS", insertion::output_fields(m.py())?)?;
     m.add(
         "MIN_THRESHOLD_TO_NOISE",
         peginsert_core::sensor::MIN_THRESHOLD_TO_NOISE,

@@ -5,6 +5,7 @@ use peginsert_core::{ResponseBuffers, TimeGrid, WrenchFrame, batch, simulate_res
 use pyo3::prelude::*;
 
 use crate::convert::rows;
+use crate::alloc;
 use crate::errors::{IntoPyResult, parameter_error};
 use crate::robot::PyScara;
 
@@ -53,10 +54,22 @@ pub fn simulate_response<'py>(
     let grid = TimeGrid::try_new(dt, duration, sample_every).into_py_result(py)?;
     let (n, ns) = (q0s.len(), grid.n_samples());
     let model = &robot.inner;
+    // Checked before anything is allocated: a huge request is a MemoryError, not an abort.
+    let per_sample = |what: &str| alloc::zeroed::<f64>(what, &[n, ns, 3]);
+    let bytes = alloc::elements("simulate_response", &[4, n, ns, 3], 8)? * 8;
+    alloc::check_total("simulate_response", bytes)?;
+    let mut bufs: [Vec<f64>; 4] = [
+        per_sample("q")?,
+        per_sample("qd")?,
+        per_sample("deflection")?,
+        per_sample("deflection_rate")?,
+    ];
+    let mut status = alloc::zeroed::<u8>("status", &[n])?;
+    let (mut steps, mut rejected) = (
+        alloc::zeroed::<u32>("steps", &[n])?,
+        alloc::zeroed::<u32>("rejected", &[n])?,
+    );
     let computed = py.detach(|| {
-        let mut bufs: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; n * ns * 3]);
-        let mut status = vec![0u8; n];
-        let (mut steps, mut rejected) = (vec![0u32; n], vec![0u32; n]);
         let [q, qd, deflection, deflection_rate] = &mut bufs;
         batch::install(threads, || {
             simulate_response_batch(

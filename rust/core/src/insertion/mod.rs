@@ -20,7 +20,8 @@
 //!
 //! The parts: this module holds the batch's entry point and its validation; `kernel` the RK4
 //! loop and right-hand side of one block of lanes, with the corner-side contact pairs; `block`
-//! the block's inputs, state and output slices; `soa` the per-lane mirrors of the contact types;
+//! the block's inputs, state and output slices (a leaf: the other parts build on it, it on none
+//! of them but `soa`); `soa` the per-lane mirrors of the contact types;
 //! `record` the per-step peaks, the samples and the summaries; `bounds` the divergence and
 //! joint-limit checks; `rate_bound` the per-case step check.
 
@@ -100,8 +101,167 @@ pub struct Abort {
     pub level: f64,
 }
 
+/// The shape of one output field per case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PerCase {
+    /// `(S, 3)`: a 3-vector per sample.
+    SampleVector,
+    /// `(S,)`: one number per sample.
+    Sample,
+    /// `(P, len(PEAK_KINDS))`: per phase, per peak kind.
+    PhaseKinds,
+    /// `()`: one number.
+    Scalar,
+}
+
+impl PerCase {
+    /// The shape of one case with `samples` samples and `phases` phases.
+    #[must_use]
+    pub fn dims(self, samples: usize, phases: usize) -> Vec<usize> {
+        match self {
+            Self::SampleVector => vec![samples, 3],
+            Self::Sample => vec![samples],
+            Self::PhaseKinds => vec![phases, N_KINDS],
+            Self::Scalar => vec![],
+        }
+    }
+
+    /// Elements per case (`None` if that overflows).
+    #[must_use]
+    pub fn len(self, samples: usize, phases: usize) -> Option<usize> {
+        self.dims(samples, phases)
+            .into_iter()
+            .try_fold(1usize, usize::checked_mul)
+    }
+
+    /// The shape of `N` cases in symbols: `N x S x 3`, `N x S`, `N x P x 6`, `N`.
+    #[must_use]
+    pub fn symbols(self) -> String {
+        match self {
+            Self::SampleVector => "N x S x 3".to_owned(),
+            Self::Sample => "N x S".to_owned(),
+            Self::PhaseKinds => format!("N x P x {N_KINDS}"),
+            Self::Scalar => "N".to_owned(),
+        }
+    }
+
+    /// The name the bindings give the shape (`"sample_vector"`, ...).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SampleVector => "sample_vector",
+            Self::Sample => "sample",
+            Self::PhaseKinds => "phase_kinds",
+            Self::Scalar => "scalar",
+        }
+    }
+}
+
+/// The element type of an output field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dtype {
+    /// `f64`.
+    F64,
+    /// `u32`.
+    U32,
+    /// `u8`.
+    U8,
+}
+
+impl Dtype {
+    /// Bytes per element.
+    #[must_use]
+    pub fn size(self) -> usize {
+        match self {
+            Self::F64 => 8,
+            Self::U32 => 4,
+            Self::U8 => 1,
+        }
+    }
+
+    /// The numpy name (`"float64"`, ...).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::F64 => "float64",
+            Self::U32 => "uint32",
+            Self::U8 => "uint8",
+        }
+    }
+}
+
+/// One per-case output field of [`simulate_insertion_batch`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputField {
+    /// The field's name (of [`InsertionBuffers`], of the Python result).
+    pub name: &'static str,
+    /// Its shape per case.
+    pub per_case: PerCase,
+    /// Its element type.
+    pub dtype: Dtype,
+}
+
+const fn field(name: &'static str, per_case: PerCase, dtype: Dtype) -> OutputField {
+    OutputField {
+        name,
+        per_case,
+        dtype,
+    }
+}
+
+/// The per-case output fields, in [`InsertionBuffers`] order (see there what each holds): what
+/// splits the buffers into blocks, what the bindings allocate and how they shape the arrays.
+pub const OUTPUT_FIELDS: [OutputField; 14] = {
+    use Dtype::{F64, U8, U32};
+    use PerCase::{PhaseKinds, Sample, SampleVector, Scalar};
+    [
+        field("force_hand", SampleVector, F64),
+        field("moment_hand", SampleVector, F64),
+        field("sensor_moment", SampleVector, F64),
+        field("pose_hole", SampleVector, F64),
+        field("depth", Sample, F64),
+        field("depth_cmd", Sample, F64),
+        field("penetration", Sample, F64),
+        field("peaks", PhaseKinds, F64),
+        field("final_depth", Scalar, F64),
+        field("first_contact", Scalar, F64),
+        field("detect_time", Scalar, F64),
+        field("steps", Scalar, U32),
+        field("rejected", Scalar, U32),
+        field("status", Scalar, U8),
+    ]
+};
+
+const fn count(dtype: Dtype) -> usize {
+    let mut n = 0;
+    let mut i = 0;
+    while i < OUTPUT_FIELDS.len() {
+        // `==` on an enum is not const: compare the discriminants.
+        if OUTPUT_FIELDS[i].dtype as u8 == dtype as u8 {
+            n += 1;
+        }
+        i += 1;
+    }
+    n
+}
+
+/// Number of `f64` output fields (they come first in [`OUTPUT_FIELDS`], then `u32`, then `u8`).
+pub const N_F64_FIELDS: usize = count(Dtype::F64);
+/// Number of `u32` output fields.
+pub const N_U32_FIELDS: usize = count(Dtype::U32);
+/// Number of `u8` output fields.
+pub const N_U8_FIELDS: usize = count(Dtype::U8);
+
+/// The buffers of each dtype, in [`OUTPUT_FIELDS`] order.
+pub type OutputColumns<'a> = (
+    [&'a mut [f64]; N_F64_FIELDS],
+    [&'a mut [u32]; N_U32_FIELDS],
+    [&'a mut [u8]; N_U8_FIELDS],
+);
+
 /// Output arrays of `N` cases, `S = grid.n_samples()` samples (or none), `P` phases, row-major.
 /// The per-sample arrays may all be empty, to record only the per-case summaries.
+/// [`OUTPUT_FIELDS`] lists them with their shapes.
 #[derive(Debug)]
 pub struct InsertionBuffers<'a> {
     /// Contact force on the peg in the hand frame `(Fx, Fy, Fz)`, z up, `(N, S, 3)` (N).
@@ -137,6 +297,133 @@ pub struct InsertionBuffers<'a> {
     pub status: &'a mut [u8],
 }
 
+impl<'a> InsertionBuffers<'a> {
+    /// The buffers from their columns, each dtype's in [`OUTPUT_FIELDS`] order.
+    #[must_use]
+    pub fn from_columns((f, u, b): OutputColumns<'a>) -> Self {
+        let [
+            force_hand,
+            moment_hand,
+            sensor_moment,
+            pose_hole,
+            depth,
+            depth_cmd,
+            penetration,
+            peaks,
+            final_depth,
+            first_contact,
+            detect_time,
+        ] = f;
+        let [steps, rejected] = u;
+        let [status] = b;
+        Self {
+            force_hand,
+            moment_hand,
+            sensor_moment,
+            pose_hole,
+            depth,
+            depth_cmd,
+            penetration,
+            peaks,
+            final_depth,
+            first_contact,
+            detect_time,
+            steps,
+            rejected,
+            status,
+        }
+    }
+
+    /// The buffers as columns, each dtype's in [`OUTPUT_FIELDS`] order (the inverse of
+    /// [`InsertionBuffers::from_columns`]).
+    #[must_use]
+    pub fn into_columns(self) -> OutputColumns<'a> {
+        (
+            [
+                self.force_hand,
+                self.moment_hand,
+                self.sensor_moment,
+                self.pose_hole,
+                self.depth,
+                self.depth_cmd,
+                self.penetration,
+                self.peaks,
+                self.final_depth,
+                self.first_contact,
+                self.detect_time,
+            ],
+            [self.steps, self.rejected],
+            [self.status],
+        )
+    }
+
+    /// The length of each buffer, in [`OUTPUT_FIELDS`] order.
+    fn lens(&self) -> [usize; OUTPUT_FIELDS.len()] {
+        [
+            self.force_hand.len(),
+            self.moment_hand.len(),
+            self.sensor_moment.len(),
+            self.pose_hole.len(),
+            self.depth.len(),
+            self.depth_cmd.len(),
+            self.penetration.len(),
+            self.peaks.len(),
+            self.final_depth.len(),
+            self.first_contact.len(),
+            self.detect_time.len(),
+            self.steps.len(),
+            self.rejected.len(),
+            self.status.len(),
+        ]
+    }
+}
+
+/// One block's output: its chunk of every buffer.
+fn block_out(b: InsertionBuffers<'_>, ns: usize, n_phases: usize) -> BlockOut<'_> {
+    BlockOut {
+        force_hand: b.force_hand,
+        moment_hand: b.moment_hand,
+        sensor_moment: b.sensor_moment,
+        pose_hole: b.pose_hole,
+        depth: b.depth,
+        depth_cmd: b.depth_cmd,
+        penetration: b.penetration,
+        peaks: b.peaks,
+        final_depth: b.final_depth,
+        first_contact: b.first_contact,
+        detect_time: b.detect_time,
+        steps: b.steps,
+        rejected: b.rejected,
+        status: b.status,
+        ns,
+        n_phases,
+    }
+}
+
+/// Splits each buffer of one dtype into per-block chunks of `LANES` cases (a block past the
+/// buffer's end, or a field without elements, gets an empty slice); `fields` are the table's
+/// entries of that dtype, in order.
+fn split<'a, T, const K: usize>(
+    buffers: [&'a mut [T]; K],
+    fields: impl Iterator<Item = OutputField>,
+    samples: usize,
+    phases: usize,
+    blocks: usize,
+) -> Vec<[&'a mut [T]; K]> {
+    let lens = fields.map(|f| f.per_case.len(samples, phases).unwrap_or(0));
+    let mut chunks: [std::vec::IntoIter<&'a mut [T]>; K] = {
+        let mut pairs = buffers.into_iter().zip(lens);
+        std::array::from_fn(|_| match pairs.next() {
+            Some((buf, len)) if len > 0 => buf.chunks_mut(LANES * len).collect::<Vec<_>>(),
+            _ => Vec::new(),
+        }
+        .into_iter())
+    };
+    (0..blocks)
+        .map(|_| chunks.each_mut().map(|c| c.next().unwrap_or_default()))
+        .collect()
+}
+
 /// Simulates case `i` = scenario row `scenarios[i]` following `commands[command_ids[i]]`, its
 /// sensor noise keyed by `case_keys[i]`. Runs on the current rayon pool; each case depends only
 /// on its own inputs, so it is bit for bit the same as the case run alone.
@@ -163,44 +450,16 @@ pub fn simulate_insertion_batch(
     };
     let n_phases = setup.commands[0].n_phases();
 
-    // Per-block output slices.
+    // Per-block output slices, each field's chunk as the table sizes it.
     let blocks = n.div_ceil(LANES);
-    let mut outs: Vec<BlockOut<'_>> = Vec::with_capacity(blocks);
-    let (c3, c1) = (LANES * ns * 3, LANES * ns);
-    let mut fh = chunks(out.force_hand, c3, blocks);
-    let mut mh = chunks(out.moment_hand, c3, blocks);
-    let mut sm = chunks(out.sensor_moment, c3, blocks);
-    let mut ph = chunks(out.pose_hole, c3, blocks);
-    let mut de = chunks(out.depth, c1, blocks);
-    let mut dc = chunks(out.depth_cmd, c1, blocks);
-    let mut pe = chunks(out.penetration, c1, blocks);
-    let mut pk = chunks(out.peaks, LANES * n_phases * N_KINDS, blocks);
-    let mut fd = chunks(out.final_depth, LANES, blocks);
-    let mut fc = chunks(out.first_contact, LANES, blocks);
-    let mut det = chunks(out.detect_time, LANES, blocks);
-    let mut stp = chunks(out.steps, LANES, blocks);
-    let mut rej = chunks(out.rejected, LANES, blocks);
-    let mut st = chunks(out.status, LANES, blocks);
-    for _ in 0..blocks {
-        outs.push(BlockOut {
-            force_hand: fh.next().expect("one per block"),
-            moment_hand: mh.next().expect("one per block"),
-            sensor_moment: sm.next().expect("one per block"),
-            pose_hole: ph.next().expect("one per block"),
-            depth: de.next().expect("one per block"),
-            depth_cmd: dc.next().expect("one per block"),
-            penetration: pe.next().expect("one per block"),
-            peaks: pk.next().expect("one per block"),
-            final_depth: fd.next().expect("one per block"),
-            first_contact: fc.next().expect("one per block"),
-            detect_time: det.next().expect("one per block"),
-            steps: stp.next().expect("one per block"),
-            rejected: rej.next().expect("one per block"),
-            status: st.next().expect("one per block"),
-            ns,
-            n_phases,
-        });
-    }
+    let of = |d: Dtype| OUTPUT_FIELDS.into_iter().filter(move |f| f.dtype == d);
+    let (f64s, u32s, u8s) = out.into_columns();
+    let outs: Vec<BlockOut<'_>> = split(f64s, of(Dtype::F64), ns, n_phases, blocks)
+        .into_iter()
+        .zip(split(u32s, of(Dtype::U32), ns, n_phases, blocks))
+        .zip(split(u8s, of(Dtype::U8), ns, n_phases, blocks))
+        .map(|((f, u), b)| block_out(InsertionBuffers::from_columns((f, u, b)), ns, n_phases))
+        .collect();
     let kernel = KernelSetup {
         c: *robot.consts(),
         limits: robot.params().joint_limits,
@@ -263,17 +522,6 @@ pub fn simulate_insertion_batch(
             insertion_block(&kernel, &mut block, &mut block_out);
         });
     Ok(())
-}
-
-fn chunks<T>(buf: &mut [T], size: usize, blocks: usize) -> impl Iterator<Item = &mut [T]> {
-    let real: Vec<&mut [T]> = if size == 0 {
-        Vec::new()
-    } else {
-        buf.chunks_mut(size).collect()
-    };
-    let missing = blocks.saturating_sub(real.len());
-    real.into_iter()
-        .chain(std::iter::repeat_with(|| &mut [][..]).take(missing))
 }
 
 /// Checks the inputs; returns the sensor's steps per sample (None without a sensor).
@@ -378,39 +626,80 @@ fn validate(
             format!("< {} (the number of commands)", setup.commands.len()),
         ));
     }
-    let s = setup.grid.n_samples();
     let with_samples = !out.depth.is_empty();
-    let per_sample = if with_samples { s } else { 0 };
-    for (name, len, width) in [
-        ("force_hand", out.force_hand.len(), 3),
-        ("moment_hand", out.moment_hand.len(), 3),
-        ("sensor_moment", out.sensor_moment.len(), 3),
-        ("pose_hole", out.pose_hole.len(), 3),
-        ("depth", out.depth.len(), 1),
-        ("depth_cmd", out.depth_cmd.len(), 1),
-        ("penetration", out.penetration.len(), 1),
-    ] {
-        if len != n * per_sample * width {
+    let samples = if with_samples {
+        setup.grid.n_samples()
+    } else {
+        0
+    };
+    let p = first.n_phases();
+    for (f, len) in OUTPUT_FIELDS.iter().zip(out.lens()) {
+        let want = f.per_case.len(samples, p).and_then(|k| k.checked_mul(n));
+        if want != Some(len) {
+            let total = want.map_or_else(|| "overflow".to_owned(), |w| w.to_string());
             return Err(Error::shape(
-                name,
+                f.name,
                 format!("[{len}]"),
-                format!("[{}] = N x S x {width}", n * per_sample * width),
+                format!("[{total}] = {}", f.per_case.symbols()),
             ));
         }
     }
-    let p = first.n_phases();
-    for (name, len, want) in [
-        ("peaks", out.peaks.len(), n * p * N_KINDS),
-        ("final_depth", out.final_depth.len(), n),
-        ("first_contact", out.first_contact.len(), n),
-        ("detect_time", out.detect_time.len(), n),
-        ("steps", out.steps.len(), n),
-        ("rejected", out.rejected.len(), n),
-        ("status", out.status.len(), n),
-    ] {
-        if len != want {
-            return Err(Error::shape(name, format!("[{len}]"), format!("[{want}]")));
-        }
-    }
     Ok(steps_per_sample)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_is_the_buffers_order_and_dtypes_come_grouped() {
+        // Distinct lengths per field: from_columns must put each where its name says.
+        let mut f: Vec<Vec<f64>> = (0..N_F64_FIELDS).map(|k| vec![0.0; k + 1]).collect();
+        let mut u: Vec<Vec<u32>> = (0..N_U32_FIELDS).map(|k| vec![0; 100 + k]).collect();
+        let mut b: Vec<Vec<u8>> = (0..N_U8_FIELDS).map(|k| vec![0; 200 + k]).collect();
+        let mut fi = f.iter_mut();
+        let mut ui = u.iter_mut();
+        let mut bi = b.iter_mut();
+        let cols: OutputColumns<'_> = (
+            std::array::from_fn(|_| fi.next().unwrap().as_mut_slice()),
+            std::array::from_fn(|_| ui.next().unwrap().as_mut_slice()),
+            std::array::from_fn(|_| bi.next().unwrap().as_mut_slice()),
+        );
+        let bufs = InsertionBuffers::from_columns(cols);
+        assert_eq!(bufs.force_hand.len(), 1);
+        assert_eq!(bufs.depth_cmd.len(), 6);
+        assert_eq!(bufs.peaks.len(), 8);
+        assert_eq!(bufs.detect_time.len(), 11);
+        assert_eq!(bufs.rejected.len(), 101);
+        assert_eq!(bufs.status.len(), 200);
+        let lens = bufs.lens();
+        let (k_f, k_u) = (N_F64_FIELDS, N_F64_FIELDS + N_U32_FIELDS);
+        for (j, field) in OUTPUT_FIELDS.iter().enumerate() {
+            let (dtype, want) = match j {
+                _ if j < k_f => (Dtype::F64, j + 1),
+                _ if j < k_u => (Dtype::U32, 100 + j - k_f),
+                _ => (Dtype::U8, 200 + j - k_u),
+            };
+            assert_eq!((field.dtype, lens[j]), (dtype, want), "{}", field.name);
+        }
+        let (f2, u2, b2) = bufs.into_columns();
+        assert_eq!(f2.map(|s| s.len()), std::array::from_fn(|k| k + 1));
+        assert_eq!(u2.map(|s| s.len()), [100, 101]);
+        assert_eq!(b2.map(|s| s.len()), [200]);
+    }
+
+    #[test]
+    fn split_gives_every_block_its_chunk_or_nothing() {
+        let samples = 2;
+        let mut a = vec![0.0; (LANES + 1) * samples * 3];
+        let mut none: Vec<f64> = Vec::new();
+        let fields = [
+            field("a", PerCase::SampleVector, Dtype::F64),
+            field("b", PerCase::Sample, Dtype::F64),
+        ];
+        let blocks = split([&mut a[..], &mut none[..]], fields.into_iter(), samples, 1, 3);
+        assert_eq!(blocks.len(), 3);
+        let lens: Vec<[usize; 2]> = blocks.iter().map(|b| [b[0].len(), b[1].len()]).collect();
+        assert_eq!(lens, vec![[LANES * 6, 0], [6, 0], [0, 0]]);
+    }
 }
