@@ -15,12 +15,9 @@ from peginsert import _core
 
 PACKAGE = Path(peginsert.__file__).parent
 
-#: Private names that still cross modules, each to be made public by its module's owner (the
-#: public forms of ``peginsert.plots._matplotlib`` and ``_save`` exist: ``matplotlib_classes``
-#: and ``save_figure``). No other may appear.
+#: Private names that still cross modules, each to be made public by its module's owner. No
+#: other may appear.
 KNOWN_PRIVATE_CROSSINGS = {
-    ("peginsert.identify.plot", "peginsert.plots", "_matplotlib"),
-    ("peginsert.identify.plot", "peginsert.plots", "_save"),
     ("peginsert.urdf", "peginsert.robot", "_shaped"),
     ("peginsert.study.plots", "peginsert.study.report", "_UNITS"),
     ("peginsert.study.plots", "peginsert.study.report", "_trend"),

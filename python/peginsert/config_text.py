@@ -3,8 +3,10 @@ word on the meaning) of every key, and short arrays on one line, in the layout o
 files under ``peginsert/data``.
 
 :data:`SCENARIO_KEYS` is the table of a scenario file's keys: for each ``[table]`` and key, its
-unit and what it is. :func:`toml_text` writes any mapping of tables with such a table;
-``Scenario.to_toml`` (``peginsert plan --write-config``) uses both.
+unit and what it is. The keys that are columns of a scenario row (the misalignment, the parts,
+friction and the contact's stiffness and damping) take both from the core's column table,
+:mod:`peginsert.scenario_columns`. :func:`toml_text` writes any mapping of tables with such a
+table; ``Scenario.to_toml`` (``peginsert plan --write-config``) uses both.
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ from typing import Any
 
 import tomli_w
 
+from peginsert.scenario_columns import column
+
 __all__ = ["SCENARIO_KEYS", "Key", "toml_text"]
 
-#: Column at which a key's comment starts when the ``key = value`` part is shorter.
+#: Column (from 0) of a key's ``#`` when the ``key = value`` part is shorter, as in the embedded files.
 COMMENT_COLUMN = 39
 #: Arrays of at most this many numbers are written on one line.
 ONE_LINE_ARRAY = 4
@@ -50,11 +54,18 @@ class Key:
 
 
 _JOINTS = "theta1, theta2, theta4"
-_PART = {
-    "width": Key("m", "body width"),
-    "chamfer_width": Key("m", "horizontal width of the chamfer per side; 0: sharp"),
-    "chamfer_angle": Key("rad", "chamfer faces' angle from the horizontal"),
-}
+
+
+def _column(name: str) -> Key:
+    """The key of a scenario-row column: its unit and meaning from the core's table."""
+    c = column(name)
+    return Key(c.unit, c.doc)
+
+
+def _part(part: str) -> dict[str, Key]:
+    """The ``[peg]`` or ``[hole]`` table's keys, from the columns ``peg_width``, ... ."""
+    return {k: _column(f"{part}_{k}") for k in ("width", "chamfer_width", "chamfer_angle")}
+
 
 #: The keys of a scenario file, by ``[table]``: the unit and meaning of each (SI units; the
 #: ranges are checked on reading, and stated in the file's header).
@@ -79,18 +90,13 @@ SCENARIO_KEYS: dict[str, dict[str, Key]] = {
         "quill_acceleration": Key("m/s^2", "for trapezoidal moves"),
     },
     "pose": {"insertion_pose": Key("rad", f"{_JOINTS}, the tool believed over the hole")},
-    "peg": {**_PART, "width": Key("m", "body width p")},
-    "hole": {**_PART, "width": Key("m", "bore width W")},
-    "misalignment": {
-        "dx": Key("m", "peg axis from the hole axis, along the hole's x"),
-        "dy": Key("m", "peg axis from the hole axis, along the hole's y"),
-        "dyaw": Key("rad", "peg yaw relative to the hole"),
-        "dz": Key("m", "hole's top face above (+) where the robot believes it"),
-    },
+    "peg": _part("peg"),
+    "hole": _part("hole"),
+    "misalignment": {k: _column(k) for k in ("dx", "dy", "dyaw", "dz")},
     "contact": {
-        "friction": Key("1", "Coulomb friction coefficient between the parts"),
-        "stiffness": Key("N/m", "penalty stiffness per corner contact"),
-        "damping": Key("N s/m", "penalty damping per contact"),
+        "friction": _column("friction"),
+        "stiffness": _column("contact_stiffness"),
+        "damping": _column("contact_damping"),
         "friction_velocity": Key("m/s", "slip speed below which friction is regularised"),
         "sensor_height": Key("m", "wrist force sensor above the peg's tip"),
     },
@@ -162,7 +168,7 @@ def _key_line(key: str, value: Any, doc: Key) -> str:
     """``key = value  # comment`` (and the further lines of a long array)."""
     first, *rest = _value_lines(value)
     start = f"{key} = {first}"
-    line = f"{start}{' ' * max(2, COMMENT_COLUMN - 1 - len(start))}# {doc.comment(value)}".rstrip()
+    line = f"{start}{' ' * max(2, COMMENT_COLUMN - len(start))}# {doc.comment(value)}".rstrip()
     return "\n".join([line, *rest]) + "\n"
 
 

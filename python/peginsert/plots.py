@@ -460,8 +460,3 @@ def save_figure(fig: Figure, path: str | PathLike[str]) -> None:
     fmt = check_plot_path(path)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt)
-
-
-# The private names peginsert.identify.plot still imports, until it takes the public ones.
-_matplotlib = matplotlib_classes
-_save = save_figure
