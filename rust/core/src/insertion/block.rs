@@ -14,8 +14,6 @@ use crate::status::Status;
 use crate::trig::sincos;
 
 use super::N_KINDS;
-use super::bounds::MAX_DEPTH;
-use super::record::soonest;
 use super::soa::GeometryLanes;
 
 /// Constants every block shares.
@@ -448,5 +446,14 @@ pub(super) fn park(b: &mut Block, y: &mut State, l: usize) {
     b.parked_any = true;
 }
 
-/// Where a parked lane's peg waits (m): far above the hole.
+/// Where a parked lane's peg waits (m): far above the hole, inside the state's bounds.
 const PARKED_DEPTH: f64 = -0.5 * MAX_DEPTH;
+
+/// A depth beyond this (m) means the run has diverged (`bounds` checks it); parked lanes wait
+/// at half of it.
+pub(super) const MAX_DEPTH: f64 = 1.0;
+
+/// The earliest of the lanes' phase ends.
+pub(super) fn soonest(phase_end: &Lanes) -> f64 {
+    phase_end.iter().copied().fold(f64::INFINITY, f64::min)
+}

@@ -3,10 +3,9 @@
 use crate::lanes::LANES;
 use crate::status::Status;
 
-use super::block::{Block, DEPTH, DEPTH_RATE, State, park};
+use super::block::{Block, DEPTH, DEPTH_RATE, MAX_DEPTH, State, park};
 
-/// A depth beyond this (m) or a depth rate beyond this (m/s) means the run has diverged.
-pub(super) const MAX_DEPTH: f64 = 1.0;
+/// A depth rate beyond this (m/s), or a depth beyond [`MAX_DEPTH`], means the run has diverged.
 const MAX_DEPTH_RATE: f64 = 100.0;
 
 /// Whether some lane left its bounds (non-short-circuit `&` and a lane mask, so that it

@@ -1,12 +1,12 @@
 //! What a run records: the per-phase force peaks and the first contact every step, the sampled
 //! outputs, and the per-case summaries at the end.
 
-use crate::lanes::{LANES, Lanes};
+use crate::lanes::LANES;
 use crate::status::Status;
 use crate::trig::sincos;
 
 use super::N_KINDS;
-use super::block::{Block, BlockOut, DEPTH, KernelSetup, Record, State};
+use super::block::{Block, BlockOut, DEPTH, KernelSetup, Record, State, soonest};
 
 /// Updates the per-phase peaks and the first-contact time from the record at time `t`.
 ///
@@ -113,11 +113,6 @@ pub(super) fn advance_lane(k: &KernelSetup<'_>, b: &mut Block, l: usize, t: f64)
             b.phase_end[l] = b.phase_end_of(k.commands, l);
         }
     }
-}
-
-/// The earliest of the lanes' phase ends.
-pub(super) fn soonest(phase_end: &Lanes) -> f64 {
-    phase_end.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
 /// Stores the outputs of every live lane at sample index `s` (NaN for a case not ok).

@@ -4,7 +4,7 @@ use crate::lanes::LANES;
 
 use super::block::Block;
 use super::block::KernelSetup;
-use super::record::soonest;
+use super::block::soonest;
 
 /// Reads the sensor at `t`, its sample `sample`, for every lane that waits for a touch (its
 /// command has a reaction, none detected yet, `t` inside the armed window, the lane running),
