@@ -21,8 +21,13 @@ from peginsert.geometry.validators import (
     real_number,
 )
 from peginsert.geometry.yaw import dominant_offset, yaw_factor, yaw_factor_array
+from peginsert.scenario_columns import RULES
 
 __all__ = ["Hole", "Misalignment", "Peg", "check_misalignment", "check_parts", "factor_and_offset"]
+
+
+#: The core's rule that a peg's chamfers leave a tip: ``chamfer_width < width / 2``.
+_TIP_RULE = next(r for r in RULES if (r.column, r.of) == ("peg_chamfer_width", "peg_width"))
 
 
 @dataclass(frozen=True)
@@ -53,7 +58,7 @@ class Peg:
     def __post_init__(self) -> None:
         width = positive_length("peg.width", self.width)
         cw = real_number("peg.chamfer_width", self.chamfer_width, f">= 0 and < peg.width/2 = {width / 2!r} (m)")
-        if not (0.0 <= cw < width / 2):
+        if not (cw >= 0.0 and _TIP_RULE.holds(cw, width)):  # the core's row rule
             allowed = f"finite, >= 0 and < peg.width/2 = {width / 2!r} (m)"
             raise ParameterError("peg.chamfer_width", cw, allowed)
         angle = open_quarter_angle("peg.chamfer_angle", self.chamfer_angle)
