@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from pathlib import Path
 from importlib import resources
 from typing import Any
@@ -29,11 +30,10 @@ from peginsert.scenario_columns import COLUMNS, RULES, check_column, check_rules
 from peginsert.study import StudyConfig, Tolerance, ToleranceSpec
 from peginsert.study.quantities import QUANTITIES
 
-if True:  # tomllib on 3.11+, tomli before
-    try:
-        import tomllib
-    except ImportError:  # pragma: no cover
-        import tomli as tomllib  # type: ignore[no-redef]
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 
 @pytest.fixture(scope="module")
