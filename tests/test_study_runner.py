@@ -408,3 +408,25 @@ def test_study_refuses_n_past_the_sampler_bound() -> None:
         with pytest.raises(ParameterError) as e:
             run_study(example_spec(), ClosedFormEvaluator(), n=bound + 1, sampler=sampler, progress=False)
         assert e.value.field == "n" and str(bound) in e.value.allowed or f"2**{bound.bit_length() - 1}" in e.value.allowed
+
+
+def test_the_configuration_hash_does_not_depend_on_how_the_scenario_file_is_laid_out() -> None:
+    import dataclasses
+
+    from peginsert.planner import plan_insertion
+    from peginsert.scenario import Scenario
+    from peginsert.study import PlanEvaluator
+    from peginsert.study._hashing import canonical_json
+    from peginsert._toml import tomllib
+    import tomli_w
+
+    evaluator = PlanEvaluator.from_plan(plan_insertion(Scenario.default(), baseline=False))
+    # The same table written plainly (no comments, one number a line) hashes the same ...
+    plain = dataclasses.replace(evaluator, scenario_toml=tomli_w.dumps(tomllib.loads(evaluator.scenario_toml)))
+    assert plain.scenario_toml != evaluator.scenario_toml
+    assert canonical_json(plain.config()) == canonical_json(evaluator.config())
+    # ... and a changed value does not.
+    table = tomllib.loads(evaluator.scenario_toml)
+    table["contact"]["friction"] = 0.2
+    changed = dataclasses.replace(evaluator, scenario_toml=tomli_w.dumps(table))
+    assert canonical_json(changed.config()) != canonical_json(evaluator.config())

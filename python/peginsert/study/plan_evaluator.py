@@ -161,9 +161,11 @@ class PlanEvaluator:
         )
 
     def config(self) -> dict[str, Any]:
-        """What determines the results (enters the study's configuration hash)."""
+        """What determines the results (enters the study's configuration hash). The scenario
+        enters as its parsed table, so that how :meth:`Scenario.to_toml` lays the file out
+        (comments, line breaks) does not change the hash."""
         return {
-            "scenario": self.scenario_toml,
+            "scenario": tomllib.loads(self.scenario_toml),
             "knots": [list(k) for k in self.knots],
             "phase_names": list(self.phase_names),
             "phase_ends": list(self.phase_ends),
