@@ -57,7 +57,7 @@ def population() -> np.ndarray:
 def run(motion: Motion, rows: np.ndarray, *, dt: float = 1e-4, error_control: ErrorControl | None = None, **kw: Any) -> InsertionBatch:
     return simulate_insertion_batch(
         DEFAULT.robot, DEFAULT.q0, rows, [motion.profile.window(motion.window_start)], DEFAULT.contact,
-        duration=motion.cycle_time - motion.window_start + 0.01, dt=dt,
+        duration=motion.cycle_time_s - motion.window_start + 0.01, dt=dt,
         tolerances=None if error_control is None else error_control.as_core(), force_scale=DEFAULT.force_limit, **kw,
     )  # fmt: skip
 
@@ -127,7 +127,7 @@ def test_a_study_file_sets_the_integrator_and_its_summary_records_it() -> None:
     # The evaluator carries it into the configuration hash (a resumed study refuses another).
     evaluator = PlanEvaluator.from_plan(plan_insertion(config.scenario, baseline=False))
     assert evaluator.scenario.error_control == config.scenario.error_control
-    assert 'integrator = "rk4-adaptive"' in evaluator.config()["scenario"]
+    assert evaluator.config()["scenario"]["simulation"]["integrator"] == "rk4-adaptive"
     result = run_study(config.tolerances, evaluator, n=16, seed=config.seed, progress=False)
     d = study_dict(result, plan_cycle_time_s=1.0, force_limit_n=100.0, worst=None, robust=None,
                    simulation=config.scenario.simulation_table())  # fmt: skip
@@ -242,7 +242,7 @@ def test_every_instruction_set_and_thread_count_gives_the_same_bits(nominal: Mot
 
 
 def test_a_study_with_error_control_is_the_same_whatever_the_chunks_and_executor(nominal: Motion, tmp_path: Path) -> None:
-    evaluator = PlanEvaluator.of_command(ADAPTIVE, nominal.commanded, nominal.window_start, nominal.cycle_time)
+    evaluator = PlanEvaluator.of_command(ADAPTIVE, nominal.commanded, nominal.window_start, nominal.cycle_time_s)
     spec = ToleranceSpec([Tolerance.normal("dx", -3e-4, 3e-5), Tolerance.uniform("friction", 0.08, 0.15),
                           Tolerance.normal("servo_stiffness_scale", 1.0, 0.05)])  # fmt: skip
     kw: dict[str, Any] = {"n": 40, "seed": 5, "progress": False}
@@ -262,7 +262,7 @@ def test_a_tolerance_that_cannot_be_met_is_a_status_and_the_study_counts_it(nomi
     assert (b.status == Status.TOLERANCE_UNMET).all()
     assert np.isnan(b.final_depth).all() or (b.status != Status.OK).all()
     evaluator = PlanEvaluator.of_command(DEFAULT.replace(error_control=impossible), nominal.commanded, nominal.window_start,
-                                         nominal.cycle_time)  # fmt: skip
+                                         nominal.cycle_time_s)  # fmt: skip
     out = evaluator.evaluate({"dx": np.array([-3e-4, -3.1e-4])})
     assert (out["status"] == STUDY_STATUSES.index("dt_too_coarse")).all()
     assert np.isnan(out["cycle_time_s"]).all()
