@@ -74,7 +74,7 @@ def main() -> int:
     assert plan.ok and plan.varying is not None
     m = plan.varying
     window = m.profile.window(m.window_start)
-    duration = m.cycle_time - m.window_start + 0.01
+    duration = m.cycle_time_s - m.window_start + 0.01
     rows = np.tile(s.row(), (n, 1))
     rows[:, 0] += rng.normal(0.0, 3e-5, n)
     rows[:, 1] += rng.normal(0.0, 3e-5, n)
@@ -108,7 +108,7 @@ def main() -> int:
         )
         one = simulate_insertion(robot, q0, rows[3], window, s.contact, duration=duration, dt=s.dt, sample_every=None, force_scale=s.force_limit)
         nominal_peak = float(ins.peak(s.force_limit_kind)[0])
-        ok = bool(np.all(ins.status == 0) and np.array_equal(ins.peaks[3], one.peaks, equal_nan=True) and abs(nominal_peak - m.peak_force) <= 1e-6 * m.peak_force)
+        ok = bool(np.all(ins.status == 0) and np.array_equal(ins.peaks[3], one.peaks, equal_nan=True) and abs(nominal_peak - m.peak_force_n) <= 1e-6 * m.peak_force_n)
         ns[f"plan{threads}"] = report("closed loop: the plan's window (study workload)", threads, b, md, steps, ok)
 
         v = 0.01 * robot.quill_full_speed
@@ -131,7 +131,7 @@ def main() -> int:
     results["ratio_in_contact"] = ratio_contact
 
     b, md, p = best_of(lambda: plan_insertion(Scenario.default()), repeats)
-    safe = bool(p.ok and p.varying is not None and p.varying.peak_force <= s.force_limit)
+    safe = bool(p.ok and p.varying is not None and p.varying.peak_force_n <= s.force_limit)
     print(f"plan_insertion(Scenario.default()): best {b:.3f} s, median {md:.3f} s, safe plan: {safe} (target < {TARGET_PLAN_S} s)")
     cli = []
     for _ in range(repeats):

@@ -108,7 +108,7 @@ def sensor_cost(repeat: int) -> dict[str, object]:
     plain = plan_insertion(config.scenario, baseline=False).varying
     assert plain is not None
     w = plain.profile.window(plain.window_start)
-    kw = {"duration": plain.cycle_time - plain.window_start + 0.01, "dt": s.dt, "case_keys": keys[:512]}
+    kw = {"duration": plain.cycle_time_s - plain.window_start + 0.01, "dt": s.dt, "case_keys": keys[:512]}
     a = simulate_insertion_batch(s.robot, s.q0, rows[:512], [w], s.contact, **kw)  # type: ignore[arg-type]
     b = simulate_insertion_batch(s.robot, s.q0, rows[:512], [w], s.contact, sensor=s.sensor, **kw)  # type: ignore[arg-type]
     same = all(np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True) for k in ("peaks", "final_depth", "status"))

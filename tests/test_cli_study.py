@@ -398,7 +398,7 @@ def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(tmp_path: Pat
     config = StudyConfig.default()
     evaluator = PlanEvaluator.from_plan(plan_insertion(config.scenario, baseline=False))
     result = run_study(config.tolerances, evaluator, n=500, seed=3, chunk_size=128, out_dir=tmp_path / "s", progress=False)
-    summary = study_dict(result, plan_cycle_time_s=evaluator.cycle_time, force_limit_n=100.0, worst=None, robust=None)
+    summary = study_dict(result, plan_cycle_time_s=evaluator.cycle_time_s, force_limit_n=100.0, worst=None, robust=None)
     plot_study(result, summary, tmp_path / "x.png", max_points=50)
     rows = load_results(tmp_path / "s").to_pydict()
     pick = np.unique(np.linspace(0, 499, 50).astype(int))
@@ -428,7 +428,7 @@ def test_the_summary_names_the_form_of_the_plan_studied(tmp_path: Path, form: st
     assert rc == 0, stderr
     d = json.loads(stdout)
     motion = getattr(plan_insertion(StudyConfig.default().scenario, baseline=form == "baseline"), form)
-    assert d["plan_form"] == form and d["plan_cycle_time_s"] == motion.cycle_time
+    assert d["plan_form"] == form and d["plan_cycle_time_s"] == motion.cycle_time_s
     rc, stdout, _ = _main(*common)
     named = {"varying": "varying speed", "segments": "constant-speed segments", "baseline": "safe constant speed"}[form]
-    assert f"plan studied     the nominal plan, {named}: cycle {motion.cycle_time:.3f} s" in stdout
+    assert f"plan studied     the nominal plan, {named}: cycle {motion.cycle_time_s:.3f} s" in stdout

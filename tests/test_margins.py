@@ -46,7 +46,7 @@ def test_a_row_with_the_assumed_stiffness_is_the_plain_run_bit_for_bit(plan: obj
     rows[1, K] *= 1.0  # the same value written back
     v = verify_rows(s, rows, np.zeros(3, dtype=np.uint64), m.commanded, m.window_start, m.profile.end_time)
     assert np.array_equal(v.peak_force_n, np.full(3, v.peak_force_n[0]))
-    assert v.peak_force_n[0] == pytest.approx(m.peak_force, rel=1e-9)
+    assert v.peak_force_n[0] == pytest.approx(m.peak_force_n, rel=1e-9)
 
 
 @pytest.mark.parametrize("variant", ["default", "looser limit"])
@@ -60,7 +60,7 @@ def test_the_margin_search_agrees_with_a_direct_scan(variant: str) -> None:
     above = m.safe_up_to * (1 + m.resolution) * np.array([1.0, 1.1])
     safe = _scan(s, p.recommended, "contact_stiffness", np.concatenate([below, above]))
     assert safe.tolist() == [True, True, False, False]
-    assert m.peak_at_half_n < p.recommended.peak_force < m.peak_at_double_n
+    assert m.peak_at_half_n < p.recommended.peak_force_n < m.peak_at_double_n
 
 
 def test_friction_margin_and_the_verdict_names_a_thin_margin(plan: object) -> None:

@@ -77,7 +77,7 @@ def test_a_higher_limit_never_loses_the_varying_plan_or_slows_it(plans: dict[str
     assert plan.varying is not None, plan.verdict
     assert plan.recommended_form == "varying"
     # Within the bore-speed search's resolution (1e-6 s here).
-    assert plan.varying.cycle_time <= plans["default"].varying.cycle_time + 1e-6  # type: ignore[union-attr]
+    assert plan.varying.cycle_time_s <= plans["default"].varying.cycle_time_s + 1e-6  # type: ignore[union-attr]
     assert reverify(plan.scenario, plan.varying) <= limit
 
 
@@ -88,7 +88,7 @@ def reverify(s: Scenario, m: Motion) -> float:
     window = m.profile.window(m.window_start)
     run = simulate_insertion(
         s.robot, s.q0, s.row(), window, s.contact,
-        duration=m.cycle_time - m.window_start + s.settle_time, dt=s.dt, sample_every=None, force_scale=s.force_limit,
+        duration=m.cycle_time_s - m.window_start + s.settle_time, dt=s.dt, sample_every=None, force_scale=s.force_limit,
     )
     assert run.ok
     assert abs(run.final_depth - s.insertion_depth) <= 5e-5
@@ -102,17 +102,17 @@ def test_the_verified_plans_are_under_the_limit(plans: dict[str, Plan], name: st
     assert p.varying is not None and p.segments is not None and p.baseline is not None
     for m in (p.varying, p.segments, p.baseline):
         assert m.safe
-        assert m.peak_force <= s.force_limit
+        assert m.peak_force_n <= s.force_limit
         assert m.verification.ok
         # The same number again from an independent run of the same command.
-        assert reverify(s, m) == m.peak_force
-        assert max(v for v in m.peak_by_phase.values() if not math.isnan(v)) == m.peak_force
+        assert reverify(s, m) == m.peak_force_n
+        assert max(v for v in m.peak_by_phase_n.values() if not math.isnan(v)) == m.peak_force_n
     # The varying plan is the point: faster than the safe constant speed.
-    assert p.varying.cycle_time < p.baseline.cycle_time and p.speedup > 1.0
-    assert p.speedup == p.baseline.cycle_time / p.varying.cycle_time
+    assert p.varying.cycle_time_s < p.baseline.cycle_time_s and p.speedup > 1.0
+    assert p.speedup == p.baseline.cycle_time_s / p.varying.cycle_time_s
     # It ends where it should, and its phases are in order.
     assert [g.phase for g in p.varying.segments] == list(PHASES)
-    assert p.varying.profile.at(p.varying.cycle_time)[0] == pytest.approx(s.insertion_depth, abs=1e-12)
+    assert p.varying.profile.at(p.varying.cycle_time_s)[0] == pytest.approx(s.insertion_depth, abs=1e-12)
 
 
 @pytest.mark.parametrize("name", sorted(VARIANTS))
@@ -256,16 +256,16 @@ def test_infeasible_scenarios_say_why_with_the_amounts(infeasible: dict[str, Pla
         assert f.reason.startswith("not captured")
         assert mm(-float(f.capture.margin)) in f.reason and mm(float(f.capture.L_exact)) in f.reason
     elif name == "floor_over_limit":
-        assert f.capture.captured and f.floor_force > s.force_limit
+        assert f.capture.captured and f.floor_force_n > s.force_limit
         assert "floor resultant force" in f.reason
-        assert f"{f.floor_force:.1f} N" in f.reason and "limit 10 N" in f.reason
-        assert f"by {f.floor_force - s.force_limit:.1f} N" in f.reason
+        assert f"{f.floor_force_n:.1f} N" in f.reason and "limit 10 N" in f.reason
+        assert f"by {f.floor_force_n - s.force_limit:.1f} N" in f.reason
     else:
         alpha = f.chamfer_angle
         assert math.tan(alpha) <= s.friction
         assert f"tan({math.degrees(alpha):.1f} deg) = {math.tan(alpha):.3f}" in f.reason
         assert f"friction {s.friction:g}" in f.reason
-        assert f.floor_forces == {} and f.floor_force == math.inf
+        assert f.floor_forces_n == {} and f.floor_force_n == math.inf
 
 
 def test_the_floor_force_is_the_chamfer_force_of_the_correcting_wrench() -> None:
@@ -279,8 +279,8 @@ def test_the_floor_force_is_the_chamfer_force_of_the_correcting_wrench() -> None
     fx, fy = c * wx - sn * wy, sn * wx + c * wy  # hand frame at q0 -> hole frame
     denom = math.sin(a) - mu * math.cos(a)
     n = (abs(fx) + abs(fy) + abs(tz) / (0.5 * s.peg.width)) / denom
-    assert f.floor_forces["axial"] == pytest.approx(n * (math.cos(a) + mu * math.sin(a)), rel=1e-12)
-    assert f.floor_force == f.floor_forces["resultant"] < s.force_limit
+    assert f.floor_forces_n["axial"] == pytest.approx(n * (math.cos(a) + mu * math.sin(a)), rel=1e-12)
+    assert f.floor_force_n == f.floor_forces_n["resultant"] < s.force_limit
     np.testing.assert_allclose(f.floor_wrench, s.robot.stiffness_hand(s.q0) @ np.array([c * f.correction[0] + sn * f.correction[1], -sn * f.correction[0] + c * f.correction[1], f.correction[2]]), rtol=1e-12)
 
 
@@ -288,7 +288,7 @@ def test_a_scenario_infeasible_for_its_floor_has_no_safe_slow_motion() -> None:
     # Both the quasi-static estimate and the creeping constant speed exceed 40 N.
     s = DEFAULT.replace(force_limit=40.0)
     f = check_feasibility(s)
-    assert not f.feasible and "floor" in (f.reason or "") and f.creep_peak_force > s.force_limit
+    assert not f.feasible and "floor" in (f.reason or "") and f.creep_peak_force_n > s.force_limit
     built = [baseline_profile(s, v) for v in (0.0005, 0.001)]
     batch = verify.verify_batch(s, [b[0] for b in built], [b[1] for b in built], [b[2] for b in built], samples=False)
     verdicts = [verify.judge(s, batch, i) for i in range(len(built))]
@@ -300,10 +300,10 @@ def test_a_pessimistic_floor_estimate_is_overruled_by_the_verified_creep() -> No
     # motions peak near 57 N: with a 64 N limit the scenario is feasible and gets a safe motion.
     s = DEFAULT.replace(force_limit=64.0)
     f = check_feasibility(s)
-    assert f.floor_force > s.force_limit >= f.creep_peak_force
+    assert f.floor_force_n > s.force_limit >= f.creep_peak_force_n
     assert f.feasible and f.reason is None
     p = plan_insertion(s)
-    assert p.ok and p.recommended is not None and p.recommended.peak_force <= s.force_limit
+    assert p.ok and p.recommended is not None and p.recommended.peak_force_n <= s.force_limit
 
 
 def test_a_scenario_with_a_safe_constant_speed_gets_a_safe_plan() -> None:
@@ -385,7 +385,7 @@ def test_no_correction_when_the_peg_already_fits(mis: Misalignment) -> None:
     assert bore_entry(s.peg, s.hole, mis)
     np.testing.assert_array_equal(required_correction(s), np.zeros(3))
     f = check_feasibility(s)
-    assert f.feasible and f.floor_force == 0.0
+    assert f.feasible and f.floor_force_n == 0.0
     np.testing.assert_array_equal(f.floor_wrench, np.zeros(3))
 
 
@@ -394,4 +394,4 @@ def test_reasons_quote_numbers_that_match_the_feasibility(infeasible: dict[str, 
     f = infeasible["floor_over_limit"].feasibility
     assert f.reason is not None
     numbers = [float(x) for x in re.findall(r"\d+\.\d+|\d+", f.reason)]
-    assert round(f.floor_force, 1) in numbers and 10.0 in numbers
+    assert round(f.floor_force_n, 1) in numbers and 10.0 in numbers

@@ -71,26 +71,26 @@ def test_json_has_the_required_keys_and_types(plan: Plan) -> None:
     assert d["ok"] is True and d["reason"] is None
     assert d["verdict"] == plan.verdict
     assert plan.varying is not None and plan.baseline is not None and plan.segments is not None
-    assert d["plan"]["cycle_time_s"] == pytest.approx(plan.varying.cycle_time)
-    assert d["plan"]["peak_force_n"] == pytest.approx(plan.varying.peak_force)
+    assert d["plan"]["cycle_time_s"] == pytest.approx(plan.varying.cycle_time_s)
+    assert d["plan"]["peak_force_n"] == pytest.approx(plan.varying.peak_force_n)
     assert d["plan"]["peak_force_n"] <= d["force_limit_n"]
     assert d["plan"]["safe"] is True
     assert set(d["plan"]["peak_by_phase_n"]) == set(plan.varying.profile.phase_names)
     base = d["baseline"]
-    assert base["cycle_time_s"] == pytest.approx(plan.baseline.cycle_time)
-    assert base["peak_force_n"] == pytest.approx(plan.baseline.peak_force)
+    assert base["cycle_time_s"] == pytest.approx(plan.baseline.cycle_time_s)
+    assert base["peak_force_n"] == pytest.approx(plan.baseline.peak_force_n)
     # The baseline's speed is the constant speed it cruises at.
     v = float(np.max(plan.baseline.profile.knots[:, 2]))
     assert base["speed_mps"] == pytest.approx(v)
     assert base["speed_percent"] == pytest.approx(100 * v / plan.scenario.robot.quill_full_speed)
     assert d["speedup"] == pytest.approx(plan.speedup)
     assert d["speedup"] == pytest.approx(base["cycle_time_s"] / d["plan"]["cycle_time_s"])
-    assert d["segments_plan"]["cycle_time_s"] == pytest.approx(plan.segments.cycle_time)
+    assert d["segments_plan"]["cycle_time_s"] == pytest.approx(plan.segments.cycle_time_s)
     for key in ("margin_m", "L_exact_m", "L_paper_m"):
         assert isinstance(d["capture"][key], float)
     feas = d["feasibility"]
     assert feas["feasible"] is True and feas["reason"] is None
-    assert feas["floor_force_n"] == pytest.approx(plan.feasibility.floor_force)
+    assert feas["floor_force_n"] == pytest.approx(plan.feasibility.floor_force_n)
     assert set(feas["floor_forces_n"]) == {"resultant", "axial", "lateral", "normal"}
     assert set(feas["correction"]) == {"dx_m", "dy_m", "dyaw_rad"}
     sc = d["scenario"]
@@ -176,7 +176,7 @@ def test_csv_columns_times_and_command(plan: Plan, tmp_path: Path) -> None:
     t = np.array([float(r["t_s"]) for r in rows])
     assert t[0] == 0.0
     assert np.all(np.diff(t) > 0)
-    assert t[-1] == pytest.approx(m.cycle_time, abs=1e-9)
+    assert t[-1] == pytest.approx(m.cycle_time_s, abs=1e-9)
     # At least every millisecond, and every knot of the command.
     assert np.max(np.diff(t)) <= 1e-3 + 1e-9
     knots = m.profile.knots[:, 0]
@@ -215,7 +215,7 @@ def test_csv_verification_columns(plan: Plan, tmp_path: Path) -> None:
     f = np.array([[float(r[k]) for k in ("force_x_n", "force_y_n", "force_z_n")] for r in rows_in])
     res = np.array([float(r["force_resultant_n"]) for r in rows_in])
     assert np.all(res >= np.linalg.norm(f, axis=1) - 1e-6)  # interpolated norms bound the norm of interpolants
-    assert res.max() <= m.peak_force + 1e-6  # samples never exceed the verified peak
+    assert res.max() <= m.peak_force_n + 1e-6  # samples never exceed the verified peak
     assert depth[-1] == pytest.approx(plan.scenario.insertion_depth, abs=1e-4)
 
 
@@ -224,7 +224,7 @@ def test_csv_of_other_motions_and_errors(plan: Plan, over_limit: Plan, tmp_path:
     write_plan_csv(plan, path, motion="baseline", step=0.01)
     _, rows = _read_csv(path)
     assert plan.baseline is not None
-    assert float(rows[-1]["t_s"]) == pytest.approx(plan.baseline.cycle_time, abs=1e-9)
+    assert float(rows[-1]["t_s"]) == pytest.approx(plan.baseline.cycle_time_s, abs=1e-9)
     with pytest.raises(ParameterError) as e:
         write_plan_csv(over_limit, tmp_path / "x.csv")
     assert e.value.field == "motion"
@@ -394,7 +394,7 @@ def test_plot_plan_feasible(plan: Plan, tmp_path: Path) -> None:
     for i, (label, m) in enumerate(motions):
         assert m is not None
         force, depth, speed = fig.axes[3 + 3 * i : 6 + 3 * i]
-        assert force.get_title().startswith(f"{label}: {m.cycle_time:.3f} s, verified peak resultant {m.peak_force:.4g} N, safe")
+        assert force.get_title().startswith(f"{label}: {m.cycle_time_s:.3f} s, verified peak resultant {m.peak_force_n:.4g} N, safe")
         assert (force.get_xlabel(), force.get_ylabel()) == ("time since first contact (s)", "contact force (N)")
         t = m.verification.t + m.window_start - (m.window_start + m.verification.first_contact)
         _assert_line(force, "resultant |F|", t, np.linalg.norm(m.verification.force_hand, axis=1))
@@ -407,7 +407,7 @@ def test_plot_plan_feasible(plan: Plan, tmp_path: Path) -> None:
         pct = np.asarray(_line(speed, "commanded speed").get_ydata(), dtype=float)
         assert np.nanmax(pct) <= 100.0 + 1e-9 and np.nanmin(pct) > 0.0
     title = fig._suptitle.get_text()
-    assert f"varying-speed plan {plan.varying.cycle_time:.3f} s" in title
+    assert f"varying-speed plan {plan.varying.cycle_time_s:.3f} s" in title
     assert f"speedup {plan.speedup:.1f}x" in title and "NOT SAFE" not in title
 
 

@@ -217,25 +217,25 @@ def test_nominal_inputs_replay_the_plans_verification(config: StudyConfig, plan:
     full = replay(PlanEvaluator.from_plan(plan, form=form, settle_time=s.settle_time), nominal)
     assert full.captured
     assert (full.status == "inserted") == motion.safe
-    assert full.peak_force_n == motion.peak_force
+    assert full.peak_force_n == motion.peak_force_n
     # With the evaluator's default, shorter settle (0.01 s instead of the scenario's 0.05 s) the
     # run is a prefix of that one: its peak is at most the verified peak, and equal to it when the
     # verified peak does not come in the part of the settle phase it leaves out.
     short = replay(PlanEvaluator.from_plan(plan, form=form), nominal)
     assert (short.status == "inserted") == motion.safe
-    assert short.peak_force_n <= motion.peak_force
-    before_settle = max(v for k, v in motion.peak_by_phase.items() if k != "settle" and math.isfinite(v))
-    if before_settle == motion.peak_force:
-        assert short.peak_force_n == motion.peak_force
+    assert short.peak_force_n <= motion.peak_force_n
+    before_settle = max(v for k, v in motion.peak_by_phase_n.items() if k != "settle" and math.isfinite(v))
+    if before_settle == motion.peak_force_n:
+        assert short.peak_force_n == motion.peak_force_n
     if motion.safe:
-        assert short.cycle_time_s == full.cycle_time_s == motion.cycle_time
+        assert short.cycle_time_s == full.cycle_time_s == motion.cycle_time_s
 
     # The other direction of "inserted iff safe": judged against a limit just under the verified
     # peak, the same motion is not safe and the same simulation is over the limit.
-    strict = s.replace(force_limit=motion.peak_force * (1 - 1e-9))
-    assert not verify_motion(strict, motion.profile, motion.window_start, motion.cycle_time).safe
+    strict = s.replace(force_limit=motion.peak_force_n * (1 - 1e-9))
+    assert not verify_motion(strict, motion.profile, motion.window_start, motion.cycle_time_s).safe
     over = replay(PlanEvaluator.from_plan(plan, form=form, scenario=strict, settle_time=s.settle_time), nominal)
-    assert over.status == "over_force_limit" and over.peak_force_n == motion.peak_force
+    assert over.status == "over_force_limit" and over.peak_force_n == motion.peak_force_n
     assert math.isnan(over.cycle_time_s)
 
 

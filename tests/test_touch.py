@@ -62,8 +62,8 @@ def test_without_a_sensor_the_default_plan_and_study_are_todays_bit_for_bit() ->
     ref = np.load(DATA / "pre_sensor_reference.npz")
     plan = plan_insertion(DEFAULT)
     assert plan.varying is not None and plan.segments is not None and plan.baseline is not None
-    now = [plan.varying.cycle_time, plan.varying.peak_force, plan.segments.cycle_time, plan.segments.peak_force,
-           plan.baseline.cycle_time, plan.baseline.peak_force]  # fmt: skip
+    now = [plan.varying.cycle_time_s, plan.varying.peak_force_n, plan.segments.cycle_time_s, plan.segments.peak_force_n,
+           plan.baseline.cycle_time_s, plan.baseline.peak_force_n]  # fmt: skip
     assert [x.hex() for x in now] == [float(x).hex() for x in ref["plan"]]
     config = StudyConfig.default()
     spec = ToleranceSpec([t for t in config.tolerances if t.name not in ("dz", "contact_stiffness")])
@@ -101,7 +101,7 @@ def test_the_post_touch_history_does_not_depend_on_where_contact_happens(touch_p
         return rows
 
     whole = np.array([-8, -3, 0, 5, 9]) * c.guard_speed * s.sensor.sample_period  # type: ignore[union-attr]
-    b = run(s, rows_for(whole), c, m.window_start, m.cycle_time + 0.02, sample_every=1)
+    b = run(s, rows_for(whole), c, m.window_start, m.cycle_time_s + 0.02, sample_every=1)
     assert np.all(b.status == Status.OK)
     np.testing.assert_allclose(np.diff(b.detect_time), np.diff(whole) / c.guard_speed, atol=1e-9)
     t = np.arange(-0.005, s.sensor.latency + c.crossing.end_time, s.dt)  # type: ignore[union-attr]
@@ -110,7 +110,7 @@ def test_the_post_touch_history_does_not_depend_on_where_contact_happens(touch_p
     assert np.max(np.abs(hist - hist[2])) < 1e-6
     # Any shift across the population's range (+-60 um).
     shifts = np.linspace(-6e-5, 6e-5, 7)
-    b = run(s, rows_for(shifts), c, m.window_start, m.cycle_time + 0.03)
+    b = run(s, rows_for(shifts), c, m.window_start, m.cycle_time_s + 0.03)
     assert np.all(b.status == Status.OK)
     expected = shifts / c.guard_speed
     assert np.all(np.abs((b.detect_time - b.detect_time[3]) - expected) <= s.sensor.sample_period + 1e-12)  # type: ignore[union-attr]
@@ -119,7 +119,7 @@ def test_the_post_touch_history_does_not_depend_on_where_contact_happens(touch_p
     # The unguarded plan, shaped for the nominal contact depth, is pressed by the shift.
     u = plan_insertion(DEFAULT, baseline=False).varying
     assert u is not None
-    pu = run(DEFAULT, rows_for(np.array([-6e-5, 0.0, 6e-5])), u.profile, u.window_start, u.cycle_time).peak()
+    pu = run(DEFAULT, rows_for(np.array([-6e-5, 0.0, 6e-5])), u.profile, u.window_start, u.cycle_time_s).peak()
     assert np.all(np.abs(pu[[0, 2]] - pu[1]) >= 0.5 * series_stiffness(s) * 6e-5), pu
 
 
@@ -157,15 +157,15 @@ def test_a_case_with_noise_is_the_same_whatever_runs_beside_it(quiet: Scenario) 
     rows[:, COL["friction"]] = rng.uniform(0.08, 0.15, 19)
     keys = rng.integers(0, 2**63, 19, dtype=np.uint64)
     kw = {"sample_every": 7, "case_keys": keys}
-    both = [run(s, rows, m.command, m.window_start, m.cycle_time, threads=th, **kw) for th in (1, 2)]
+    both = [run(s, rows, m.command, m.window_start, m.cycle_time_s, threads=th, **kw) for th in (1, 2)]
     for i in (0, 8, 18):
-        alone = run(s, rows[i : i + 1], m.command, m.window_start, m.cycle_time, sample_every=7, case_keys=keys[i : i + 1])
+        alone = run(s, rows[i : i + 1], m.command, m.window_start, m.cycle_time_s, sample_every=7, case_keys=keys[i : i + 1])
         for name in ("depth", "force_hand", "peaks", "detect_time", "final_depth", "status"):
             for b in both:
                 a, x = np.asarray(getattr(alone, name))[0], np.asarray(getattr(b, name))[i]
                 assert np.array_equal(a, x, equal_nan=a.dtype.kind == "f"), name
     # The noise matters: the same rows with other keys detect at some other sample.
-    other = run(s, rows, m.command, m.window_start, m.cycle_time, case_keys=keys + np.uint64(1))
+    other = run(s, rows, m.command, m.window_start, m.cycle_time_s, case_keys=keys + np.uint64(1))
     assert not np.array_equal(other.detect_time, both[0].detect_time)
 
 

@@ -46,9 +46,9 @@ def test_a_looser_limit_never_makes_the_recommended_plan_slower_or_missing(name:
         if best is None:
             assert previous == math.inf, (name, limit, plan.verdict)  # once safe, always safe
             continue
-        assert best.safe and best.peak_force <= limit
-        assert best.cycle_time <= previous * (1 + 1e-9), (name, limit, best.cycle_time, previous)
-        previous = best.cycle_time
+        assert best.safe and best.peak_force_n <= limit
+        assert best.cycle_time_s <= previous * (1 + 1e-9), (name, limit, best.cycle_time_s, previous)
+        previous = best.cycle_time_s
     assert previous < math.inf
 
 
@@ -57,10 +57,10 @@ def test_a_limit_beyond_the_arm_is_a_plan_at_full_speed() -> None:
     plan = plan_insertion(s)
     assert plan.ok and plan.recommended_form == "baseline", plan.verdict
     _, _, full_end = baseline_profile(s, s.robot.quill_full_speed)
-    assert plan.recommended is not None and plan.recommended.cycle_time == pytest.approx(full_end)
+    assert plan.recommended is not None and plan.recommended.cycle_time_s == pytest.approx(full_end)
     assert "SAFE: the constant-speed plan" in plan.verdict and "faster than" not in plan.verdict
     # Its peak is a force the arm really produces, verified at a step that resolves it.
-    assert 1000.0 < plan.recommended.peak_force < 1e4
+    assert 1000.0 < plan.recommended.peak_force_n < 1e4
 
 
 def test_the_resolved_force_is_the_boundary_of_the_cores_step_check() -> None:

@@ -360,7 +360,7 @@ def _run_study(args: argparse.Namespace) -> int:
         found = contributors_of(out_dir, probability=probability)
         summary = study_dict(
             kept,
-            plan_cycle_time_s=motion.cycle_time,
+            plan_cycle_time_s=motion.cycle_time_s,
             force_limit_n=config.scenario.force_limit,
             worst=worst,
             robust=robust,
@@ -377,7 +377,7 @@ def _run_study(args: argparse.Namespace) -> int:
                                     seed=config.seed, chunk_size=config.chunk_size, out_dir=scratch,
                                     progress=not args.no_progress)
             changed_robust = find_robust_plans(changed_config) if config.robust_probability > 0 else None
-            changed_summary = study_dict(replace(changed, out_dir=None), plan_cycle_time_s=motion.cycle_time,
+            changed_summary = study_dict(replace(changed, out_dir=None), plan_cycle_time_s=motion.cycle_time_s,
                                          force_limit_n=config.scenario.force_limit, worst=None, robust=changed_robust)
             # The studied rows re-weighted to the changed tolerances, beside the simulation.
             columns = {q: read_column(out_dir, q) for q in changed_names}

@@ -147,8 +147,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
             "feasible": bool(feas.feasible),
             "reason": feas.reason,
             "chamfer_angle_deg": _num(math.degrees(feas.chamfer_angle)),
-            "floor_force_n": _num(feas.floor_force),
-            "floor_forces_n": {k: _num(v) for k, v in feas.floor_forces.items()},
+            "floor_force_n": _num(feas.floor_force_n),
+            "floor_forces_n": {k: _num(v) for k, v in feas.floor_forces_n.items()},
             "correction": {"dx_m": _num(corr[0]), "dy_m": _num(corr[1]), "dyaw_rad": _num(corr[2])},
             "floor_wrench": {"fx_n": _num(wrench[0]), "fy_n": _num(wrench[1]), "tau_z_nm": _num(wrench[2])},
         },
@@ -175,16 +175,16 @@ def write_plan_json(plan: Plan, path: str | PathLike[str], *, indent: int = 2) -
 
 def _motion_dict(plan: Plan, m: Motion) -> dict[str, Any]:
     full = plan.scenario.robot.quill_full_speed
-    v_max = _max_speed(m, 0.0, m.cycle_time)
+    v_max = _max_speed(m, 0.0, m.cycle_time_s)
     first = m.verification.first_contact
     return {
         "touch_triggered": m.touch_triggered,
         "trigger": trigger_dict(plan, m),
-        "cycle_time_s": _num(m.cycle_time),
-        "peak_force_n": _num(m.peak_force),
+        "cycle_time_s": _num(m.cycle_time_s),
+        "peak_force_n": _num(m.peak_force_n),
         "peak_force_kind": plan.scenario.force_limit_kind,
-        "peak_by_phase_n": {k: _num(v) for k, v in m.peak_by_phase.items()},
-        "peak_sensor_moment_nm": _num(m.peak_sensor_moment),
+        "peak_by_phase_n": {k: _num(v) for k, v in m.peak_by_phase_n.items()},
+        "peak_sensor_moment_nm": _num(m.peak_sensor_moment_nm),
         "final_depth_m": _num(m.final_depth),
         "safe": bool(m.safe),
         "status": m.verification.status.label,
@@ -314,7 +314,7 @@ def write_plan_csv(
     m = _pick_motion(plan, motion)
     if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
         raise ParameterError("step", step, "finite and > 0 (s)")
-    end = m.cycle_time
+    end = m.cycle_time_s
     grid = np.arange(0.0, end, float(step))
     knots = m.profile.knots[:, 0]
     marks = np.asarray([e for e in m.profile.phase_ends if e <= end], dtype=np.float64)
@@ -367,7 +367,7 @@ def _events(plan: Plan, m: Motion) -> dict[float, str]:
             f"react: crossing {1e3 * trig['crossing']['descent_m']:.4g} mm in {1e3 * trig['crossing']['duration_s']:.4g} ms, "
             f"then {1e3 * trig['finish_speed_mps']:.4g} mm/s to {1e3 * trig['final_depth_m']:.4g} mm"
         )
-    return {t: e for t, e in out.items() if 0.0 <= t <= m.cycle_time}
+    return {t: e for t, e in out.items() if 0.0 <= t <= m.cycle_time_s}
 
 
 def _pick_motion(plan: Plan, motion: str) -> Motion:
@@ -528,16 +528,16 @@ def vplus_program(plan: Plan, *, name: str = "peg_insert") -> str:
             f"; misalignment dx = {float(s.misalignment.dx) * 1e3:g} mm, dy = {float(s.misalignment.dy) * 1e3:g} mm, "
             f"dyaw = {math.degrees(float(s.misalignment.dyaw)):g} deg; friction {s.friction:g}."
         ),
-        f"; This program's motion, verified in simulation: cycle {m.cycle_time:.3f} s, peak {s.force_limit_kind} force {m.peak_force:.4g} N",
+        f"; This program's motion, verified in simulation: cycle {m.cycle_time_s:.3f} s, peak {s.force_limit_kind} force {m.peak_force_n:.4g} N",
         (
-            f"; (limit {s.force_limit:g} N), peak wrist-sensor moment {m.peak_sensor_moment:.3g} N m, final depth "
+            f"; (limit {s.force_limit:g} N), peak wrist-sensor moment {m.peak_sensor_moment_nm:.3g} N m, final depth "
             f"{m.final_depth * 1e3:.3f} mm."
         ),
     ]
     if plan.baseline is not None:
         lines.append(
-            f"; The fastest safe constant speed ({100 * _max_speed(plan.baseline, 0.0, plan.baseline.cycle_time) / s.robot.quill_full_speed:.3g} %) "
-            f"takes {plan.baseline.cycle_time:.3f} s."
+            f"; The fastest safe constant speed ({100 * _max_speed(plan.baseline, 0.0, plan.baseline.cycle_time_s) / s.robot.quill_full_speed:.3g} %) "
+            f"takes {plan.baseline.cycle_time_s:.3f} s."
         )
     if any(mv.mean_speed for mv in moves):
         lines += [
@@ -621,8 +621,8 @@ def _vplus_touch(plan: Plan, m: Motion, name: str) -> str:
     lines += _margin_comments(plan)
     lines += [
         f"; Robot: {s.robot.name}. Peg {s.peg.width * 1e3:g} mm square into a {s.hole.width * 1e3:g} mm hole.",
-        f"; Verified in simulation on the nominal part: cycle {m.cycle_time:.3f} s, peak {s.force_limit_kind} force "
-        f"{m.peak_force:.4g} N (limit {s.force_limit:g} N).",
+        f"; Verified in simulation on the nominal part: cycle {m.cycle_time_s:.3f} s, peak {s.force_limit_kind} force "
+        f"{m.peak_force_n:.4g} N (limit {s.force_limit:g} N).",
         ";",
         "; Assumed location and signal (define before running):",
         f";   hole.approach  the tool pose with the peg tip {s.start_height * 1e3:g} mm above the hole's top face, centred",

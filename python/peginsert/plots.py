@@ -243,7 +243,7 @@ def _draw_crossing(ax: Axes, plan: Plan) -> None:
     shown = [1e3 * z_c, np.array([1e3 * z_cross])]
     m = plan.varying
     if m is not None:
-        spans = {name: (a, b) for name, a, b in m.profile.phase_spans(m.cycle_time)}
+        spans = {name: (a, b) for name, a, b in m.profile.phase_spans(m.cycle_time_s)}
         if "chamfer" in spans:
             t0, _ = spans["chamfer"]
             t_ver = m.verification.t + m.window_start - t0
@@ -288,7 +288,7 @@ def _draw_force(ax: Axes, plan: Plan, m: Motion, label: str) -> None:
         ax.set_xlim(float(t[0]), float(t[-1]))
     _mark_phases(ax, m, t0)
     verdict = "safe" if m.safe else "NOT safe"
-    ax.set_title(f"{label}: {m.cycle_time:.3f} s, verified peak {kind} {m.peak_force:.4g} N, {verdict}", fontsize=9)
+    ax.set_title(f"{label}: {m.cycle_time_s:.3f} s, verified peak {kind} {m.peak_force_n:.4g} N, {verdict}", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
 
 
@@ -343,8 +343,8 @@ def _draw_reasons(ax: Axes, plan: Plan) -> None:
             f"dyaw {f.correction[2] * 1e3:.3f} mrad"
         ),
     ]
-    if f.floor_forces:
-        forces = ", ".join(f"{k} {v:.1f} N" for k, v in f.floor_forces.items())
+    if f.floor_forces_n:
+        forces = ", ".join(f"{k} {v:.1f} N" for k, v in f.floor_forces_n.items())
         lines.append(f"quasi-static floor forces: {forces}")
     lines.append(f"limit: {s.force_limit:g} N ({s.force_limit_kind})")
     ax.axis("off")
@@ -355,7 +355,7 @@ def _mark_phases(ax: Axes, m: Motion, t0: float, *, labels: bool = True) -> None
     """Dotted lines at the phase boundaries inside the axes' time range; the phases' names
     written beside them."""
     lo, hi = ax.get_xlim()
-    for name, a, b in m.profile.phase_spans(m.cycle_time):
+    for name, a, b in m.profile.phase_spans(m.cycle_time_s):
         x = a - t0
         if lo < x < hi:
             ax.axvline(x, color=_C["phase"], ls=":", lw=0.9)
@@ -412,12 +412,12 @@ def _plan_title(plan: Plan) -> str:
     if plan.varying is None:
         return head + "\n" + ("INFEASIBLE" if not plan.feasibility.feasible else "NO SAFE PLAN")
     full = s.robot.quill_full_speed
-    parts = [f"varying-speed plan {plan.varying.cycle_time:.3f} s"]
+    parts = [f"varying-speed plan {plan.varying.cycle_time_s:.3f} s"]
     if plan.segments is not None:
-        parts.append(f"segments {plan.segments.cycle_time:.3f} s")
+        parts.append(f"segments {plan.segments.cycle_time_s:.3f} s")
     if plan.baseline is not None:
         v = float(np.max(np.abs(plan.baseline.profile.knots[:, 2])))
-        parts.append(f"constant speed ({100 * v / full:.3g} %) {plan.baseline.cycle_time:.3f} s")
+        parts.append(f"constant speed ({100 * v / full:.3g} %) {plan.baseline.cycle_time_s:.3f} s")
         parts.append(f"speedup {plan.speedup:.1f}x")
     return head + "\n" + ", ".join(parts) + ("" if plan.ok else " -- NOT SAFE")
 

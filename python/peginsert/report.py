@@ -52,17 +52,17 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
         f"  capture       {'yes' if cap.captured else 'NO'}: margin {cap.margin * 1e3:.3f} mm "
         f"(L_exact {cap.L_exact * 1e3:.3f} mm, L_paper {cap.L_paper * 1e3:.3f} mm)"
     )
-    if f.floor_forces:
-        others = ", ".join(f"{k} {v:.1f} N" for k, v in f.floor_forces.items() if k != s.force_limit_kind)
-        slack = s.force_limit - f.floor_force
+    if f.floor_forces_n:
+        others = ", ".join(f"{k} {v:.1f} N" for k, v in f.floor_forces_n.items() if k != s.force_limit_kind)
+        slack = s.force_limit - f.floor_force_n
         lines.append(
-            f"  floor force   {f.floor_force:.1f} N {s.force_limit_kind} to centre the peg quasi-statically ({others}): "
+            f"  floor force   {f.floor_force_n:.1f} N {s.force_limit_kind} to centre the peg quasi-statically ({others}): "
             + (f"{slack:.1f} N under the limit" if slack >= 0 else f"{-slack:.1f} N over the limit (an estimate)")
         )
-        if not math.isnan(f.creep_peak_force):
+        if not math.isnan(f.creep_peak_force_n):
             lines.append(
-                f"  creep check   a constant 0.1 % of full speed verifies at {f.creep_peak_force:.1f} N: "
-                + ("under the limit, so the estimate was pessimistic" if f.creep_peak_force <= s.force_limit else "over the limit")
+                f"  creep check   a constant 0.1 % of full speed verifies at {f.creep_peak_force_n:.1f} N: "
+                + ("under the limit, so the estimate was pessimistic" if f.creep_peak_force_n <= s.force_limit else "over the limit")
             )
         c = f.correction
         lines.append(
@@ -89,21 +89,21 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
         v = b.segments[0].speed if b.segments else math.nan
         lines.append(
             f"  safe constant speed (baseline): {v * 1e3:.2f} mm/s = {100 * v / s.robot.quill_full_speed:.2f} % of full speed, "
-            f"cycle {b.cycle_time:.3f} s, verified peak {b.peak_force:.1f} N"
+            f"cycle {b.cycle_time_s:.3f} s, verified peak {b.peak_force_n:.1f} N"
         )
     best = plan.recommended
     if best is not None and plan.baseline is not None and best is not plan.baseline:
         lines.append(
-            f"  speedup       {plan.speedup:.1f}x: {plan.baseline.cycle_time:.3f} s at the safe constant speed "
-            f"against {best.cycle_time:.3f} s ({plan.recommended_form})"
+            f"  speedup       {plan.speedup:.1f}x: {plan.baseline.cycle_time_s:.3f} s at the safe constant speed "
+            f"against {best.cycle_time_s:.3f} s ({plan.recommended_form})"
         )
     if plan.varying is None and plan.feasibility.feasible:
         lines.append("  note          no step-response crossing profile verified under the limit")
     if best is not None:
         m = best
         lines.append(
-            f"  peaks         {s.force_limit_kind} force {m.peak_force:.1f} N of {s.force_limit:g} N; "
-            f"moment at the wrist sensor {m.peak_sensor_moment:.2f} N m"
+            f"  peaks         {s.force_limit_kind} force {m.peak_force_n:.1f} N of {s.force_limit:g} N; "
+            f"moment at the wrist sensor {m.peak_sensor_moment_nm:.2f} N m"
             + ("" if s.moment_limit is None else f" of {s.moment_limit:g} N m")
         )
         lines += margin_lines(plan, "  margins       ", "                ")
@@ -138,7 +138,7 @@ def _touch_lines(plan: Plan, m: Motion) -> list[str]:
 
 def _motion_table(title: str, m: Motion, kind: str) -> list[str]:
     lines = [
-        f"  {title}: cycle {m.cycle_time:.3f} s, peak {m.peak_force:.1f} N",
+        f"  {title}: cycle {m.cycle_time_s:.3f} s, peak {m.peak_force_n:.1f} N",
         f"    {'phase':<10}{'depth (mm)':>20}{'time (s)':>18}{'speed (max)':>22}{f'peak {kind}':>16}",
     ]
     for seg in m.segments:

@@ -81,7 +81,7 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
     if s.sensor is not None:
         return plan_touch_triggered(s, feas, baseline=baseline)
     v_full = s.robot.quill_full_speed
-    scale_max = s.force_limit / feas.floor_force if feas.floor_force > 0 else 1.0
+    scale_max = s.force_limit / feas.floor_force_n if feas.floor_force_n > 0 else 1.0
     natural, zeta = s.robot.natural_modes(s.q0)
     settle = float(min(3.0, max(0.3, 8.0 / (2 * math.pi * natural[0] * max(zeta[0], 0.02)))))
     z_touch = s.contact_depth
@@ -103,7 +103,7 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
             continue
         t_c, z_c = t, z.copy()
         z_c[0] = z_touch
-        lead = feas.floor_forces["axial"] * scale / s.robot.quill_stiffness
+        lead = feas.floor_forces_n["axial"] * scale / s.robot.quill_stiffness
         candidates.append((t_cross, i, t_c, z_c, lead))
 
     # The crossing alone, for every candidate and a few touch speeds: keep the fastest safe one.
@@ -178,7 +178,7 @@ def _segments(s: Scenario) -> Motion | None:
     for fraction in SETTINGS.segment_crossing_fractions:
         vc = max(v_cross * fraction, slowest)
         seg = fastest_verified(lambda v: segments_profile(s, vc, v), s, slowest, v_full)
-        if seg is not None and best is not None and seg[1].cycle_time >= best.cycle_time:
+        if seg is not None and best is not None and seg[1].cycle_time_s >= best.cycle_time_s:
             break  # a slower crossing no longer pays for itself
         if seg is not None:
             best = seg[1]
@@ -220,7 +220,7 @@ def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = Tru
     motions: dict[str, Motion | None] = {}
     for form in TOUCH_FORMS:
         design = design_touch_plan(s, rows, keys, 1.0, form=form, window=window, v_guard=v_guard)
-        motions[form] = None if design.command is None else verify_motion(s, design.command, design.window_start, design.cycle_time)
+        motions[form] = None if design.command is None else verify_motion(s, design.command, design.window_start, design.cycle_time_s)
     return _with_margins(
         _diagnosed(Plan(s, feas, varying=motions["varying"], segments=motions["segments"], baseline=_baseline(s) if baseline else None))
     )

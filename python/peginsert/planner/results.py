@@ -44,14 +44,14 @@ class Feasibility:
     floor_wrench : ndarray, shape (3,)
         The static wrench ``(Fx, Fy, tau_z)`` on the tool that makes that deflection, hand frame
         (N, N, N m): the arm's stiffness times the correction.
-    floor_forces : dict
+    floor_forces_n : dict
         The contact forces that wrench implies on the chamfer, by kind (N).
-    floor_force : float
+    floor_force_n : float
         The one of the limit's kind (N). It is an estimate (it adds both sides' chamfer forces
         as if they acted at once), so when it exceeds the limit the verdict is left to the
-        verifier: ``creep_peak_force`` is then the verified peak of a creeping constant speed
+        verifier: ``creep_peak_force_n`` is then the verified peak of a creeping constant speed
         (0.1 % of full speed), and only if that too exceeds the limit is the scenario infeasible.
-    creep_peak_force : float
+    creep_peak_force_n : float
         That verified peak (N); NaN when the estimate was under the limit.
     """
 
@@ -61,9 +61,9 @@ class Feasibility:
     chamfer_angle: float
     correction: NDArray[np.float64]
     floor_wrench: NDArray[np.float64]
-    floor_forces: dict[str, float]
-    floor_force: float
-    creep_peak_force: float = math.nan
+    floor_forces_n: dict[str, float]
+    floor_force_n: float
+    creep_peak_force_n: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -102,13 +102,13 @@ class Motion:
         contact and the arm at rest. For motions that stop at the stand-off it is the stop,
         where the quill is at rest on its command; otherwise the command cruises there, 1 mm
         above the stand-off, and the quill tracks it exactly.
-    cycle_time : float
+    cycle_time_s : float
         Time from the start to the command's arrival at the final depth (s).
-    peak_force : float
+    peak_force_n : float
         Verified peak contact force of the scenario's limit kind (N).
-    peak_by_phase : dict
+    peak_by_phase_n : dict
         Verified peak of that kind per phase (N); NaN for a phase outside the window.
-    peak_sensor_moment : float
+    peak_sensor_moment_nm : float
         Verified peak moment at the wrist sensor (N m).
     final_depth : float
         Where the tip ended (m).
@@ -124,10 +124,10 @@ class Motion:
     profile: CommandProfile
     verification: Insertion
     window_start: float
-    cycle_time: float
-    peak_force: float
-    peak_by_phase: dict[str, float]
-    peak_sensor_moment: float
+    cycle_time_s: float
+    peak_force_n: float
+    peak_by_phase_n: dict[str, float]
+    peak_sensor_moment_nm: float
     final_depth: float
     safe: bool
     segments: list[Segment] = field(default_factory=list)
@@ -198,7 +198,7 @@ class Plan:
         ``"baseline"`` (the constant speed: under a limit loose enough, nothing is faster than
         full speed all the way); None if nothing is. A tie goes to the earlier of that order."""
         forms = (("varying", self.varying), ("segments", self.segments), ("baseline", self.baseline))
-        safe = [(m.cycle_time, i, name) for i, (name, m) in enumerate(forms) if m is not None and m.safe]
+        safe = [(m.cycle_time_s, i, name) for i, (name, m) in enumerate(forms) if m is not None and m.safe]
         return min(safe)[2] if safe else None
 
     @property
@@ -218,7 +218,7 @@ class Plan:
         best = self.recommended
         if best is None or self.baseline is None:
             return math.nan
-        return self.baseline.cycle_time / best.cycle_time
+        return self.baseline.cycle_time_s / best.cycle_time_s
 
     @property
     def _only_baseline(self) -> bool:
@@ -248,8 +248,8 @@ class Plan:
             else f", {self.speedup:.1f}x faster than the safe constant speed"
         )
         return (
-            f"SAFE: {name} inserts in {best.cycle_time:.3f} s with a verified peak "
-            f"{s.force_limit_kind} force of {best.peak_force:.1f} N (limit {s.force_limit:g} N){base}"
+            f"SAFE: {name} inserts in {best.cycle_time_s:.3f} s with a verified peak "
+            f"{s.force_limit_kind} force of {best.peak_force_n:.1f} N (limit {s.force_limit:g} N){base}"
             f"{self._thin_margins()}"
         )
 

@@ -282,7 +282,7 @@ class TouchDesign:
         The plan (None if no candidate met the request).
     window_start : float
         Profile time from which its verification runs (s): just before the guard.
-    cycle_time : float
+    cycle_time_s : float
         Its latest end (s): a touch at the end of the armed window.
     guard_speed : float
         Speed of the guarded descent (m/s).
@@ -305,7 +305,7 @@ class TouchDesign:
     form: str
     command: TouchTriggered | None
     window_start: float
-    cycle_time: float
+    cycle_time_s: float
     guard_speed: float
     window: GuardWindow
     gain: float

@@ -148,7 +148,7 @@ def verify_rows(
     keys: NDArray[np.uint64],
     command: Command,
     window_start: float,
-    cycle_time: float,
+    cycle_time_s: float,
     *,
     stop_time: float | None = None,
     settle: float = 0.01,
@@ -156,12 +156,12 @@ def verify_rows(
     threads: int | None = None,
 ) -> RowVerdicts:
     """Verify ``command`` on the parts of scenario rows ``rows`` (N, 13), their sensor noise
-    keyed by ``keys`` (N,), simulated from profile time ``window_start`` until ``cycle_time``
+    keyed by ``keys`` (N,), simulated from profile time ``window_start`` until ``cycle_time_s``
     (the command's latest end) or ``stop_time`` if sooner, plus ``settle``; each part is judged
     against where its own command then is. With ``abort``, a part stops as soon as its force
     passes the limit (its peak is then only known to exceed it): for searches."""
     s = scenario
-    stop = cycle_time if stop_time is None else min(stop_time, cycle_time)
+    stop = cycle_time_s if stop_time is None else min(stop_time, cycle_time_s)
     batch = simulate_resolved(
         s,
         rows,
@@ -175,7 +175,7 @@ def verify_rows(
     detect = batch.detect_time + window_start
     react_at = detect + _latency(s)
     target = np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, stop + settle)
-    cycle = np.full(len(rows), cycle_time)
+    cycle = np.full(len(rows), cycle_time_s)
     if isinstance(command, TouchTriggered):
         reacted = np.isfinite(react_at)
         cycle[reacted] = command.finish_ends(react_at[reacted])

@@ -64,7 +64,7 @@ class PlanEvaluator:
     window_start : float
         Profile time from which each sample is simulated (s); before it the motion is free of
         contact for every sample (the approach stops above the hole's top face).
-    cycle_time : float
+    cycle_time_s : float
         The plan's cycle time (s): when its command reaches the final depth (for a
         touch-triggered plan, the latest it can: a reaction at the end of the armed window).
     settle_time : float, default 0.01
@@ -89,7 +89,7 @@ class PlanEvaluator:
     phase_names: tuple[str, ...]
     phase_ends: tuple[float, ...]
     window_start: float
-    cycle_time: float
+    cycle_time_s: float
     settle_time: float = 0.01
     threads: int | None = None
     stop_time: float | None = None
@@ -118,7 +118,7 @@ class PlanEvaluator:
             (plan.scenario if scenario is None else scenario),
             motion.commanded,
             motion.window_start,
-            motion.cycle_time,
+            motion.cycle_time_s,
             settle_time=settle_time,
             threads=threads,
         )
@@ -129,7 +129,7 @@ class PlanEvaluator:
         scenario: Scenario,
         command: Command,
         window_start: float,
-        cycle_time: float,
+        cycle_time_s: float,
         *,
         settle_time: float = 0.01,
         threads: int | None = None,
@@ -137,7 +137,7 @@ class PlanEvaluator:
     ) -> PlanEvaluator:
         """The evaluator of ``command`` (a profile or a touch-triggered command) judged against
         ``scenario`` (whose sensor a touch-triggered command reacts to), simulated from profile
-        time ``window_start``; ``cycle_time`` as the attribute."""
+        time ``window_start``; ``cycle_time_s`` as the attribute."""
         p = command if isinstance(command, CommandProfile) else command.profile
         extra: dict[str, Any] = {}
         if isinstance(command, TouchTriggered):
@@ -153,7 +153,7 @@ class PlanEvaluator:
             phase_names=p.phase_names,
             phase_ends=p.phase_ends,
             window_start=window_start,
-            cycle_time=cycle_time,
+            cycle_time_s=cycle_time_s,
             settle_time=settle_time,
             threads=threads,
             stop_time=stop_time,
@@ -170,7 +170,7 @@ class PlanEvaluator:
             "phase_names": list(self.phase_names),
             "phase_ends": list(self.phase_ends),
             "window_start": self.window_start,
-            "cycle_time": self.cycle_time,
+            "cycle_time_s": self.cycle_time_s,
             "settle_time": self.settle_time,
             "stop_time": self.stop_time,
         } | (
@@ -213,7 +213,7 @@ class PlanEvaluator:
         captured, _ = capture_arrays(lead, entry, col["dx"], col["dy"], col["dyaw"])
         status = np.zeros(n, dtype=np.int8)
         peak = np.full(n, math.nan)
-        cycle = np.full(n, self.cycle_time)
+        cycle = np.full(n, self.cycle_time_s)
         if n:
             keys = input_keys(inputs) if case_keys is None else np.ascontiguousarray(case_keys, dtype=np.uint64)
             v = verify_rows(
@@ -222,7 +222,7 @@ class PlanEvaluator:
                 keys,
                 self.command,
                 self.window_start,
-                self.cycle_time,
+                self.cycle_time_s,
                 stop_time=self.stop_time,
                 settle=self.settle_time,
                 threads=self.threads,

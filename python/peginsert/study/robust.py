@@ -268,7 +268,7 @@ def _design(
         }
         if d.command is None:
             return _failed(form, m, "no candidate met the design target", params, d.tried)
-        return RobustPlan(form, True, None, d.command, d.window_start, d.cycle_time, params, m, _design_fraction(d.success, rows, m), tried=d.tried)
+        return RobustPlan(form, True, None, d.command, d.window_start, d.cycle_time_s, params, m, _design_fraction(d.success, rows, m), tried=d.tried)
     return _design_unguarded(form, s, rows, keys, target, m, threads)
 
 
