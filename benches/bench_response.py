@@ -25,9 +25,9 @@ peginsert's result for those trajectories before its timing is reported):
   transmission on a site at the tool point whose frame is the hand frame H: MuJoCo applies a
   site actuator's gear as a wrench in the site's own frame, so ``tau = J_H(q)^T F_H`` with
   ``J_H`` re-evaluated at every RK4 stage -- the same model as peginsert's ``"hand"``. A second
-  MuJoCo run checks the ``"world"`` frame with ``xfrc_applied`` (a world-frame force at the
+  MuJoCo run checks the ``"base"`` frame with ``xfrc_applied`` (a world-frame force at the
   wrist body's COM, which is the tool point, plus the torque tau_z) against peginsert's
-  ``wrench_frame="world"``.
+  ``wrench_frame="base"``.
 
 The correctness check: ``rel_err = max |q_cmp - q_peginsert| / max |q_peginsert - q0|`` over
 every compared trajectory, sample and joint (the joint deflection is what the simulation
@@ -183,14 +183,14 @@ def main(argv: list[str] | None = None) -> int:
     compare(row, ref_hand.head(k_np), got, w_np.q0, TOL_NUMPY)
     rows.append(row)
 
-    # (c) MuJoCo rollout on a subset: hand frame on 1 and 2 threads, world frame on 2.
+    # (c) MuJoCo rollout on a subset: hand frame on 1 and 2 threads, base frame on 2.
     m_err = None
     if mujoco is not None:
         w_mj = work.head(k_mj)
         m_err = mujoco_mass_matrix_error(mujoco, robot)
-        ref_world = as_trajectories(run_peginsert(robot, w_mj, 2, frame="world"))
-        refs = {"hand": ref_hand.head(k_mj), "world": ref_world}
-        for frame, threads in (("hand", 1), ("hand", 2), ("world", 2)):
+        ref_base = as_trajectories(run_peginsert(robot, w_mj, 2, frame="base"))
+        refs = {"hand": ref_hand.head(k_mj), "base": ref_base}
+        for frame, threads in (("hand", 1), ("hand", 2), ("base", 2)):
             how = "site actuators" if frame == "hand" else "xfrc_applied"
             row = Row(f"mujoco rollout {frame} ({how})", "mujoco", frame, threads, k_mj, N_STEPS)
             runner = MujocoRunner(mujoco, robot, w_mj, frame, threads)
@@ -199,8 +199,8 @@ def main(argv: list[str] | None = None) -> int:
                 compare(row, refs[frame], runner.trajectories(robot, w_mj.q0), w_mj.q0, TOL_MUJOCO)
             finally:
                 runner.close()
-            if frame == "world":
-                row.note = "checked against peginsert wrench_frame='world'"
+            if frame == "base":
+                row.note = "checked against peginsert wrench_frame='base'"
             rows.append(row)
 
     load_end = os.getloadavg()

@@ -246,9 +246,9 @@ def test_methods_name_each_vector_argument(adept: pg.Scara) -> None:
         (dict(sample_every=2.0), "sample_every", "integer"),
         (dict(sample_every=True), "sample_every", "integer"),
         (dict(sample_every="2"), "sample_every", "integer"),
-        (dict(wrench_frame="base frame"), "wrench_frame", "'hand' or 'world'"),
-        (dict(wrench_frame="Hand"), "wrench_frame", "'hand' or 'world'"),
-        (dict(wrench_frame=""), "wrench_frame", "'hand' or 'world'"),
+        (dict(wrench_frame="base frame"), "wrench_frame", "'hand' or 'base'"),
+        (dict(wrench_frame="Hand"), "wrench_frame", "'hand' or 'base'"),
+        (dict(wrench_frame=""), "wrench_frame", "'hand' or 'base'"),
     ],
 )
 def test_bad_simulation_argument(adept: pg.Scara, kwargs: dict[str, Any], field: str, allowed: str) -> None:

@@ -54,7 +54,7 @@ def test_energy_is_conserved_to_rk4_accuracy(adept: pg.Scara, q0: np.ndarray, wr
     rate = robot.fastest_rate(q0)
     drift = []
     for dt in (0.15 / rate, 0.075 / rate):
-        res = pg.simulate_response(robot, q0, wrench, duration=0.5, dt=dt, wrench_frame="world")
+        res = pg.simulate_response(robot, q0, wrench, duration=0.5, dt=dt, wrench_frame="base")
         assert res.ok
         e = total_energy(robot, q0, wrench, res.q, res.qd)
         # The energy sloshes between kinetic and potential; the total stays put.
@@ -73,7 +73,7 @@ def test_energy_is_conserved_to_rk4_accuracy(adept: pg.Scara, q0: np.ndarray, wr
 def test_energy_is_conserved_on_random_robots(robot: pg.Scara, q0: np.ndarray, wrench: np.ndarray) -> None:
     robot = undamped(robot)
     dt = 0.05 / robot.fastest_rate(q0)
-    res = pg.simulate_response(robot, q0, wrench, duration=0.2, dt=dt, wrench_frame="world", sample_every=10)
+    res = pg.simulate_response(robot, q0, wrench, duration=0.2, dt=dt, wrench_frame="base", sample_every=10)
     # An undamped swing may reach a joint's limit (twice the static deflection from a pose near
     # it): the run then stops there, and energy is not the question.
     assume(res.status is not pg.Status.JOINT_LIMIT)
@@ -83,7 +83,7 @@ def test_energy_is_conserved_on_random_robots(robot: pg.Scara, q0: np.ndarray, w
     assert np.abs(e - e[0]).max() <= 1e-5 * swing + 1e-15
 
 
-@pytest.mark.parametrize("frame", ["hand", "world"])
+@pytest.mark.parametrize("frame", ["hand", "base"])
 def test_rk4_converges_with_order_four(adept: pg.Scara, frame: str) -> None:
     dt, duration = 2e-3, 0.2
     ref = pg.simulate_response(adept, POSE, WRENCH, duration=duration, dt=dt / 16, wrench_frame=frame, sample_every=16)
@@ -115,7 +115,7 @@ def solve_reference(robot: pg.Scara, q0: np.ndarray, wrench: np.ndarray, frame: 
     # Not vanishingly small: the reference's absolute tolerance (1e-14) must sit far below the
     # deflection.
     vectors(50.0).map(lambda f: f * np.array([1.0, 1.0, 0.05])).filter(lambda f: np.abs(f).max() >= 0.5),
-    st.sampled_from(["hand", "world"]),
+    st.sampled_from(["hand", "base"]),
 )
 def test_agrees_with_scipy_dop853(robot: pg.Scara, q0: np.ndarray, wrench: np.ndarray, frame: str) -> None:
     dt = resolving_dt(robot, q0, 0.03)
@@ -137,7 +137,7 @@ def test_agrees_with_scipy_dop853(robot: pg.Scara, q0: np.ndarray, wrench: np.nd
     np.testing.assert_allclose(res.deflection, d, rtol=0, atol=1e-5 * max(np.abs(d).max(), 1e-7))
 
 
-@pytest.mark.parametrize("frame", ["hand", "world"])
+@pytest.mark.parametrize("frame", ["hand", "base"])
 def test_agrees_with_scipy_dop853_on_the_default_robot_tightly(adept: pg.Scara, frame: str) -> None:
     res = pg.simulate_response(adept, POSE, WRENCH, duration=0.3, dt=1e-4, wrench_frame=frame, sample_every=50)
     y = solve_reference(adept, POSE, WRENCH, frame, res.t)
@@ -145,13 +145,13 @@ def test_agrees_with_scipy_dop853_on_the_default_robot_tightly(adept: pg.Scara, 
     np.testing.assert_allclose(res.qd, y[:, 3:6], rtol=0, atol=1e-8)
 
 
-def test_hand_and_world_frames_differ_only_by_the_rotation_at_the_start(adept: pg.Scara) -> None:
+def test_hand_and_base_frames_differ_only_by_the_rotation_at_the_start(adept: pg.Scara) -> None:
     # A hand-frame wrench turns with the tool: at t = 0 it equals the base-frame wrench
     # R(phi0) F_H, and the two responses agree to first order in the (small) deflection.
     phi0 = POSE.sum()
     world = np.concatenate([rot(phi0) @ WRENCH[:2], WRENCH[2:]])
     hand = pg.simulate_response(adept, POSE, WRENCH, duration=0.05, wrench_frame="hand")
-    base = pg.simulate_response(adept, POSE, world, duration=0.05, wrench_frame="world")
+    base = pg.simulate_response(adept, POSE, world, duration=0.05, wrench_frame="base")
     np.testing.assert_allclose(hand.qd[:2], base.qd[:2], rtol=1e-6, atol=1e-12)
     peak = np.abs(hand.deflection).max()
     assert 0 < np.abs(hand.deflection - base.deflection).max() < 0.05 * peak
@@ -160,7 +160,7 @@ def test_hand_and_world_frames_differ_only_by_the_rotation_at_the_start(adept: p
 # --- the outputs -------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("frame", ["hand", "world"])
+@pytest.mark.parametrize("frame", ["hand", "base"])
 def test_deflection_is_forward_kinematics_in_the_hand_frame_at_q0(adept: pg.Scara, frame: str) -> None:
     q0 = np.array([-0.6, 1.9, 1.4])
     res = pg.simulate_response(adept, q0, [-40.0, 25.0, 3.0], duration=0.1, wrench_frame=frame, sample_every=7)
@@ -255,7 +255,7 @@ def test_batch_equals_a_loop_of_single_runs_bit_for_bit(adept: pg.Scara, n: int,
 
 def test_results_do_not_depend_on_thread_count_or_batch_order(adept: pg.Scara) -> None:
     q0s, wrenches = random_cases(21, seed=5)
-    kw: dict = dict(duration=0.03, dt=1e-4, wrench_frame="world")
+    kw: dict = dict(duration=0.03, dt=1e-4, wrench_frame="base")
     runs = [pg.simulate_response_batch(adept, q0s, wrenches, threads=t, **kw) for t in (None, 1, 2)]
     perm = np.random.default_rng(0).permutation(21)
     shuffled = pg.simulate_response_batch(adept, q0s[perm], wrenches[perm], threads=2, **kw)
@@ -296,7 +296,7 @@ SIMD_SCRIPT = textwrap.dedent(
     robot = pg.Scara.adept_one().replace(servo_integral=(50.0, 20.0, 0.5), coulomb_friction=(0.5, 0.2, 0.01),
                                          friction_velocity=1.0)
     out = {"isa": np.array(_core.simd_isa())}
-    for frame in ("hand", "world"):
+    for frame in ("hand", "base"):
         b = pg.simulate_response_batch(robot, inputs["q0s"], inputs["wrenches"], duration=0.02, dt=1e-4,
                                        wrench_frame=frame, sample_every=4, threads=1)
         for f in ("q", "qd", "deflection", "deflection_rate", "status"):

@@ -168,7 +168,7 @@ def _parser() -> argparse.ArgumentParser:
         "--wrench", nargs=3, type=float, metavar=("FX", "FY", "TZ"), default=DEFAULT_WRENCH,
         help="step wrench on the tool: N, N, N m (default: %(default)s)",
     )
-    response.add_argument("--frame", choices=("hand", "world"), default="hand", help="frame of the wrench")
+    response.add_argument("--frame", choices=("hand", "base"), default="hand", help="frame of the wrench")
     response.add_argument("--duration", type=float, default=0.5, help="simulated time, s (default: 0.5)")
     response.add_argument("--dt", type=float, default=1e-4, help="RK4 step, s (default: 1e-4)")
     response.add_argument("--json", action="store_true", help="print one JSON object instead of a table")

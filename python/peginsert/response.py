@@ -22,7 +22,7 @@ from peginsert.status import Status
 
 __all__ = ["Response", "ResponseBatch", "simulate_response", "simulate_response_batch"]
 
-WrenchFrame = Literal["hand", "world"]
+WrenchFrame = Literal["hand", "base"]
 
 
 @dataclass(frozen=True)
@@ -133,9 +133,9 @@ def simulate_response(
     dt : float, default 1e-4
         RK4 step (s). A step that does not resolve the fastest mode gives
         ``Status.DT_TOO_COARSE`` rather than numbers.
-    wrench_frame : {"hand", "world"}, default "hand"
+    wrench_frame : {"hand", "base"}, default "hand"
         ``"hand"``: the wrench is given in the hand frame and turns with the tool
-        (``tau = J_H(q)^T F``); ``"world"``: it is fixed in the base frame (``tau = J_0(q)^T F``).
+        (``tau = J_H(q)^T F``); ``"base"``: it is fixed in the base frame `0` (``tau = J_0(q)^T F``).
     sample_every : int, default 1
         Steps between samples (the first and last step are always sampled).
     error_control : ErrorControl, optional

@@ -39,13 +39,13 @@ pub fn simulate_response<'py>(
     let integrator = crate::insertion::integrator(tolerances);
     let frame = match wrench_frame {
         "hand" => WrenchFrame::Hand,
-        "base" | "world" => WrenchFrame::Base,
+        "base" => WrenchFrame::Base,
         other => {
             return Err(parameter_error(
                 py,
                 "wrench_frame",
                 other,
-                "'hand' or 'world'",
+                "'hand' or 'base'",
             ));
         }
     };
