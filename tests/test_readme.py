@@ -27,3 +27,11 @@ def test_quick_start_is_two_one_line_commands_and_ci_runs_the_second() -> None:
     assert "cargo test" in commands[1] and "pytest" in commands[1]
     ci = (README.parent / ".ci" / "run").read_text(encoding="utf-8")
     assert commands[1] in ci
+
+
+def test_every_file_the_readme_names_exists() -> None:
+    text = README.read_text(encoding="utf-8")
+    named = set(re.findall(r"`((?:rust|python|tests|benches|docs|examples|\.github)/[\w./-]+)`", text))
+    assert len(named) >= 10
+    missing = sorted(p for p in named if not (README.parent / p).exists())
+    assert not missing, f"README.md names files that do not exist: {missing}"
