@@ -17,11 +17,7 @@ PACKAGE = Path(peginsert.__file__).parent
 
 #: Private names that still cross modules, each to be made public by its module's owner. No
 #: other may appear.
-KNOWN_PRIVATE_CROSSINGS = {
-    ("peginsert.urdf", "peginsert.robot", "_shaped"),
-    ("peginsert.study.plots", "peginsert.study.report", "_UNITS"),
-    ("peginsert.study.plots", "peginsert.study.report", "_trend"),
-}
+KNOWN_PRIVATE_CROSSINGS: set[tuple[str, str, str]] = set()
 
 
 def _modules() -> list[tuple[str, ast.Module]]:

@@ -23,7 +23,7 @@ from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError, ShapeError
 from peginsert.files import write_text_atomic
 
-__all__ = ["ROBOT_FIELDS", "Scara"]
+__all__ = ["ROBOT_FIELDS", "Scara", "shaped_value"]
 
 #: Constructor arguments of :class:`Scara` and their shapes: ``()`` a number, ``(n,)`` a tuple of
 #: n numbers, ``(3, 2)`` three (lower, upper) pairs, ``"str"`` a string.
@@ -182,7 +182,7 @@ def parse_robot_mapping(
         raise ConfigError(prefix + missing[0], None, "a value (this key is required)", source)
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
-        kwargs[key] = _shaped(prefix + key, value, ROBOT_FIELDS[key], source)
+        kwargs[key] = shaped_value(prefix + key, value, ROBOT_FIELDS[key], source)
     return kwargs
 
 
@@ -210,7 +210,9 @@ def _argument(field: str, value: Any, shape: tuple[int, ...] | str) -> Any:
     return tuple(_argument(f"{field}[{i}]", v, rest) for i, v in enumerate(value))
 
 
-def _shaped(field: str, value: Any, shape: tuple[int, ...] | str, source: str | None) -> Any:
+def shaped_value(field: str, value: Any, shape: tuple[int, ...] | str, source: str | None) -> Any:
+    """``value`` read from a robot table as ``shape`` (``"str"``, ``()`` for a number, or a tuple
+    length per level): a ConfigError naming ``field`` (and ``source``) if it is not."""
     if shape == "str":
         if not isinstance(value, str):
             raise ConfigError(field, value, "a string", source)
@@ -224,7 +226,7 @@ def _shaped(field: str, value: Any, shape: tuple[int, ...] | str, source: str | 
     if not isinstance(value, (list, tuple)) or len(value) != n:
         want = f"a list of {n} numbers" if not rest else f"a list of {n} [lower, upper] pairs"
         raise ConfigError(field, value, want, source)
-    return tuple(_shaped(f"{field}[{i}]", v, rest, source) for i, v in enumerate(value))
+    return tuple(shaped_value(f"{field}[{i}]", v, rest, source) for i, v in enumerate(value))
 
 
 def robot_toml(robot: _core.Scara) -> str:

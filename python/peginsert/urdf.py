@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from peginsert._toml import read_toml
 from peginsert.errors import ConfigError, ParameterError
-from peginsert.robot import ROBOT_FIELDS, Scara, _shaped
+from peginsert.robot import ROBOT_FIELDS, Scara, shaped_value
 
 __all__ = ["AXIS_TOLERANCE", "COM_TOLERANCE", "COM_TOLERANCE_RELATIVE", "SERVO_FIELDS", "robot_from_urdf"]
 
@@ -173,7 +173,7 @@ def _read_servo(servo: str | PathLike[str] | Mapping[str, Any]) -> tuple[dict[st
     for key in SERVO_FIELDS[:2]:
         if key not in data:
             raise ConfigError(key, None, "a value (this key is required: URDF has no servo gains)", source)
-    return {k: _shaped(k, v, ROBOT_FIELDS[k], source) for k, v in data.items()}, source
+    return {k: shaped_value(k, v, ROBOT_FIELDS[k], source) for k, v in data.items()}, source
 
 
 @dataclass(eq=False)

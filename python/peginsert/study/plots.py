@@ -14,7 +14,7 @@ from peginsert.insertion import simulate_insertion_batch
 from peginsert.plots import matplotlib_classes as _matplotlib
 from peginsert.plots import save_figure as _save
 from peginsert.study.plan_evaluator import scenario_rows_of
-from peginsert.study.report import _UNITS, _trend
+from peginsert.study.report import DISPLAY_UNITS, trend_word
 from peginsert.study.runner import StudyResult
 from peginsert.study.sampling import case_keys, sample_inputs
 from peginsert.study.storage import iter_chunks, read_manifest
@@ -85,7 +85,7 @@ def plot_study(
     if rows is not None:
         for i, name in enumerate(varied):
             a = fig.add_subplot(n_rows, cols, cols + 1 + i)
-            unit, scale = _UNITS.get(name, ("", 1.0))
+            unit, scale = DISPLAY_UNITS.get(name, ("", 1.0))
             a.scatter(rows["sample"][name] * scale, rows["sample_peak"], s=2, alpha=0.3, color="tab:blue")
             a.axhline(limit, color="tab:red", ls="--", lw=1)
             a.ticklabel_format(axis="x", useOffset=False)
@@ -122,7 +122,7 @@ def _plot_tornado(ax: Any, c: dict[str, Any]) -> None:
         ax.errorbar(np.nan_to_num(v), y + offset, xerr=[np.nan_to_num(v - lo), np.nan_to_num(hi - v)], fmt="none",
                     ecolor="0.2", capsize=2, lw=0.8)
     ax.set_yticks(y)
-    ax.set_yticklabels([f"{q['name']} (more: {_trend(q)})" for q in qs], fontsize=7)
+    ax.set_yticklabels([f"{q['name']} (more: {trend_word(q)})" for q in qs], fontsize=7)
     ax.axvline(0.0, color="0.3", lw=0.8)
     ax.set_xlabel(f"first-order share ({100 * c['confidence']:.0f} % CI)")
     ax.set_title(f"what to tighten: contributors to failure and to peak force ({c['method']})")
@@ -132,7 +132,7 @@ def _plot_tornado(ax: Any, c: dict[str, Any]) -> None:
 def _plot_bins(ax: Any, r: dict[str, Any], confidence: float) -> None:
     """Success by decile of one leading contributor with Clopper-Pearson intervals, the requested
     probability, and the range meeting it when there is one."""
-    unit, scale = _UNITS.get(r["name"], ("", 1.0))
+    unit, scale = DISPLAY_UNITS.get(r["name"], ("", 1.0))
     edges = np.asarray(r["edges"], dtype=float) * scale
     mid = 0.5 * (edges[1:] + edges[:-1])
     s = 100 * np.asarray(r["success"], dtype=float)

@@ -5,15 +5,18 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from peginsert.scenario_columns import COLUMNS
 from peginsert.study.robust import FORM_NAMES, RobustForms
 from peginsert.study.runner import StudyResult
 from peginsert.study.worst_case import WorstCaseResult
 
-__all__ = ["contributors_lines", "study_dict", "study_report", "what_if_dict", "what_if_lines"]
+__all__ = ["DISPLAY_UNITS", "contributors_lines", "study_dict", "study_report", "trend_word", "what_if_dict", "what_if_lines"]
 
-_UNITS = {"dx": ("mm", 1e3), "dy": ("mm", 1e3), "dyaw": ("deg", 180 / math.pi), "dz": ("mm", 1e3), "peg_width": ("mm", 1e3),
-          "peg_chamfer_width": ("mm", 1e3), "peg_chamfer_angle": ("deg", 180 / math.pi), "hole_width": ("mm", 1e3),
-          "hole_chamfer_width": ("mm", 1e3), "hole_chamfer_angle": ("deg", 180 / math.pi)}
+#: How the summary shows each length and angle quantity: (unit, factor from SI), from the
+#: core's column units (m in mm, rad in degrees); the others are shown in their own unit.
+DISPLAY_UNITS = {
+    c.name: ("mm", 1e3) if c.unit == "m" else ("deg", 180 / math.pi) for c in COLUMNS if c.unit in ("m", "rad")
+}
 
 
 #: How the summary names each form of the nominal plan.
@@ -120,11 +123,11 @@ def _share(v: float | None, ci: list[float | None]) -> str:
 
 
 def _span(name: str, lo: float, hi: float) -> str:
-    unit, scale = _UNITS.get(name, ("", 1.0))
+    unit, scale = DISPLAY_UNITS.get(name, ("", 1.0))
     return f"{lo * scale:.5g} - {hi * scale:.5g}{(' ' + unit) if unit else ''}"
 
 
-def _trend(q: dict[str, Any]) -> str:
+def trend_word(q: dict[str, Any]) -> str:
     """What more of a quantity does to failure: hurts, helps, either end (a share resolved
     above 0 without a monotone trend) or no trend."""
     sign = q["failure_sign"]
@@ -148,7 +151,7 @@ def contributors_lines(c: dict[str, Any] | None) -> list[str]:
         f"{'more of it':<12}{f'success if spread x{k:g} (ESS)'}",
     ]
     for q in c["quantities"]:
-        sign = _trend(q)
+        sign = trend_word(q)
         force_sign = q["force_sign"] or "-"
         w = q["what_if"]
         if w is None:
@@ -276,5 +279,5 @@ def _f(x: float | None, digits: int = 1) -> str:
 
 
 def _quantity(name: str, value: float) -> str:
-    unit, scale = _UNITS.get(name, ("", 1.0))
+    unit, scale = DISPLAY_UNITS.get(name, ("", 1.0))
     return f"{name} {value * scale:.4g}{(' ' + unit) if unit else ''}"
