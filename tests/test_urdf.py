@@ -261,3 +261,17 @@ def test_a_six_axis_arm_is_refused_with_the_reason(tmp_path: Path) -> None:
     assert "a SCARA chain from the base: 3 revolute joints and 1 prismatic" in message
     with pytest.raises(ConfigError, match="6 revolute and 0 prismatic"):
         Scara.from_urdf(path, servo=SERVO)
+
+
+def test_the_prismatic_joints_velocity_limit_is_the_quills_full_speed(tmp_path: Path) -> None:
+    path = scara_urdf(tmp_path / "arm.urdf")  # every <limit> says velocity="1"
+    default = Scara(link_lengths=(A1, A2), masses=(M1, M2, MW), com_distances=(R1, R2), inertias=(I1, I2, IW), **SERVO).quill_full_speed
+    assert default != 1.0
+    assert robot_from_urdf(path, SERVO).quill_full_speed == 1.0
+    # The servo file's value wins over the URDF's.
+    assert robot_from_urdf(path, {**SERVO, "quill_full_speed": 0.3}).quill_full_speed == 0.3
+    # Without a velocity limit on the prismatic joint, the model's default stays.
+    text = path.read_text().replace('upper="0.0" effort="100" velocity="1"', 'upper="0.0" effort="100" velocity="0"')
+    assert text != path.read_text()
+    (tmp_path / "slow.urdf").write_text(text)
+    assert robot_from_urdf(tmp_path / "slow.urdf", SERVO).quill_full_speed == default

@@ -100,8 +100,10 @@ def robot_from_urdf(
     - **Joint limits**: the revolute joints' ``<limit lower upper>``, in the model's convention
       (angles counter-clockwise seen from above, ``theta2 = 0`` with the elbow straight): a
       joint whose axis points down has its limits negated, and an arm that is not straight at the
-      URDF's zero has the offset added. A continuous joint gets (-pi, pi). The prismatic joint's
-      stroke and the URDF's velocity and effort limits are not used.
+      URDF's zero has the offset added. A continuous joint gets (-pi, pi).
+    - **The quill's full speed**: the prismatic joint's ``<limit velocity>`` (m/s), unless the
+      servo file gives ``quill_full_speed``. The prismatic stroke, the revolute joints' velocity
+      limits and every effort limit are not used (the model has no place for them).
 
     A vertical offset between joints or COMs does not matter to the planar model; neither do the
     inertia tensor's products ``ixz``, ``iyz`` (moments the bearings take).
@@ -119,9 +121,9 @@ def robot_from_urdf(
     source = fspath(path)
     gains, servo_source = _read_servo(servo)
     model = _read_urdf(Path(source), source)
-    derived = model.parameters()
+    derived = model.parameters() | gains  # the servo file's quill_full_speed, if any, wins
     try:
-        return Scara(**derived, **gains, name=name if name is not None else model.name)
+        return Scara(**derived, name=name if name is not None else model.name)
     except ParameterError as e:
         key = e.field.split("[")[0]
         where = servo_source if key in gains else source
@@ -201,6 +203,7 @@ class _Joint:
     origin: _F64  # position in the base frame
     axis: _F64  # unit axis in the base frame
     limits: tuple[float, float] | None
+    velocity: float | None  # the <limit velocity> (m/s or rad/s), if given and > 0
     body: _Body  # the links this joint moves (with their fixed children)
     parent_body: _Body
 
@@ -275,6 +278,7 @@ class _Model:
             self._limits(elbow, phi2),
             self._limits(wrist, 0.0),
         )
+        quill_speed = {} if prismatic.velocity is None else {"quill_full_speed": prismatic.velocity}
         return {
             "link_lengths": (a1, a2),
             "masses": (m1, m2, m4),
@@ -282,7 +286,7 @@ class _Model:
             "inertias": (i1, i2, i4),
             "joint_limits": limits,
             "quill_mass": quill_mass,
-        }
+        } | quill_speed
 
     def _link(self, joint: _Joint, body: _Body, u: _F64, length: float) -> tuple[float, float, float]:
         links = ", ".join(repr(n) for n in body.links)
@@ -392,7 +396,11 @@ def _read_urdf(path: Path, source: str) -> _Model:
                 limits = None
                 if j.limit is not None and j.limit.lower is not None and j.limit.upper is not None:
                     limits = (float(j.limit.lower), float(j.limit.upper))
-                joint = _Joint(j.name, j.type, child_pose[:3, 3].copy(), child_pose[:3, :3] @ axis / norm, limits, _Body(), body)
+                velocity = None
+                if j.limit is not None and j.limit.velocity is not None and float(j.limit.velocity) > 0.0:
+                    velocity = float(j.limit.velocity)
+                joint = _Joint(j.name, j.type, child_pose[:3, 3].copy(), child_pose[:3, :3] @ axis / norm, limits,
+                               velocity, _Body(), body)  # fmt: skip
                 joints.append(joint)
                 stack.append((j.child, child_pose, joint.body, joint))
             else:
