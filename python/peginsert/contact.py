@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from peginsert.errors import ParameterError
+from peginsert.scenario_columns import check_column
 
 __all__ = ["MIN_FRICTION_VELOCITY", "ContactModel"]
 
@@ -49,7 +50,10 @@ class ContactModel:
     sensor_height: float = 0.1
 
     def __post_init__(self) -> None:
-        for name, positive in (("stiffness", True), ("damping", False), ("friction_velocity", True), ("sensor_height", False)):
+        # The stiffness and damping are scenario-row columns: the core's table checks them.
+        for name in ("stiffness", "damping"):
+            object.__setattr__(self, name, check_column(f"contact_{name}", getattr(self, name), f"contact.{name}"))
+        for name, positive in (("friction_velocity", True), ("sensor_height", False)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
                 raise ParameterError(f"contact.{name}", v, "finite and > 0" if positive else "finite and >= 0")
