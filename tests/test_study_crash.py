@@ -15,7 +15,9 @@ from peginsert.study import StudyDirectoryError, load_results, read_manifest, ru
 from study_double import ClosedFormEvaluator, assert_tables_identical, example_spec
 
 HERE = Path(__file__).parent
-N, CHUNK, DELAY = 1200, 40, 0.03  # 30 chunks of ~30 ms each
+# 30 chunks of ~100 ms each: long enough that the first run is still going when this process,
+# starved of CPU on a loaded 2-core machine (pytest -n auto), next reads the manifest.
+N, CHUNK, DELAY = 1200, 40, 0.1
 
 
 def _sha(path: Path) -> str:
