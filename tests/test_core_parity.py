@@ -84,15 +84,31 @@ def test_the_python_table_is_the_core_table() -> None:
     assert column("dz").upper == _core.MAX_ABS_DZ
 
 
+#: The peg chamfer's own upper limit (1 m) lies behind the rule (< peg_width/2 <= 0.5 m): no
+#: row reaches it (``test_the_peg_chamfers_own_upper_limit_is_behind_the_rule``).
+_BEHIND_THE_RULE = {("peg_chamfer_width", "upper")}
+
+
 def _limits() -> list[tuple[str, float, bool, float]]:
-    """(column, limit, closed, direction into the range) for every finite limit."""
+    """(column, limit, closed, direction into the range) for every finite limit a row reaches."""
     out = []
     for c in COLUMNS:
-        if math.isfinite(c.lower):
+        if math.isfinite(c.lower) and (c.name, "lower") not in _BEHIND_THE_RULE:
             out.append((c.name, c.lower, c.lower_closed, math.inf))
-        if math.isfinite(c.upper):
+        if math.isfinite(c.upper) and (c.name, "upper") not in _BEHIND_THE_RULE:
             out.append((c.name, c.upper, c.upper_closed, -math.inf))
     return out
+
+
+def test_the_peg_chamfers_own_upper_limit_is_behind_the_rule(nominal: np.ndarray) -> None:
+    (rule,) = [r for r in RULES if r.column == "peg_chamfer_width"]
+    widest = column(rule.of).upper
+    assert rule.factor * widest < column("peg_chamfer_width").upper
+    # On the widest peg, the chamfer just inside its own limit is refused, by the rule's words.
+    row = with_value(with_value(nominal, rule.of, widest), "peg_chamfer_width", math.nextafter(column("peg_chamfer_width").upper, 0.0))
+    refused = core_refusal(row)
+    assert refused is not None and refused.field == core_field("peg_chamfer_width")
+    assert refused.allowed == rule.allowed(widest)
 
 
 @pytest.mark.parametrize("name, limit, closed, inward", _limits(), ids=[f"{n}@{v:g}" for n, v, _, _ in _limits()])
@@ -102,8 +118,6 @@ def test_each_quantity_at_its_limits(nominal: np.ndarray, name: str, limit: floa
     the column, and Python refuses it (the study's tolerance, the column check) with the core's
     words."""
     inside = math.nextafter(limit, inward)
-    if name == "peg_chamfer_width" and inward < 0:
-        pytest.skip("the chamfer's own 1 m limit is behind the rule (< peg_width/2 <= 0.5 m)")
     if limit == 0.0:
         inside = math.copysign(2.2250738585072014e-308, inward)  # a normal float: half of it is not 0
     assert core_refusal(with_value(nominal, name, inside)) is None
