@@ -37,7 +37,6 @@ from typing import Any
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import numpy as np  # noqa: E402
-
 from bench_response import machine_info  # noqa: E402
 
 INTEGRATORS = ("fixed 2.5e-5", "fixed 6.25e-6", "fixed 1e-4", "adaptive", "adaptive 10x tight")

@@ -42,7 +42,6 @@ from typing import Any
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import numpy as np  # noqa: E402
-
 from bench_response import machine_info  # noqa: E402
 from response_bench.harness import _busy_cpu_seconds, wait_until_quiet  # noqa: E402
 

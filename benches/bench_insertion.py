@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import statistics
@@ -33,8 +34,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import peginsert  # noqa: E402
 from bench_response import machine_info  # noqa: E402
+
+import peginsert  # noqa: E402
 from peginsert.insertion import simulate_insertion, simulate_insertion_batch  # noqa: E402
 from peginsert.planner import baseline_profile, plan_insertion  # noqa: E402
 from peginsert.scenario import Scenario  # noqa: E402
@@ -95,7 +97,7 @@ def main() -> int:
     for threads in (1, 2):
         wrench = np.tile(plan.step_wrench, (n, 1))
         b, md, resp = best_of(
-            lambda: peginsert.simulate_response_batch(robot, np.tile(q0, (n, 1)), wrench, duration=duration, dt=s.dt, sample_every=100, threads=threads),
+            functools.partial(peginsert.simulate_response_batch, robot, np.tile(q0, (n, 1)), wrench, duration=duration, dt=s.dt, sample_every=100, threads=threads),
             repeats,
         )
         single = peginsert.simulate_response(robot, q0, plan.step_wrench, duration=duration, dt=s.dt, sample_every=100)
@@ -103,7 +105,7 @@ def main() -> int:
         ns[f"open{threads}"] = report("open loop: step response", threads, b, md, steps, ok)
 
         b, md, ins = best_of(
-            lambda: simulate_insertion_batch(robot, q0, rows, [window], s.contact, duration=duration, dt=s.dt, force_scale=s.force_limit, threads=threads),
+            functools.partial(simulate_insertion_batch, robot, q0, rows, [window], s.contact, duration=duration, dt=s.dt, force_scale=s.force_limit, threads=threads),
             repeats,
         )
         one = simulate_insertion(robot, q0, rows[3], window, s.contact, duration=duration, dt=s.dt, sample_every=None, force_scale=s.force_limit)
@@ -118,7 +120,7 @@ def main() -> int:
         t_contact = profile.time_to_reach(float(chamfer_depth(s.peg, s.hole, s.misalignment)) - 2e-5)
         steady = profile.window(t_contact)
         b, md, ins2 = best_of(
-            lambda: simulate_insertion_batch(robot, q0, rows, [steady], s.contact, duration=duration, dt=s.dt, force_scale=s.force_limit, threads=threads),
+            functools.partial(simulate_insertion_batch, robot, q0, rows, [steady], s.contact, duration=duration, dt=s.dt, force_scale=s.force_limit, threads=threads),
             repeats,
         )
         contact_all_along = bool(np.all(ins2.status == 0) and np.nanmax(ins2.first_contact) < 0.05)

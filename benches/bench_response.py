@@ -58,7 +58,6 @@ import time
 from typing import Any
 
 import numpy as np
-
 from response_bench.harness import QUIET_CORES, Row, compare, other_load_now, timed
 from response_bench.machine import machine_info
 from response_bench.mujoco_model import MujocoRunner, mujoco_mass_matrix_error

@@ -11,8 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from peginsert.study import StudyInterrupted, run_study
 from study_double import ClosedFormEvaluator, example_spec
+
+from peginsert.study import StudyInterrupted, run_study
 
 
 def main() -> int:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 from numpy.typing import NDArray
+
 from peginsert.study import STUDY_STATUSES, Tolerance, ToleranceSpec
 
 #: Nominal scenario of the double (SI units): a 10 mm peg in a 10.04 mm hole, both chamfered.

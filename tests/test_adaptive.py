@@ -8,13 +8,15 @@ stiffens a hundredfold) is tested in Rust (``rust/core/tests/step_control.rs``).
 
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import tomllib
+from study_double import assert_tables_identical
+
 from peginsert import _core
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS, InsertionBatch, simulate_insertion_batch
@@ -29,8 +31,6 @@ from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.plan_evaluator import scenario_rows_of
 from peginsert.study.report import study_dict, study_report
 from peginsert.study.sampling import sample_inputs
-
-from study_double import assert_tables_identical
 
 DEFAULT = Scenario.default()
 ADAPTIVE = DEFAULT.replace(error_control=ErrorControl())

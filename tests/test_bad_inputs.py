@@ -809,8 +809,9 @@ def _spec() -> Any:
 
 
 def _study(**kw: Any) -> Any:
-    from peginsert.study import run_study
     from study_double import ClosedFormEvaluator
+
+    from peginsert.study import run_study
 
     args: dict[str, Any] = {"n": 16, "progress": False}
     return run_study(kw.pop("spec", _spec()), kw.pop("evaluator", ClosedFormEvaluator()), **(args | kw))

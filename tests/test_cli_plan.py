@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 import tomli_w
+
 from peginsert.cli import main
 from peginsert.export import CSV_COLUMNS
 from peginsert.scenario import Scenario

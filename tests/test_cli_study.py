@@ -19,13 +19,14 @@ from typing import Any
 
 import numpy as np
 import pytest
+from scipy import stats
+from study_double import assert_tables_identical
+
 from peginsert.cli import main
 from peginsert.planner import plan_insertion
 from peginsert.study import StudyDirectoryError, load_results, read_manifest, replay, study_config
 from peginsert.study.config import StudyConfig
 from peginsert.study.plan_evaluator import PlanEvaluator
-from scipy import stats
-from study_double import assert_tables_identical
 
 HERE = Path(__file__).parent
 

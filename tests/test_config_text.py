@@ -9,10 +9,10 @@ import re
 from typing import Any
 
 import pytest
+from _strategies import robots
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from _strategies import robots
 from peginsert._toml import tomllib
 from peginsert.config_text import SCENARIO_KEYS, Key, toml_text
 from peginsert.contact import ContactModel

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from peginsert import _core
 from peginsert.contact import ContactModel
 from peginsert.errors import ParameterError

@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 import re
 import sys
-from pathlib import Path
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import numpy as np

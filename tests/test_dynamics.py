@@ -7,9 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import given, settings
-
-import peginsert as pg
 from _reference import (
     Params,
     bias_torques,
@@ -19,6 +16,9 @@ from _reference import (
     servo_and_friction,
 )
 from _strategies import POSE, poses, robots, vectors
+from hypothesis import given, settings
+
+import peginsert as pg
 
 
 @settings(max_examples=60)

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+
 from peginsert.errors import PeginsertError
 from peginsert.insertion import simulate_insertion_batch
 from peginsert.planner.motions import baseline_profile

@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 import pytest
+
 from peginsert import cli
 from peginsert.errors import ParameterError
 from peginsert.files import atomic_output, check_input_file, check_output_file, write_text_atomic

@@ -14,7 +14,7 @@ import pytest
 import peginsert as pg
 from peginsert._toml import tomllib
 from peginsert.cli import main
-from peginsert.identify import NOT_SEEN, STATIC_COLUMNS, MODAL_COLUMNS, identify
+from peginsert.identify import MODAL_COLUMNS, NOT_SEEN, STATIC_COLUMNS, identify
 
 PRIOR = pg.Scara.adept_one()
 KP_FACTORS = np.array([0.7, 1.3, 0.9])

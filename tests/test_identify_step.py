@@ -17,7 +17,6 @@ import pytest
 import peginsert as pg
 from peginsert.cli import main
 from peginsert.identify import (
-    NOT_SEEN,
     STATIC_COLUMNS,
     STEP_COLUMNS,
     IdentifySettings,

@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 import pytest
+from _reference import Params, central_difference, jacobian_base, rot, tool_pose
+from _strategies import POSE, finite, poses, robots, vectors
 from hypothesis import given, settings
 
 import peginsert as pg
-from _reference import Params, central_difference, jacobian_base, rot, tool_pose
-from _strategies import POSE, finite, poses, robots, vectors
 
 
 @settings(max_examples=60)

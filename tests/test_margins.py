@@ -7,15 +7,15 @@ import math
 
 import numpy as np
 import pytest
+from scipy import stats
+
 from peginsert.errors import ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.planner import plan_insertion
-from peginsert.planner.margins import margin_of
 from peginsert.planner.verify import verify_rows
 from peginsert.scenario import Scenario
 from peginsert.study import Tolerance, ToleranceSpec
 from peginsert.study.sampling import sample_inputs
-from scipy import stats
 
 K = SCENARIO_COLUMNS.index("contact_stiffness")
 

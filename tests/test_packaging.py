@@ -5,10 +5,10 @@ from __future__ import annotations
 import importlib.machinery
 import re
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
 import peginsert._core
 
@@ -53,3 +53,34 @@ def test_release_workflow_covers_the_platforms() -> None:
         runs = " ".join(str(s.get("run", "")) + str(s.get("with", {}).get("run", "")) for s in jobs[job]["steps"])
         assert "peginsert plan" in runs, job
     assert set(jobs["publish"]["needs"]) == {"linux", "macos", "windows", "sdist"}
+
+
+#: The tools whose verdict gates a test or ``.ci/run``: a new release of any of them must not be
+#: able to fail a fresh clone by itself.
+GATING_CHECKERS = ("mypy", "ruff", "sphinx", "myst-parser")
+
+
+def _test_extras() -> dict[str, str]:
+    """The ``[test]`` extra's requirements: name -> version specifier."""
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    return {Requirement(r).name.lower(): str(Requirement(r).specifier) for r in project["optional-dependencies"]["test"]}
+
+
+def test_every_gating_checker_is_pinned_to_a_range() -> None:
+    """Each checker is in ``[test]`` with an upper bound (``<``, ``==`` or ``~=``), not only a floor."""
+    extras = _test_extras()
+    for name in GATING_CHECKERS:
+        assert name in extras, f"{name} is not in [test]"
+        spec = extras[name]
+        assert re.search(r"(<|==|~=)", spec), f"{name}{spec}: pinned from below only, so a new release can fail CI"
+
+
+def test_the_ci_script_enforces_the_style() -> None:
+    """.ci/run checks the layout and lints of both languages (tests/test_readme.py checks that it
+    runs the README's test command)."""
+    ci = (ROOT / ".ci/run").read_text(encoding="utf-8")
+    for check in ("ruff format --check", "ruff check", "cargo fmt --all --check", "cargo clippy"):
+        assert check in ci, check
+    assert "-D warnings" in ci

@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from peginsert.planner import PHASES, SETTINGS, search, verify
+
 from peginsert.geometry import (
     Hole,
     Misalignment,
@@ -22,6 +22,8 @@ from peginsert.geometry import (
 )
 from peginsert.insertion import simulate_insertion
 from peginsert.planner import (
+    PHASES,
+    SETTINGS,
     Motion,
     Plan,
     baseline_profile,
@@ -29,6 +31,8 @@ from peginsert.planner import (
     crossing_profile,
     plan_insertion,
     required_correction,
+    search,
+    verify,
 )
 from peginsert.profile import CommandProfile
 from peginsert.scenario import Scenario

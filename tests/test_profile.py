@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from peginsert.errors import ParameterError
 from peginsert.insertion import simulate_insertion
 from peginsert.profile import CommandProfile

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 
 import pytest
+
 from peginsert import progress
 from peginsert.planner import plan_insertion
 from peginsert.response import simulate_response_batch

@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _reference import Params, mass_matrix, rhs, rot, tool_pose
+from _strategies import POSE, poses, resolving_dt, robots, vectors
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import peginsert as pg
-from _reference import Params, mass_matrix, rhs, rot, tool_pose
-from _strategies import POSE, poses, resolving_dt, robots, vectors
 from peginsert import _core
 
 FIELDS = ("q", "qd", "deflection", "deflection_rate")

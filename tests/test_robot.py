@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _strategies import robots
 from hypothesis import given, settings
 
 import peginsert as pg
-from _strategies import robots
 from peginsert import _core
 from peginsert.robot import ROBOT_FIELDS
 

@@ -14,6 +14,7 @@ from typing import Any
 
 import pytest
 import tomli_w
+
 from peginsert.contact import ContactModel
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.geometry import Hole, Misalignment, Peg

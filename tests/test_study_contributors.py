@@ -12,12 +12,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from study_double import WEIGHTS, WeightedEvaluator, weighted_spec
+
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.study import StudyDirectoryError, StudyWarning, Tolerance, ToleranceSpec, read_manifest, run_study
 from peginsert.study import contributors as contributors_module
 from peginsert.study.contributors import ContributorSettings, contributors_of, find_contributors
 from peginsert.study.what_if import apply_changes, parse_changes, reweighted_success, scaled_spread
-from study_double import WEIGHTS, WeightedEvaluator, weighted_spec
 
 N = 4096
 

@@ -11,8 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
-from peginsert.study import StudyDirectoryError, load_results, read_manifest, run_study
 from study_double import ClosedFormEvaluator, assert_tables_identical, example_spec
+
+from peginsert.study import StudyDirectoryError, load_results, read_manifest, run_study
 
 HERE = Path(__file__).parent
 # 30 chunks of ~100 ms each: long enough that the first run is still going when this process,

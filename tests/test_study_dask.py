@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from peginsert.study import load_results, run_study
 from study_double import ClosedFormEvaluator, assert_tables_identical, example_spec
+
+from peginsert.study import load_results, run_study
 
 distributed = pytest.importorskip("distributed")
 
@@ -124,6 +125,7 @@ def _closed_port() -> int:
 @pytest.mark.parametrize("where", ["scheduler", "scheduler_file", "dead scheduler_file"])
 def test_an_unreachable_scheduler_is_refused_before_the_disk_is_touched(tmp_path: Path, where: str) -> None:
     import dask
+
     from peginsert.errors import ParameterError
 
     address = f"tcp://127.0.0.1:{_closed_port()}"

@@ -22,6 +22,8 @@ import numpy as np
 import pyarrow as pa
 import pytest
 from numpy.typing import NDArray
+from study_double import assert_tables_identical
+
 from peginsert.geometry import Misalignment, capture
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion_batch
 from peginsert.planner import Plan, check_feasibility, plan_insertion, verify_motion
@@ -29,7 +31,6 @@ from peginsert.status import Status
 from peginsert.study import (
     STUDY_STATUSES,
     ToleranceSpec,
-    clopper_pearson,
     find_worst_case,
     load_results,
     replay,
@@ -37,9 +38,7 @@ from peginsert.study import (
 )
 from peginsert.study.config import StudyConfig
 from peginsert.study.plan_evaluator import PlanEvaluator
-from peginsert.study.report import study_dict, study_report
 from peginsert.study.sampling import sample_inputs
-from study_double import assert_tables_identical
 
 N = 1500
 SEED = 11

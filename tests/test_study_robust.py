@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+
 from peginsert.planner import SETTINGS
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.verify import verify_rows

@@ -18,6 +18,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from study_double import ClosedFormEvaluator, assert_tables_identical, example_spec
+
 from peginsert import ConfigError, ParameterError, ShapeError
 from peginsert.study import (
     SAMPLERS,
@@ -32,7 +34,6 @@ from peginsert.study import (
     summarize,
 )
 from peginsert.study.storage import StudyStore, chunk_filename
-from study_double import ClosedFormEvaluator, assert_tables_identical, example_spec
 
 HERE = Path(__file__).parent
 N = 500
@@ -413,12 +414,13 @@ def test_study_refuses_n_past_the_sampler_bound() -> None:
 def test_the_configuration_hash_does_not_depend_on_how_the_scenario_file_is_laid_out() -> None:
     import dataclasses
 
+    import tomli_w
+
+    from peginsert._toml import tomllib
     from peginsert.planner import plan_insertion
     from peginsert.scenario import Scenario
     from peginsert.study import PlanEvaluator
     from peginsert.study._hashing import canonical_json
-    from peginsert._toml import tomllib
-    import tomli_w
 
     evaluator = PlanEvaluator.from_plan(plan_insertion(Scenario.default(), baseline=False))
     # The same table written plainly (no comments, one number a line) hashes the same ...

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from peginsert import ParameterError
-from peginsert.study import SAMPLERS, Tolerance, ToleranceSpec, sample_inputs, sample_uniforms
 from scipy import stats
 from study_double import example_spec
+
+from peginsert import ParameterError
+from peginsert.study import SAMPLERS, Tolerance, ToleranceSpec, sample_inputs, sample_uniforms
 
 NAMES = ("dx", "dy", "dyaw", "friction")
 

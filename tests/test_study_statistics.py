@@ -7,9 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from scipy import stats
+
 from peginsert import ParameterError
 from peginsert.study import STUDY_STATUSES, clopper_pearson, percentiles, status_counts, summarize
-from scipy import stats
 
 
 @pytest.mark.parametrize("n", [1, 2, 5, 10, 37, 1000, 123457])

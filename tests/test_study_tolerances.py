@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from study_double import example_spec
+
 from peginsert import ConfigError, ParameterError
 from peginsert.study import QUANTITIES, Tolerance, ToleranceSpec
 from peginsert.study.tolerances import Z_MAX
-from study_double import example_spec
 
 
 def test_toml_round_trip(tmp_path: Path) -> None:
@@ -203,6 +204,7 @@ def test_the_yaw_bound_is_the_cores() -> None:
     import math
 
     import numpy as np
+
     from peginsert import _core
     from peginsert.errors import ParameterError as PE
     from peginsert.scenario import Scenario

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 from peginsert.cli import main
 from peginsert.study.report import study_report
 

@@ -7,9 +7,10 @@ import json
 
 import numpy as np
 import pytest
+from study_double import ClosedFormEvaluator, RecordingEvaluator, example_spec
+
 from peginsert import ParameterError
 from peginsert.study import Tolerance, ToleranceSpec, find_worst_case, replay, run_study
-from study_double import ClosedFormEvaluator, RecordingEvaluator, example_spec
 
 
 def test_corners_are_enumerated_completely() -> None:

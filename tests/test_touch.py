@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.export import plan_to_dict, vplus_program, write_plan_csv
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion, simulate_insertion_batch

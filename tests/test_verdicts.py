@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+
 from peginsert.geometry import Hole
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion_batch
 from peginsert.planner import plan_insertion

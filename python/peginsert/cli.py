@@ -135,7 +135,7 @@ def _check_paths(args: argparse.Namespace) -> None:
     """Inputs are regular files; outputs can be written, are not an input, and (for
     ``--write-config`` without ``--force``) do not exist yet: refused before any work."""
     inputs = [getattr(args, name, None) for name, _ in _INPUTS]
-    for (name, flag), value in zip(_INPUTS, inputs):
+    for (_, flag), value in zip(_INPUTS, inputs):
         if value is not None:
             check_input_file(flag, value)
     for name, flag in _OUTPUTS:
@@ -257,6 +257,7 @@ def _run_study(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from peginsert.planner import plan_insertion
+    from peginsert.progress import plan_progress
     from peginsert.study.config import StudyConfig
     from peginsert.study.contributors import DEFAULT_CONTRIBUTOR_SETTINGS, contributors_of
     from peginsert.study.evaluator import STUDY_STATUSES
@@ -267,7 +268,6 @@ def _run_study(args: argparse.Namespace) -> int:
     from peginsert.study.storage import MANIFEST_NAME, check_study_directory, read_column
     from peginsert.study.what_if import apply_changes, reweighted_success
     from peginsert.study.worst_case import find_worst_case
-    from peginsert.progress import plan_progress
 
     if args.write_config:
         text = resources.files("peginsert").joinpath("data/default_study.toml").read_text(encoding="utf-8")

@@ -22,12 +22,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from peginsert import _core
-from peginsert.progress import record
 from peginsert._arrays import as_rows, as_vector
 from peginsert.contact import ContactModel
 from peginsert.errors import ParameterError
 from peginsert.geometry import Hole, Misalignment, Peg
 from peginsert.profile import CommandProfile
+from peginsert.progress import record
 from peginsert.sensor import WristSensor
 from peginsert.status import Status
 from peginsert.trigger import Command, TouchTriggered

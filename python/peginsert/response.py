@@ -14,10 +14,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from peginsert import _core
-from peginsert.progress import record
 from peginsert._arrays import as_rows, as_vector
 from peginsert.errors import ParameterError
 from peginsert.integrator import ErrorControl
+from peginsert.progress import record
 from peginsert.status import Status
 
 __all__ = ["Response", "ResponseBatch", "simulate_response", "simulate_response_batch"]

@@ -120,7 +120,7 @@ def _entry(file: str) -> RobotEntry:
     return RobotEntry(stem, str(data.get("name", stem)), file, round(float(a1) + float(a2), 12), tuple(published), source)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _load(file: str) -> Scara:
     text = resources.files("peginsert").joinpath(file).read_text(encoding="utf-8")
     return Scara.from_mapping(tomllib.loads(text), source=f"peginsert/{file}")

@@ -24,7 +24,14 @@ from peginsert.planner.motions import PHASES, baseline_profile, segments_profile
 from peginsert.planner.plan import plan_insertion, plan_touch_triggered
 from peginsert.planner.results import Feasibility, Motion, Plan, Segment
 from peginsert.planner.settings import SETTINGS, PlannerSettings
-from peginsert.planner.touch import TOUCH_PHASES, GuardWindow, TouchDesign, design_touch_plan, guard_speed_limit, stop_force
+from peginsert.planner.touch import (
+    TOUCH_PHASES,
+    GuardWindow,
+    TouchDesign,
+    design_touch_plan,
+    guard_speed_limit,
+    stop_force,
+)
 from peginsert.planner.verify import RowVerdicts, verify_motion, verify_rows
 
 __all__ = [

@@ -6,6 +6,7 @@ verified in the closed-loop simulation."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -13,8 +14,8 @@ from numpy.typing import NDArray
 
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.planner.crossing import crossing_profile
-from peginsert.planner.margins import plan_margins
 from peginsert.planner.feasibility import check_feasibility, creep_check, not_run
+from peginsert.planner.margins import plan_margins
 from peginsert.planner.motions import baseline_profile, segments_profile, varying_profile
 from peginsert.planner.results import Feasibility, Motion, Plan
 from peginsert.planner.search import fastest_verified, search_fastest
@@ -114,7 +115,7 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
         built = [varying_profile(s, c[2], c[3], v, None, c[4]) for c, v in trials]
         batch = verify_batch(s, [b[0] for b in built], [b[1] for b in built], [b[2] for b in built], samples=False)
         k = s.force_limit_kind
-        for j, ((t_cross, i, t_c, z_c, lead), v_touch) in enumerate(trials):
+        for j, ((_, i, t_c, z_c, lead), v_touch) in enumerate(trials):
             crossed = float(batch.final_depth[j]) >= z_cross - SETTINGS.depth_tolerance
             peak = max(float(batch.peak(k, "touch")[j]), float(batch.peak(k, "chamfer")[j]))
             if batch.status[j] == 0 and crossed and peak <= s.force_limit:
@@ -177,7 +178,7 @@ def _segments(s: Scenario) -> Motion | None:
     best: Motion | None = None
     for fraction in SETTINGS.segment_crossing_fractions:
         vc = max(v_cross * fraction, slowest)
-        seg = fastest_verified(lambda v: segments_profile(s, vc, v), s, slowest, v_full)
+        seg = fastest_verified(functools.partial(_segments_at, s, vc), s, slowest, v_full)
         if seg is not None and best is not None and seg[1].cycle_time_s >= best.cycle_time_s:
             break  # a slower crossing no longer pays for itself
         if seg is not None:
@@ -185,6 +186,11 @@ def _segments(s: Scenario) -> Motion | None:
             if seg[0] >= v_full * (1 - 1e-12):
                 break  # the bore is at full speed: nothing left to gain
     return best
+
+
+def _segments_at(s: Scenario, v_cross: float, v_bore: float) -> tuple[CommandProfile, float, float]:
+    """The segments profile at crossing speed ``v_cross`` and bore speed ``v_bore`` (m/s)."""
+    return segments_profile(s, v_cross, v_bore)
 
 
 def _baseline(s: Scenario) -> Motion | None:

@@ -18,13 +18,6 @@ The README has a worked example.
 
 from __future__ import annotations
 
-from peginsert.study.evaluator import (
-    STUDY_STATUSES,
-    Evaluator,
-    EvaluatorError,
-    check_outputs,
-    evaluator_config,
-)
 from peginsert.study.config import StudyConfig
 from peginsert.study.contributors import (
     DEFAULT_CONTRIBUTOR_SETTINGS,
@@ -33,6 +26,13 @@ from peginsert.study.contributors import (
     FailureRegion,
     contributors_of,
     find_contributors,
+)
+from peginsert.study.evaluator import (
+    STUDY_STATUSES,
+    Evaluator,
+    EvaluatorError,
+    check_outputs,
+    evaluator_config,
 )
 from peginsert.study.plan_evaluator import PlanEvaluator
 from peginsert.study.quantities import QUANTITIES, Quantity

@@ -16,7 +16,7 @@ import numpy as np
 from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS
-from peginsert.scenario import Scenario, read_simulation_table, read_sensor_table
+from peginsert.scenario import Scenario, read_sensor_table, read_simulation_table
 from peginsert.scenario_columns import RULES, check_column, column
 from peginsert.sensor import WristSensor
 from peginsert.study.sampling import MAX_SAMPLES, SAMPLERS

@@ -374,7 +374,7 @@ def _shares(
 def _region(name: str, x: NDArray[np.float64], ok: NDArray[np.bool_], settings: ContributorSettings,
             probability: float) -> FailureRegion:
     b = settings.bins
-    edges = np.quantile(x, np.linspace(0.0, 1.0, b + 1))
+    edges = np.asarray(np.quantile(x, np.linspace(0.0, 1.0, b + 1)), dtype=np.float64)
     which = np.clip(np.searchsorted(edges[1:-1], x, side="right"), 0, b - 1)
     n = np.bincount(which, minlength=b).astype(np.int64)
     k = np.bincount(which, weights=ok.astype(np.float64), minlength=b).round().astype(np.int64)

@@ -30,7 +30,14 @@ from numpy.typing import NDArray
 
 from peginsert.geometry import capture_arrays
 from peginsert.insertion import SCENARIO_COLUMNS
-from peginsert.planner import SETTINGS, GuardWindow, baseline_profile, check_feasibility, design_touch_plan, segments_profile
+from peginsert.planner import (
+    SETTINGS,
+    GuardWindow,
+    baseline_profile,
+    check_feasibility,
+    design_touch_plan,
+    segments_profile,
+)
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.verify import verify_rows
 from peginsert.scenario import Scenario

@@ -127,7 +127,8 @@ def _permute(x: NDArray[np.uint64], n: int, round_keys: NDArray[np.uint64]) -> N
     mask = np.uint64((1 << (bits // 2)) - 1)
 
     def encrypt(v: NDArray[np.uint64]) -> NDArray[np.uint64]:
-        left, right = v >> half, v & mask
+        left: NDArray[np.uint64] = v >> half
+        right: NDArray[np.uint64] = v & mask
         for k in round_keys:
             left, right = right, left ^ (_mix64(right ^ k) & mask)
         return (left << half) | right
