@@ -54,7 +54,9 @@ def scenario_for(base: Any, name: str) -> Any:
         "fixed 6.25e-6": base.replace(dt=6.25e-6, error_control=None),
         "fixed 1e-4": base.replace(dt=1e-4, error_control=None),
         "adaptive": base.replace(dt=1e-4, error_control=d),
-        "adaptive 10x tight": base.replace(dt=1e-4, error_control=ErrorControl(d.rtol / 10, d.atol / 10, d.force_tol / 10)),
+        "adaptive 10x tight": base.replace(
+            dt=1e-4, error_control=ErrorControl(d.rtol / 10, d.atol / 10, d.force_tol / 10)
+        ),
     }[name]
 
 
@@ -170,7 +172,9 @@ def closed_loop(name: str, factory: Any, config: Any, n: int, repeat: int) -> di
             "peak_err_p99_at_most_fixed": adaptive["peak_err_p99"] <= fixed["peak_err_p99"],
             "peak_err_max_at_most_fixed": adaptive["peak_err_max"] <= fixed["peak_err_max"],
             "status_changed_at_most_fixed": adaptive["status_changed"] <= fixed["status_changed"],
-            "success_within_reference_ci": rows[REFERENCE]["success_ci"][0] <= adaptive["success"] <= rows[REFERENCE]["success_ci"][1],
+            "success_within_reference_ci": rows[REFERENCE]["success_ci"][0]
+            <= adaptive["success"]
+            <= rows[REFERENCE]["success_ci"][1],
             "peak_err_p99_vs_fine_at_most_fixed": adaptive["peak_err_p99_vs_fine"] <= fixed["peak_err_p99_vs_fine"],
             "tight_p99_below_default": rows["adaptive 10x tight"]["peak_err_p99"] < adaptive["peak_err_p99"],
             "target_2_5x": adaptive["cases_per_s"] / fixed["cases_per_s"] >= 2.5,
@@ -193,7 +197,11 @@ def open_loop(repeat: int, threads: int) -> dict[str, Any]:
     ref = simulate_response_batch(s.robot, q0s, wrenches, dt=1e-6, sample_every=100, **kw)
     scale = float(np.abs(ref.deflection[:, :, :2]).max())
     d = ErrorControl()
-    runs = {"fixed 1e-4": None, "adaptive": d, "adaptive 10x tight": ErrorControl(d.rtol / 10, d.atol / 10, d.force_tol)}
+    runs = {
+        "fixed 1e-4": None,
+        "adaptive": d,
+        "adaptive 10x tight": ErrorControl(d.rtol / 10, d.atol / 10, d.force_tol),
+    }
     rows = {}
     for name, ec in runs.items():
         best = np.inf
@@ -202,21 +210,31 @@ def open_loop(repeat: int, threads: int) -> dict[str, Any]:
             r = simulate_response_batch(s.robot, q0s, wrenches, dt=1e-4, sample_every=1, error_control=ec, **kw)
             best = min(best, time.perf_counter() - t)
         err = np.abs(r.deflection[:, :, :2] - ref.deflection[:, :, :2]).max() / scale
-        rows[name] = {"max_rel_err": float(err), "steps_mean": float(r.steps.mean()), "steps_p99": float(np.percentile(r.steps, 99)),
-                      "rejected_mean": float(r.rejected.mean()), "best_s": best, "trajectories_per_s": n / best}  # fmt: skip
+        rows[name] = {
+            "max_rel_err": float(err),
+            "steps_mean": float(r.steps.mean()),
+            "steps_p99": float(np.percentile(r.steps, 99)),
+            "rejected_mean": float(r.rejected.mean()),
+            "best_s": best,
+            "trajectories_per_s": n / best,
+        }
     return {"n": n, "rows": rows, "speedup": rows["fixed 1e-4"]["best_s"] / rows["adaptive"]["best_s"]}
 
 
 def _print_closed(r: dict[str, Any]) -> None:
     print(f"\n{r['workload']} ({r['n']} parts; errors against {REFERENCE})")
-    print(f"  {'integrator':20} {'p50 %':>7} {'p99 %':>7} {'max %':>7} {'changed':>7} {'success (95 % CI)':>22} "
-          f"{'steps':>6} {'p99':>6} {'rej':>5} {'cases/s':>8} {'1e6 s':>7} {'p99/fine':>8} {'max/fine':>8}")  # fmt: skip
+    print(
+        f"  {'integrator':20} {'p50 %':>7} {'p99 %':>7} {'max %':>7} {'changed':>7} {'success (95 % CI)':>22} "
+        f"{'steps':>6} {'p99':>6} {'rej':>5} {'cases/s':>8} {'1e6 s':>7} {'p99/fine':>8} {'max/fine':>8}"
+    )
     for i, x in r["rows"].items():
         lo, hi = x["success_ci"]
-        print(f"  {i:20} {100 * x['peak_err_p50']:7.3f} {100 * x['peak_err_p99']:7.3f} {100 * x['peak_err_max']:7.3f} "
-              f"{x['status_changed']:7d} {100 * x['success']:7.2f} ({100 * lo:5.2f}-{100 * hi:5.2f}) "
-              f"{x['steps_mean']:6.0f} {x['steps_p99']:6.0f} {x['rejected_mean']:5.0f} {x['cases_per_s']:8.0f} {x['s_per_1e6']:7.0f} "
-              f"{100 * x['peak_err_p99_vs_fine']:8.3f} {100 * x['peak_err_max_vs_fine']:8.3f}")  # fmt: skip
+        print(
+            f"  {i:20} {100 * x['peak_err_p50']:7.3f} {100 * x['peak_err_p99']:7.3f} {100 * x['peak_err_max']:7.3f} "
+            f"{x['status_changed']:7d} {100 * x['success']:7.2f} ({100 * lo:5.2f}-{100 * hi:5.2f}) "
+            f"{x['steps_mean']:6.0f} {x['steps_p99']:6.0f} {x['rejected_mean']:5.0f} {x['cases_per_s']:8.0f} {x['s_per_1e6']:7.0f} "
+            f"{100 * x['peak_err_p99_vs_fine']:8.3f} {100 * x['peak_err_max_vs_fine']:8.3f}"
+        )
     print(f"  speed-up adaptive / fixed 1e-4: {r['speedup_adaptive_over_fixed']:.2f}x")
     for k, v in r["checks"].items():
         print(f"  check {k:32} {'yes' if v else 'NO'}")
@@ -243,8 +261,10 @@ def main() -> int:
     ol = open_loop(args.repeat, args.threads)
     print(f"\nopen loop ({ol['n']} step responses, 0.2 s, every step sampled; error against fixed 1e-6 s)")
     for name, x in ol["rows"].items():
-        print(f"  {name:20} max rel err {x['max_rel_err']:.1e}  steps {x['steps_mean']:6.0f} (p99 {x['steps_p99']:.0f}, "
-              f"rejected {x['rejected_mean']:.1f})  {x['trajectories_per_s']:8.0f} traj/s")  # fmt: skip
+        print(
+            f"  {name:20} max rel err {x['max_rel_err']:.1e}  steps {x['steps_mean']:6.0f} (p99 {x['steps_p99']:.0f}, "
+            f"rejected {x['rejected_mean']:.1f})  {x['trajectories_per_s']:8.0f} traj/s"
+        )
     print(f"  speed-up adaptive / fixed: {ol['speedup']:.2f}x")
     results["open_loop"] = ol
     if args.json:

@@ -81,7 +81,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "study")
         t = time.perf_counter()
-        built = subprocess.run([sys.executable, "-c", BUILD, str(n), out, json.dumps(WEIGHTS)], capture_output=True, text=True)
+        built = subprocess.run(
+            [sys.executable, "-c", BUILD, str(n), out, json.dumps(WEIGHTS)], capture_output=True, text=True
+        )
         if built.returncode != 0:
             print(built.stderr, file=sys.stderr)
             return 1
@@ -95,12 +97,16 @@ def main() -> int:
     print(f"study of {n} rows built in {build_s:.1f} s ({size / 2**20:.0f} MiB of Parquet)")
     print("| rows | analysed by RBD-FAST | method | wall s | peak RSS MiB | correct |")
     print("|---|---|---|---|---|---|")
-    print(f"| {r['rows']:.0e} | {r['rows_analysed']} | {r['method']} | {r['elapsed_s']:.2f} | {r['peak_rss_mib']:.0f} | "
-          f"{'yes' if r['correct'] else 'NO'} |")
+    print(
+        f"| {r['rows']:.0e} | {r['rows_analysed']} | {r['method']} | {r['elapsed_s']:.2f} | {r['peak_rss_mib']:.0f} | "
+        f"{'yes' if r['correct'] else 'NO'} |"
+    )
     print("ranked: " + ", ".join(r["ranked"]))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"machine": machine_info(None), "n": n, "build_s": build_s, "parquet_bytes": size, **r}, f, indent=2)
+            json.dump(
+                {"machine": machine_info(None), "n": n, "build_s": build_s, "parquet_bytes": size, **r}, f, indent=2
+            )
     return 0 if r["correct"] and r["elapsed_s"] <= 10.0 and r["peak_rss_mib"] <= 1024 else 1
 
 

@@ -53,8 +53,14 @@ DEFLECTION_NOISE = (1e-6, 1e-6, 1e-5)
 FORCE_NOISE = (0.5, 0.5, 0.02)
 TRUTH_DT = 2.5e-5
 TARGET_S = 5.0
-LABELS = {"Kp1": ("servo_stiffness", 0), "Kp2": ("servo_stiffness", 1), "Kp4": ("servo_stiffness", 2),
-          "Kd1": ("servo_damping", 0), "Kd2": ("servo_damping", 1), "Kd4": ("servo_damping", 2)}  # fmt: skip
+LABELS = {
+    "Kp1": ("servo_stiffness", 0),
+    "Kp2": ("servo_stiffness", 1),
+    "Kp4": ("servo_stiffness", 2),
+    "Kd1": ("servo_damping", 0),
+    "Kd2": ("servo_damping", 1),
+    "Kd4": ("servo_damping", 2),
+}
 
 
 def truth() -> Any:
@@ -85,8 +91,18 @@ def write_step_csv(path: str, samples: int, rate_hz: float, seed: int = 0) -> No
             wn = np.array(w) + rng.normal(0.0, FORCE_NOISE, (samples, 3))
             dn = d[k] + rng.normal(0.0, DEFLECTION_NOISE, (samples, 3))
             for i in range(samples):
-                f.write(",".join([f"pose{k + 1}", repr(float(t[i])), *map(repr, map(float, q)), *map(repr, map(float, wn[i])),
-                                  *map(repr, map(float, dn[i]))]) + "\n")  # fmt: skip
+                f.write(
+                    ",".join(
+                        [
+                            f"pose{k + 1}",
+                            repr(float(t[i])),
+                            *map(repr, map(float, q)),
+                            *map(repr, map(float, wn[i])),
+                            *map(repr, map(float, dn[i])),
+                        ]
+                    )
+                    + "\n"
+                )
 
 
 def check(parameters: list[dict[str, Any]], determined: bool = True) -> tuple[bool, float]:
@@ -125,7 +141,11 @@ def _cpu_self_and_children() -> float:
 def run_cli(args: list[str]) -> tuple[float, dict[str, Any]]:
     t = time.perf_counter()
     script = os.path.join(os.path.dirname(sys.executable), "peginsert")
-    command = [script] if os.path.exists(script) else [sys.executable, "-c", "import sys; from peginsert.cli import main; sys.exit(main())"]
+    command = (
+        [script]
+        if os.path.exists(script)
+        else [sys.executable, "-c", "import sys; from peginsert.cli import main; sys.exit(main())"]
+    )
     done = subprocess.run([*command, "identify", *args, "--json"], capture_output=True, text=True)
     elapsed = time.perf_counter() - t
     if done.returncode != 0:
@@ -138,7 +158,9 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=2000, help="samples per pose (default 2000)")
     ap.add_argument("--rate", type=float, default=2000.0, help="sample rate (Hz, default 2000)")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--wait-quiet", type=float, default=0.0, metavar="S", help="wait up to S s for a quiet machine before each run")
+    ap.add_argument(
+        "--wait-quiet", type=float, default=0.0, metavar="S", help="wait up to S s for a quiet machine before each run"
+    )
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args()
 
@@ -147,8 +169,10 @@ def main() -> int:
     from peginsert.identify import identify, read_step_csv
 
     machine = machine_info(None)
-    print(f"machine: {machine['cpu']}, {machine['logical_cpus']} logical CPUs, simd_isa() = {machine['simd_isa']}, "
-          f"Python {machine['python']}, numpy {machine['numpy']}, load average {os.getloadavg()[0]:.1f}")  # fmt: skip
+    print(
+        f"machine: {machine['cpu']}, {machine['logical_cpus']} logical CPUs, simd_isa() = {machine['simd_isa']}, "
+        f"Python {machine['python']}, numpy {machine['numpy']}, load average {os.getloadavg()[0]:.1f}"
+    )
     results: dict[str, Any] = {"machine": machine, "samples_per_pose": args.samples, "rate_hz": args.rate, "runs": {}}
     meter = Other()
     with tempfile.TemporaryDirectory() as tmp:
@@ -169,8 +193,13 @@ def main() -> int:
                 ok, z = check(doc["parameters"], determined="payload" not in name)
                 times.append(elapsed)
                 correct, worst = correct and ok, max(worst, z)
-            results["runs"][name] = {"wall_s": times, "other_cores": others, "correct": correct, "max_abs_z": worst,
-                                     "undetermined": doc["undetermined"]}  # fmt: skip
+            results["runs"][name] = {
+                "wall_s": times,
+                "other_cores": others,
+                "correct": correct,
+                "max_abs_z": worst,
+                "undetermined": doc["undetermined"],
+            }
         data = read_step_csv(csv_path, pg.Scara.adept_one())
         calls = [0]
         original = fit_module.predict_step
@@ -192,16 +221,26 @@ def main() -> int:
             ok, z = check([p.to_dict() for p in report.parameters])
             correct, worst = correct and ok, max(worst, z)
         fit_module.predict_step = original  # type: ignore[assignment]
-        results["runs"]["fit"] = {"wall_s": times, "other_cores": others, "correct": correct, "max_abs_z": worst, "model_calls": calls[0],
-                                  "undetermined": list(report.undetermined)}  # fmt: skip
+        results["runs"]["fit"] = {
+            "wall_s": times,
+            "other_cores": others,
+            "correct": correct,
+            "max_abs_z": worst,
+            "model_calls": calls[0],
+            "undetermined": list(report.undetermined),
+        }
 
     print(f"step response: {args.samples} samples at {args.rate:g} Hz at each of 3 poses ({rows} rows)")
-    print(f"| run | wall s, best - worst of {args.repeat} (target {TARGET_S:g}) | other | correct (max abs z) | undetermined |")
+    print(
+        f"| run | wall s, best - worst of {args.repeat} (target {TARGET_S:g}) | other | correct (max abs z) | undetermined |"
+    )
     print("|---|---|---|---|---|")
     for name, r in results["runs"].items():
         extra = f", {r['model_calls']} response-model calls" if "model_calls" in r else ""
-        print(f"| {name} | {min(r['wall_s']):.2f} - {max(r['wall_s']):.2f}{extra} | {max(r['other_cores']):.2f} | "
-              f"{'yes' if r['correct'] else 'NO'} ({r['max_abs_z']:.2f}) | {', '.join(r['undetermined']) or 'none'} |")
+        print(
+            f"| {name} | {min(r['wall_s']):.2f} - {max(r['wall_s']):.2f}{extra} | {max(r['other_cores']):.2f} | "
+            f"{'yes' if r['correct'] else 'NO'} ({r['max_abs_z']:.2f}) | {', '.join(r['undetermined']) or 'none'} |"
+        )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(results, f, indent=2)

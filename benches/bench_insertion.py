@@ -83,13 +83,24 @@ def main() -> int:
     rows[0] = s.row()
     steps = int(round(duration / s.dt))
     results: dict[str, Any] = {"machine": machine_info(None), "n_cases": n, "steps": steps, "rows": []}
-    print(f"peginsert {peginsert.__version__}, SIMD {results['machine']['simd_isa']}, {n} cases x {steps} steps at dt {s.dt}")
+    print(
+        f"peginsert {peginsert.__version__}, SIMD {results['machine']['simd_isa']}, {n} cases x {steps} steps at dt {s.dt}"
+    )
     print("| run | threads | best s | median s | ns per case-step per core | correct |")
     print("|---|---|---|---|---|---|")
 
     def report(name: str, threads: int, best: float, median: float, steps_: int, correct: bool) -> float:
         ns = per_step(best, n, steps_, threads)
-        results["rows"].append({"name": name, "threads": threads, "best_s": best, "median_s": median, "ns_per_step": ns, "correct": correct})
+        results["rows"].append(
+            {
+                "name": name,
+                "threads": threads,
+                "best_s": best,
+                "median_s": median,
+                "ns_per_step": ns,
+                "correct": correct,
+            }
+        )
         print(f"| {name} | {threads} | {best:.3f} | {median:.3f} | {ns:.1f} | {'yes' if correct else 'NO'} |")
         return ns
 
@@ -97,7 +108,16 @@ def main() -> int:
     for threads in (1, 2):
         wrench = np.tile(plan.step_wrench, (n, 1))
         b, md, resp = best_of(
-            functools.partial(peginsert.simulate_response_batch, robot, np.tile(q0, (n, 1)), wrench, duration=duration, dt=s.dt, sample_every=100, threads=threads),
+            functools.partial(
+                peginsert.simulate_response_batch,
+                robot,
+                np.tile(q0, (n, 1)),
+                wrench,
+                duration=duration,
+                dt=s.dt,
+                sample_every=100,
+                threads=threads,
+            ),
             repeats,
         )
         single = peginsert.simulate_response(robot, q0, plan.step_wrench, duration=duration, dt=s.dt, sample_every=100)
@@ -105,12 +125,37 @@ def main() -> int:
         ns[f"open{threads}"] = report("open loop: step response", threads, b, md, steps, ok)
 
         b, md, ins = best_of(
-            functools.partial(simulate_insertion_batch, robot, q0, rows, [window], s.contact, duration=duration, dt=s.dt, force_scale=s.force_limit, threads=threads),
+            functools.partial(
+                simulate_insertion_batch,
+                robot,
+                q0,
+                rows,
+                [window],
+                s.contact,
+                duration=duration,
+                dt=s.dt,
+                force_scale=s.force_limit,
+                threads=threads,
+            ),
             repeats,
         )
-        one = simulate_insertion(robot, q0, rows[3], window, s.contact, duration=duration, dt=s.dt, sample_every=None, force_scale=s.force_limit)
+        one = simulate_insertion(
+            robot,
+            q0,
+            rows[3],
+            window,
+            s.contact,
+            duration=duration,
+            dt=s.dt,
+            sample_every=None,
+            force_scale=s.force_limit,
+        )
         nominal_peak = float(ins.peak(s.force_limit_kind)[0])
-        ok = bool(np.all(ins.status == 0) and np.array_equal(ins.peaks[3], one.peaks, equal_nan=True) and abs(nominal_peak - m.peak_force_n) <= 1e-6 * m.peak_force_n)
+        ok = bool(
+            np.all(ins.status == 0)
+            and np.array_equal(ins.peaks[3], one.peaks, equal_nan=True)
+            and abs(nominal_peak - m.peak_force_n) <= 1e-6 * m.peak_force_n
+        )
         ns[f"plan{threads}"] = report("closed loop: the plan's window (study workload)", threads, b, md, steps, ok)
 
         v = 0.01 * robot.quill_full_speed
@@ -120,7 +165,18 @@ def main() -> int:
         t_contact = profile.time_to_reach(float(chamfer_depth(s.peg, s.hole, s.misalignment)) - 2e-5)
         steady = profile.window(t_contact)
         b, md, ins2 = best_of(
-            functools.partial(simulate_insertion_batch, robot, q0, rows, [steady], s.contact, duration=duration, dt=s.dt, force_scale=s.force_limit, threads=threads),
+            functools.partial(
+                simulate_insertion_batch,
+                robot,
+                q0,
+                rows,
+                [steady],
+                s.contact,
+                duration=duration,
+                dt=s.dt,
+                force_scale=s.force_limit,
+                threads=threads,
+            ),
             repeats,
         )
         contact_all_along = bool(np.all(ins2.status == 0) and np.nanmax(ins2.first_contact) < 0.05)
@@ -128,21 +184,33 @@ def main() -> int:
 
     ratio_plan = ns["plan1"] / ns["open1"]
     ratio_contact = ns["contact1"] / ns["open1"]
-    print(f"\nclosed/open cost per step (1 thread): plan window {ratio_plan:.2f}x, in contact throughout {ratio_contact:.2f}x (target <= {TARGET_RATIO}x)")
+    print(
+        f"\nclosed/open cost per step (1 thread): plan window {ratio_plan:.2f}x, in contact throughout {ratio_contact:.2f}x (target <= {TARGET_RATIO}x)"
+    )
     results["ratio_plan_window"] = ratio_plan
     results["ratio_in_contact"] = ratio_contact
 
     b, md, p = best_of(lambda: plan_insertion(Scenario.default()), repeats)
     safe = bool(p.ok and p.varying is not None and p.varying.peak_force_n <= s.force_limit)
-    print(f"plan_insertion(Scenario.default()): best {b:.3f} s, median {md:.3f} s, safe plan: {safe} (target < {TARGET_PLAN_S} s)")
+    print(
+        f"plan_insertion(Scenario.default()): best {b:.3f} s, median {md:.3f} s, safe plan: {safe} (target < {TARGET_PLAN_S} s)"
+    )
     cli = []
     for _ in range(repeats):
         t = time.perf_counter()
         done = subprocess.run([sys.executable, "-m", "peginsert.cli", "plan", "--json"], capture_output=True, text=True)
         cli.append(time.perf_counter() - t)
     cli_ok = done.returncode == 0 and json.loads(done.stdout)["plan"]["peak_force_n"] <= s.force_limit
-    print(f"`peginsert plan` in a fresh interpreter: best {min(cli):.3f} s, median {statistics.median(cli):.3f} s, exit {done.returncode}, safe: {cli_ok}")
-    results["plan_s"] = {"in_process_best": b, "in_process_median": md, "cli_best": min(cli), "cli_median": statistics.median(cli), "correct": safe and cli_ok}
+    print(
+        f"`peginsert plan` in a fresh interpreter: best {min(cli):.3f} s, median {statistics.median(cli):.3f} s, exit {done.returncode}, safe: {cli_ok}"
+    )
+    results["plan_s"] = {
+        "in_process_best": b,
+        "in_process_median": md,
+        "cli_best": min(cli),
+        "cli_median": statistics.median(cli),
+        "correct": safe and cli_ok,
+    }
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(results, f, indent=2)

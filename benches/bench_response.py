@@ -46,7 +46,6 @@ reported, with the median and the spread ``max/min - 1``. Keep the machine other
 load average at start and end is recorded.
 """
 
-
 from __future__ import annotations
 
 import argparse
@@ -204,7 +203,12 @@ def main(argv: list[str] | None = None) -> int:
 
     load_end = os.getloadavg()
     found = Findings(speedup, fixed, dt_sensitivity, m_err, mujoco_status)
-    print_summary(rows, found, load_end=load_end, wall=lambda: time.perf_counter() - t_start, )
+    print_summary(
+        rows,
+        found,
+        load_end=load_end,
+        wall=lambda: time.perf_counter() - t_start,
+    )
 
     if args.json:
         workload = {

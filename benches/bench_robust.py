@@ -38,7 +38,9 @@ def end_to_end(repeat: int) -> dict[str, object]:
     out = ""
     for _ in range(repeat):
         t = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "peginsert.cli", "study", "--no-progress", "--json"], capture_output=True, text=True)
+        done = subprocess.run(
+            [sys.executable, "-m", "peginsert.cli", "study", "--no-progress", "--json"], capture_output=True, text=True
+        )
         walls.append(time.perf_counter() - t)
         if done.returncode != 0:
             raise SystemExit(done.stderr)
@@ -58,7 +60,9 @@ def parts() -> dict[str, object]:
     times["plan"] = time.perf_counter() - t
     evaluator = PlanEvaluator.from_plan(plan)
     t = time.perf_counter()
-    study = run_study(config.tolerances, evaluator, n=config.n, sampler=config.sampler, seed=config.seed, progress=False)  # type: ignore[arg-type]
+    study = run_study(
+        config.tolerances, evaluator, n=config.n, sampler=config.sampler, seed=config.seed, progress=False
+    )  # type: ignore[arg-type]
     times["study"] = time.perf_counter() - t
     t = time.perf_counter()
     find_worst_case(config.tolerances, evaluator, seed=config.seed)
@@ -69,8 +73,13 @@ def parts() -> dict[str, object]:
         r = find_robust_plans(config, forms=[form])
         times[f"robust {form}"] = time.perf_counter() - t
         f = r.forms[form]
-        robust[form] = {"cycle_time_s": f.cycle_time_s, "success": f.heldout_success, "ci": f.heldout_ci,
-                        "peak_p99_n": f.peak_force_p99_n, "design_success": f.design_success}  # fmt: skip
+        robust[form] = {
+            "cycle_time_s": f.cycle_time_s,
+            "success": f.heldout_success,
+            "ci": f.heldout_ci,
+            "peak_p99_n": f.peak_force_p99_n,
+            "design_success": f.design_success,
+        }
     return {"times_s": times, "success_probability": study.success_probability, "robust": robust}
 
 
@@ -86,7 +95,9 @@ def sensor_cost(repeat: int) -> dict[str, object]:
     f = find_robust_plans(config, forms=["touch_varying"]).forms["touch_varying"]
     assert f.command is not None
     n = 8192
-    rows = scenario_rows_of(s, sample_inputs(config.tolerances, sampler="sobol", seed=config.seed, n=config.n, start=0, stop=n))
+    rows = scenario_rows_of(
+        s, sample_inputs(config.tolerances, sampler="sobol", seed=config.seed, n=config.n, start=0, stop=n)
+    )
     keys = case_keys(config.seed, 0, n)
     duration = f.cycle_time_s - f.window_start + 0.01
     touch = f.command.window(f.window_start)
@@ -94,8 +105,18 @@ def sensor_cost(repeat: int) -> dict[str, object]:
 
     def one(command: object, sensor: object) -> float:
         t = time.perf_counter()
-        simulate_insertion_batch(s.robot, s.q0, rows, [command], s.contact, sensor=sensor, case_keys=keys,  # type: ignore[list-item, arg-type]
-                                 duration=duration, dt=s.dt, threads=1)  # fmt: skip
+        simulate_insertion_batch(
+            s.robot,
+            s.q0,
+            rows,
+            [command],
+            s.contact,
+            sensor=sensor,
+            case_keys=keys,  # type: ignore[list-item, arg-type]
+            duration=duration,
+            dt=s.dt,
+            threads=1,
+        )
         return time.perf_counter() - t
 
     with_sensor, without = [], []
@@ -131,20 +152,35 @@ def main() -> int:
         print(f"  {name:<24}{t:6.1f} s")
     summary = e2e["summary"]
     agree = summary["success_probability"] == p["success_probability"] and all(  # type: ignore[index]
-        summary["robust"][k]["cycle_time_s"] == v["cycle_time_s"] for k, v in p["robust"].items()  # type: ignore[index, attr-defined]
+        summary["robust"][k]["cycle_time_s"] == v["cycle_time_s"]
+        for k, v in p["robust"].items()  # type: ignore[index, attr-defined]
     )
     print(f"  the printed summary agrees with the in-process parts: {agree}")
     print("| form | cycle (s) | held-out success (95 % CI) | peak p99 (N) |")
     print("|---|---|---|---|")
     for form, r in p["robust"].items():  # type: ignore[attr-defined]
-        print(f"| {form} | {r['cycle_time_s']:.3f} | {100 * r['success']:.2f} % ({100 * r['ci'][0]:.2f} - {100 * r['ci'][1]:.2f}) | {r['peak_p99_n']:.1f} |")
+        print(
+            f"| {form} | {r['cycle_time_s']:.3f} | {100 * r['success']:.2f} % ({100 * r['ci'][0]:.2f} - {100 * r['ci'][1]:.2f}) | {r['peak_p99_n']:.1f} |"
+        )
     c = sensor_cost(args.repeat)
-    print(f"sensor on: {c['with_sensor_ns_per_case_step']:.0f} ns per case-step, off: {c['without_ns_per_case_step']:.0f} "
-          f"(ratio {c['ratio']:.3f}); a sensor without a reaction changes no bit: {c['correct']}")  # fmt: skip
+    print(
+        f"sensor on: {c['with_sensor_ns_per_case_step']:.0f} ns per case-step, off: {c['without_ns_per_case_step']:.0f} "
+        f"(ratio {c['ratio']:.3f}); a sensor without a reaction changes no bit: {c['correct']}"
+    )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"machine": machine_info(None), "end_to_end": {k: v for k, v in e2e.items() if k != "summary"}, "parts": p,
-                       "sensor": c, "summary_agrees": agree}, f, indent=2, default=float)  # fmt: skip
+            json.dump(
+                {
+                    "machine": machine_info(None),
+                    "end_to_end": {k: v for k, v in e2e.items() if k != "summary"},
+                    "parts": p,
+                    "sensor": c,
+                    "summary_agrees": agree,
+                },
+                f,
+                indent=2,
+                default=float,
+            )
     return 0 if agree and c["correct"] else 1
 
 

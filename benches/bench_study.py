@@ -62,13 +62,17 @@ def main() -> int:
     print("|---|---|---|---|---|")
     for n in sizes:
         with tempfile.TemporaryDirectory() as tmp:
-            done = subprocess.run([sys.executable, "-c", CHILD, str(n), os.path.join(tmp, "study")], capture_output=True, text=True)
+            done = subprocess.run(
+                [sys.executable, "-c", CHILD, str(n), os.path.join(tmp, "study")], capture_output=True, text=True
+            )
         if done.returncode != 0:
             print(done.stderr, file=sys.stderr)
             return 1
         r = json.loads(done.stdout.strip().splitlines()[-1])
         rows.append(r)
-        print(f"| {n:.0e} | {r['elapsed_s']:.1f} | {r['cases_per_s']:.0f} | {r['peak_rss_mib']:.0f} | {'yes' if r['correct'] else 'NO'} |")
+        print(
+            f"| {n:.0e} | {r['elapsed_s']:.1f} | {r['cases_per_s']:.0f} | {r['peak_rss_mib']:.0f} | {'yes' if r['correct'] else 'NO'} |"
+        )
     same_first = all(r["first_chunk_peak"] == rows[0]["first_chunk_peak"] for r in rows)
     print(f"first chunk identical across sizes: {same_first}")
     if len(rows) > 1:

@@ -46,9 +46,22 @@ class Params:
         r1, r2 = robot.com_distances
         i1, i2, i4 = robot.inertias
         return cls(
-            a1, a2, m1, m2, m4, r1, r2, i1, i2, i4,
-            np.array(robot.servo_stiffness), np.array(robot.servo_damping), np.array(robot.servo_integral),
-            np.array(robot.coulomb_friction), np.array(robot.viscous_friction), robot.friction_velocity,
+            a1,
+            a2,
+            m1,
+            m2,
+            m4,
+            r1,
+            r2,
+            i1,
+            i2,
+            i4,
+            np.array(robot.servo_stiffness),
+            np.array(robot.servo_damping),
+            np.array(robot.servo_integral),
+            np.array(robot.coulomb_friction),
+            np.array(robot.viscous_friction),
+            robot.friction_velocity,
         )
 
 
@@ -69,7 +82,9 @@ def jacobian_base(p: Params, q: F64) -> F64:
     """Analytic J_0 (derived by hand from tool_pose)."""
     s1, c1 = np.sin(q[0]), np.cos(q[0])
     s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
-    return np.array([[-p.a1 * s1 - p.a2 * s12, -p.a2 * s12, 0.0], [p.a1 * c1 + p.a2 * c12, p.a2 * c12, 0.0], [1.0, 1.0, 1.0]])
+    return np.array(
+        [[-p.a1 * s1 - p.a2 * s12, -p.a2 * s12, 0.0], [p.a1 * c1 + p.a2 * c12, p.a2 * c12, 0.0], [1.0, 1.0, 1.0]]
+    )
 
 
 def central_difference(f: Callable[[F64], F64], x: F64, h: float = 1e-6) -> F64:

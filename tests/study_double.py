@@ -193,7 +193,12 @@ class WeightedEvaluator:
             u = (np.asarray(inputs[name]) - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
             force = force + w * u
         status = np.where(force > self.limit_n, OVER_FORCE_LIMIT, INSERTED).astype(np.int8)
-        return {"status": status, "captured": np.ones(n, dtype=bool), "peak_force_n": force, "cycle_time_s": np.full(n, 0.5)}
+        return {
+            "status": status,
+            "captured": np.ones(n, dtype=bool),
+            "peak_force_n": force,
+            "cycle_time_s": np.full(n, 0.5),
+        }
 
 
 def weighted_spec() -> ToleranceSpec:

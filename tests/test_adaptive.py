@@ -54,12 +54,21 @@ def population() -> np.ndarray:
     return scenario_rows_of(DEFAULT, inputs)
 
 
-def run(motion: Motion, rows: np.ndarray, *, dt: float = 1e-4, error_control: ErrorControl | None = None, **kw: Any) -> InsertionBatch:
+def run(
+    motion: Motion, rows: np.ndarray, *, dt: float = 1e-4, error_control: ErrorControl | None = None, **kw: Any
+) -> InsertionBatch:
     return simulate_insertion_batch(
-        DEFAULT.robot, DEFAULT.q0, rows, [motion.profile.window(motion.window_start)], DEFAULT.contact,
-        duration=motion.cycle_time_s - motion.window_start + 0.01, dt=dt,
-        tolerances=None if error_control is None else error_control.as_core(), force_scale=DEFAULT.force_limit, **kw,
-    )  # fmt: skip
+        DEFAULT.robot,
+        DEFAULT.q0,
+        rows,
+        [motion.profile.window(motion.window_start)],
+        DEFAULT.contact,
+        duration=motion.cycle_time_s - motion.window_start + 0.01,
+        dt=dt,
+        tolerances=None if error_control is None else error_control.as_core(),
+        force_scale=DEFAULT.force_limit,
+        **kw,
+    )
 
 
 # -- the [simulation] table ---------------------------------------------------------------------
@@ -71,7 +80,13 @@ def test_the_integrator_round_trips_through_toml(tmp_path: Path) -> None:
     s.to_toml(path)
     back = Scenario.from_toml(path)
     assert back.error_control == s.error_control and back.integrator == "rk4-adaptive"
-    assert back.simulation_table() == {"dt": 1e-4, "integrator": "rk4-adaptive", "rtol": 2e-5, "atol": 3e-9, "force_tol": 0.25}
+    assert back.simulation_table() == {
+        "dt": 1e-4,
+        "integrator": "rk4-adaptive",
+        "rtol": 2e-5,
+        "atol": 3e-9,
+        "force_tol": 0.25,
+    }
     # The fixed step writes no tolerance, and an absent integrator is the fixed step.
     assert DEFAULT.simulation_table() == {"dt": 1e-4, "integrator": "rk4"}
     assert Scenario.from_toml(_scenario(tmp_path, "dt = 1e-4")).error_control is None
@@ -84,7 +99,9 @@ def _scenario(tmp_path: Path, simulation: str) -> Path:
     head, _, tail = text.partition("[simulation]")
     rest = tail.split("\n[", 1)
     path = tmp_path / "scenario.toml"
-    path.write_text(head + "[simulation]\n" + simulation + "\n" + ("\n[" + rest[1] if len(rest) > 1 else ""), encoding="utf-8")
+    path.write_text(
+        head + "[simulation]\n" + simulation + "\n" + ("\n[" + rest[1] if len(rest) > 1 else ""), encoding="utf-8"
+    )
     return path
 
 
@@ -99,7 +116,11 @@ def _scenario(tmp_path: Path, simulation: str) -> Path:
         ('integrator = "rk4-adaptive"\natol = -1e-9', "simulation.atol", "finite and > 0 (m)"),
         ('integrator = "rk4-adaptive"\nforce_tol = "0.5"', "simulation.force_tol", "a number"),
         ('integrator = "rk4-adaptive"\nforce_tol = inf', "simulation.force_tol", "finite and > 0 (N)"),
-        ('integrator = "rk4-adaptive"\nsafety = 0.9', "simulation.safety", "one of atol, dt, force_tol, integrator, rtol"),
+        (
+            'integrator = "rk4-adaptive"\nsafety = 0.9',
+            "simulation.safety",
+            "one of atol, dt, force_tol, integrator, rtol",
+        ),
     ],
 )
 def test_a_bad_simulation_table_names_the_key(tmp_path: Path, simulation: str, field: str, allowed: str) -> None:
@@ -110,7 +131,11 @@ def test_a_bad_simulation_table_names_the_key(tmp_path: Path, simulation: str, f
 
 
 def test_error_control_refuses_bad_values_in_python() -> None:
-    for kw, field in (({"rtol": 0}, "simulation.rtol"), ({"atol": float("nan")}, "simulation.atol"), ({"force_tol": True}, "simulation.force_tol")):
+    for kw, field in (
+        ({"rtol": 0}, "simulation.rtol"),
+        ({"atol": float("nan")}, "simulation.atol"),
+        ({"force_tol": True}, "simulation.force_tol"),
+    ):
         with pytest.raises(ParameterError) as e:
             ErrorControl(**kw)  # type: ignore[arg-type]
         assert e.value.field == field
@@ -129,8 +154,14 @@ def test_a_study_file_sets_the_integrator_and_its_summary_records_it() -> None:
     assert evaluator.scenario.error_control == config.scenario.error_control
     assert evaluator.config()["scenario"]["simulation"]["integrator"] == "rk4-adaptive"
     result = run_study(config.tolerances, evaluator, n=16, seed=config.seed, progress=False)
-    d = study_dict(result, plan_cycle_time_s=1.0, force_limit_n=100.0, worst=None, robust=None,
-                   simulation=config.scenario.simulation_table())  # fmt: skip
+    d = study_dict(
+        result,
+        plan_cycle_time_s=1.0,
+        force_limit_n=100.0,
+        worst=None,
+        robust=None,
+        simulation=config.scenario.simulation_table(),
+    )
     assert d["simulation"] == {"dt": 1e-4, "integrator": "rk4-adaptive", "rtol": 1e-5, "atol": 1e-8, "force_tol": 0.5}
     assert "simulated with   rk4-adaptive: rtol 1e-05, atol 1e-08 m, force_tol 0.5 N" in study_report(d)
     data["simulation"] = {"integrator": "rk4-adaptive", "dt": 1.0}
@@ -169,14 +200,19 @@ def test_the_error_controlled_peaks_are_as_accurate_as_the_fixed_step_in_fewer_s
     assert adaptive.steps.max() < 0.6 * fixed.steps[0]  # measured: 814 of 1,949 on average
 
 
-def test_tolerances_ten_times_tighter_make_the_error_fall(nominal: Motion, population: np.ndarray, fine: InsertionBatch) -> None:
+def test_tolerances_ten_times_tighter_make_the_error_fall(
+    nominal: Motion, population: np.ndarray, fine: InsertionBatch
+) -> None:
     """The controller controls the error: measured (32 parts, against dt = 1e-4 / 32), p90
     0.38 % -> 0.09 %, median 0.065 % -> 0.030 %, for 2.3 times the steps. The median falls less
     than tenfold: the contact's onsets make the right-hand side non-smooth within a step, where
     the embedded estimate under-reads the error (docs/method.md, "Error-controlled steps")."""
     default = ErrorControl()
     tight = ErrorControl(rtol=default.rtol / 10, atol=default.atol / 10, force_tol=default.force_tol / 10)
-    loose_run, tight_run = run(nominal, population, error_control=default), run(nominal, population, error_control=tight)
+    loose_run, tight_run = (
+        run(nominal, population, error_control=default),
+        run(nominal, population, error_control=tight),
+    )
     loose, tight_e = _peak_errors(loose_run, fine), _peak_errors(tight_run, fine)
     assert np.percentile(tight_e, 90) < np.percentile(loose, 90) / 3
     assert np.median(tight_e) < np.median(loose) / 2
@@ -191,8 +227,12 @@ def test_the_open_loop_follows_a_fine_fixed_step_in_fewer_steps() -> None:
     kw: dict[str, Any] = {"duration": 0.2, "sample_every": 10}
     ref = simulate_response_batch(DEFAULT.robot, q0s, wrenches, dt=1e-5, **kw)
     fixed = simulate_response_batch(DEFAULT.robot, q0s, wrenches, dt=1e-4, **kw)
-    runs = {tol: simulate_response_batch(DEFAULT.robot, q0s, wrenches, dt=1e-4, error_control=ErrorControl(rtol=tol, atol=tol * 1e-4), **kw)
-            for tol in (1e-4, 1e-5)}  # fmt: skip
+    runs = {
+        tol: simulate_response_batch(
+            DEFAULT.robot, q0s, wrenches, dt=1e-4, error_control=ErrorControl(rtol=tol, atol=tol * 1e-4), **kw
+        )
+        for tol in (1e-4, 1e-5)
+    }
     # The error-controlled run samples on the fixed step's grid: the same times.
     ref_t = np.asarray(ref.t)
     for r in (fixed, *runs.values()):
@@ -241,10 +281,17 @@ def test_every_instruction_set_and_thread_count_gives_the_same_bits(nominal: Mot
             assert getattr(first, name).tobytes() == getattr(b, name).tobytes(), (key, name)
 
 
-def test_a_study_with_error_control_is_the_same_whatever_the_chunks_and_executor(nominal: Motion, tmp_path: Path) -> None:
+def test_a_study_with_error_control_is_the_same_whatever_the_chunks_and_executor(
+    nominal: Motion, tmp_path: Path
+) -> None:
     evaluator = PlanEvaluator.of_command(ADAPTIVE, nominal.commanded, nominal.window_start, nominal.cycle_time_s)
-    spec = ToleranceSpec([Tolerance.normal("dx", -3e-4, 3e-5), Tolerance.uniform("friction", 0.08, 0.15),
-                          Tolerance.normal("servo_stiffness_scale", 1.0, 0.05)])  # fmt: skip
+    spec = ToleranceSpec(
+        [
+            Tolerance.normal("dx", -3e-4, 3e-5),
+            Tolerance.uniform("friction", 0.08, 0.15),
+            Tolerance.normal("servo_stiffness_scale", 1.0, 0.05),
+        ]
+    )
     kw: dict[str, Any] = {"n": 40, "seed": 5, "progress": False}
     run_study(spec, evaluator, out_dir=tmp_path / "a", chunk_size=40, **kw)
     run_study(spec, evaluator, out_dir=tmp_path / "b", chunk_size=7, executor="threads", workers=2, **kw)
@@ -256,13 +303,16 @@ def test_a_study_with_error_control_is_the_same_whatever_the_chunks_and_executor
 # -- a tolerance that cannot be met -----------------------------------------------------------------
 
 
-def test_a_tolerance_that_cannot_be_met_is_a_status_and_the_study_counts_it(nominal: Motion, population: np.ndarray) -> None:
+def test_a_tolerance_that_cannot_be_met_is_a_status_and_the_study_counts_it(
+    nominal: Motion, population: np.ndarray
+) -> None:
     impossible = ErrorControl(rtol=1e-15, atol=1e-18, force_tol=1e-9)
     b = run(nominal, population[:3], error_control=impossible)
     assert (b.status == Status.TOLERANCE_UNMET).all()
     assert np.isnan(b.final_depth).all() or (b.status != Status.OK).all()
-    evaluator = PlanEvaluator.of_command(DEFAULT.replace(error_control=impossible), nominal.commanded, nominal.window_start,
-                                         nominal.cycle_time_s)  # fmt: skip
+    evaluator = PlanEvaluator.of_command(
+        DEFAULT.replace(error_control=impossible), nominal.commanded, nominal.window_start, nominal.cycle_time_s
+    )
     out = evaluator.evaluate({"dx": np.array([-3e-4, -3.1e-4])})
     assert (out["status"] == STUDY_STATUSES.index("dt_too_coarse")).all()
     assert np.isnan(out["cycle_time_s"]).all()

@@ -293,7 +293,9 @@ def write_config(case: ConfigCase, base: Callable[[], dict[str, Any]], where: Pa
 
 def sc(path: str, value: Any, field: str | None = None, **kw: Any) -> ConfigCase:
     """The default scenario with ``path = value``."""
-    return ConfigCase(f"{path}={_short(value)}", _setter(path, value), field or path, kw.pop("file", "scenario.toml"), **kw)
+    return ConfigCase(
+        f"{path}={_short(value)}", _setter(path, value), field or path, kw.pop("file", "scenario.toml"), **kw
+    )
 
 
 def sc_missing(path: str, field: str | None = None, **kw: Any) -> ConfigCase:
@@ -302,7 +304,6 @@ def sc_missing(path: str, field: str | None = None, **kw: Any) -> ConfigCase:
 
 def sc_case(id: str, mutate: Mutation, field: str, **kw: Any) -> ConfigCase:
     return ConfigCase(id, mutate, field, kw.pop("file", "scenario.toml"), **kw)
-
 
 
 SCENARIO_CASES: list[ConfigCase] = [
@@ -338,8 +339,11 @@ SCENARIO_CASES: list[ConfigCase] = [
     sc("simulation.dt", 0.02),
     sc("simulation.integrator", "euler"),
     sc("simulation.rtol", 1e-4, detail='integrator = "rk4"'),
-    sc_case("simulation.rtol=-1 (adaptive)", _with(_setter("simulation.integrator", "rk4-adaptive"),
-                                                   _setter("simulation.rtol", -1.0)), "simulation.rtol"),  # fmt: skip
+    sc_case(
+        "simulation.rtol=-1 (adaptive)",
+        _with(_setter("simulation.integrator", "rk4-adaptive"), _setter("simulation.rtol", -1.0)),
+        "simulation.rtol",
+    ),
     sc("misalignment.dz", 1.0),
     sc("misalignment.dz", -0.06),
     sc("peg.width", -0.02),
@@ -373,13 +377,25 @@ SCENARIO_CASES: list[ConfigCase] = [
     sc("robot.servo_stiffness[0]", 0.0),
     sc("robot.friction_velocity", -1.0),
     sc_case("sensor.kind=bogus", _setter("sensor.kind", "bogus"), "sensor.kind"),
-    sc_case("sensor.threshold_n with kind none", _with(_setter("sensor.kind", "none"), _setter("sensor.threshold_n", 1.0)),
-            "sensor.threshold_n", detail='kind = "none"'),  # fmt: skip
-    sc_case("sensor.threshold_n=0.1 (wrist)", _with(_setter("sensor.kind", "wrist"), _setter("sensor.threshold_n", 0.1)),
-            "sensor.threshold_n"),  # fmt: skip
-    sc_case("sensor.sample_period=1.5e-4 (wrist)",
-            _with(_setter("sensor.kind", "wrist"), _setter("sensor.sample_period", 1.5e-4)), "sensor.sample_period"),  # fmt: skip
-    sc_case("motion.standoff=start_height", _setter("motion.standoff", 0.025), "motion.standoff", load_only=True, found=POOR),
+    sc_case(
+        "sensor.threshold_n with kind none",
+        _with(_setter("sensor.kind", "none"), _setter("sensor.threshold_n", 1.0)),
+        "sensor.threshold_n",
+        detail='kind = "none"',
+    ),
+    sc_case(
+        "sensor.threshold_n=0.1 (wrist)",
+        _with(_setter("sensor.kind", "wrist"), _setter("sensor.threshold_n", 0.1)),
+        "sensor.threshold_n",
+    ),
+    sc_case(
+        "sensor.sample_period=1.5e-4 (wrist)",
+        _with(_setter("sensor.kind", "wrist"), _setter("sensor.sample_period", 1.5e-4)),
+        "sensor.sample_period",
+    ),
+    sc_case(
+        "motion.standoff=start_height", _setter("motion.standoff", 0.025), "motion.standoff", load_only=True, found=POOR
+    ),
     # NaN and infinities
     sc("limits.force", math.nan),
     sc("limits.force", math.inf),
@@ -434,13 +450,23 @@ SCENARIO_CASES: list[ConfigCase] = [
     # the referenced robot file
     sc("robot", "missing.toml", detail="missing.toml"),
     sc("robot", "", found=BAD),  # fixed: read as the scenario's own directory before
-    sc_case("robot file: not TOML", _robot_file(lambda: b"masses = = 1\n"), "<file>", file="robot.toml", detail="valid TOML"),
-    sc_case("robot file: not UTF-8", _robot_file(lambda: b"\xff\xfe masses"), "<file>", file="robot.toml", detail="UTF-8",
-            found=POOR),  # fmt: skip
+    sc_case(
+        "robot file: not TOML", _robot_file(lambda: b"masses = = 1\n"), "<file>", file="robot.toml", detail="valid TOML"
+    ),
+    sc_case(
+        "robot file: not UTF-8",
+        _robot_file(lambda: b"\xff\xfe masses"),
+        "<file>",
+        file="robot.toml",
+        detail="UTF-8",
+        found=POOR,
+    ),
     sc_case("robot file: a directory", _robot_file(None), "<file>", file="robot.toml", detail="directory", found=BAD),
     sc_case("robot file: empty", _robot_file(lambda: b""), "link_lengths", file="robot.toml"),
     sc_case("robot file: unknown key", _robot_file(_robot_with(bogus=1)), "bogus", file="robot.toml"),
-    sc_case("robot file: masses[0]=-1", _robot_file(_robot_with(masses=[-1.0, 12.0, 2.0])), "masses[0]", file="robot.toml"),
+    sc_case(
+        "robot file: masses[0]=-1", _robot_file(_robot_with(masses=[-1.0, 12.0, 2.0])), "masses[0]", file="robot.toml"
+    ),
     sc_case("robot file: masses='x'", _robot_file(_robot_with(masses="x")), "masses", file="robot.toml"),
     sc_case("robot file: inertias missing", _robot_file(_robot_with(inertias=None)), "inertias", file="robot.toml"),
     # the file as a whole
@@ -448,10 +474,18 @@ SCENARIO_CASES: list[ConfigCase] = [
     sc_case("file: not TOML", _raw(b"[peg\nwidth = 1\n"), "<file>", detail="valid TOML"),
     sc_case("file: NUL bytes", _raw(b"\x00\x01\x02"), "<file>", detail="valid TOML"),
     sc_case("file: empty", _raw(b""), "peg.width"),
-    sc_case("file: duplicate key", _text_edit(lambda t: t.replace("[limits]\n", "[limits]\nforce = 50.0\n"), _scenario_text),
-            "<file>", detail="valid TOML"),  # fmt: skip
-    sc_case("file: duplicate table", _text_edit(lambda t: t + "\n[peg]\nwidth = 0.03\n", _scenario_text), "<file>",
-            detail="valid TOML"),  # fmt: skip
+    sc_case(
+        "file: duplicate key",
+        _text_edit(lambda t: t.replace("[limits]\n", "[limits]\nforce = 50.0\n"), _scenario_text),
+        "<file>",
+        detail="valid TOML",
+    ),
+    sc_case(
+        "file: duplicate table",
+        _text_edit(lambda t: t + "\n[peg]\nwidth = 0.03\n", _scenario_text),
+        "<file>",
+        detail="valid TOML",
+    ),
 ]
 
 
@@ -489,7 +523,9 @@ def test_a_perfectly_aligned_peg_is_planned_not_refused(tmp_path: Path, capsys: 
 
 def st_(path: str, value: Any, field: str | None = None, **kw: Any) -> ConfigCase:
     """The default study with ``path = value``."""
-    return ConfigCase(f"{path}={_short(value)}", _setter(path, value), field or path, kw.pop("file", "study.toml"), **kw)
+    return ConfigCase(
+        f"{path}={_short(value)}", _setter(path, value), field or path, kw.pop("file", "study.toml"), **kw
+    )
 
 
 def st_missing(path: str, field: str | None = None, **kw: Any) -> ConfigCase:
@@ -529,9 +565,17 @@ STUDY_CASES: list[ConfigCase] = [
     st_("study.scenario", 3),
     st_("study.scenario", "missing.toml", detail="missing.toml", found=POOR),  # named the missing file only
     st_("study.scenario", ".", found=BAD),  # a directory: exit 3
-    st_case("study.scenario: a bad scenario file", _scenario_file(_bad_peg_scenario), "peg.width", file="scenario.toml"),
-    st_case("study.scenario: not UTF-8", _scenario_file(lambda: b"\xff\xfe"), "<file>", file="scenario.toml", detail="UTF-8",
-            found=POOR),  # fmt: skip
+    st_case(
+        "study.scenario: a bad scenario file", _scenario_file(_bad_peg_scenario), "peg.width", file="scenario.toml"
+    ),
+    st_case(
+        "study.scenario: not UTF-8",
+        _scenario_file(lambda: b"\xff\xfe"),
+        "<file>",
+        file="scenario.toml",
+        detail="UTF-8",
+        found=POOR,
+    ),
     st_("study", 3),
     # the document
     st_("extra", {}, detail="sections"),
@@ -540,8 +584,12 @@ STUDY_CASES: list[ConfigCase] = [
     st_("tolerances", {}, detail="at least one quantity", found=POOR),  # without the file, after the nominal plan
     st_case("file: not UTF-8", _raw(b"[study]\nn = 1\n\xff"), "<file>", detail="UTF-8", found=POOR),
     st_case("file: not TOML", _raw(b"[study\n"), "<file>", detail="valid TOML"),
-    st_case("file: duplicate key", _text_edit(lambda t: t.replace("[study]\n", "[study]\nn = 5\n"), _study_text), "<file>",
-            detail="valid TOML"),  # fmt: skip
+    st_case(
+        "file: duplicate key",
+        _text_edit(lambda t: t.replace("[study]\n", "[study]\nn = 5\n"), _study_text),
+        "<file>",
+        detail="valid TOML",
+    ),
     # [tolerances]: unknown quantity, bad distribution, bad keys
     st_("tolerances.bogus", 1.0, detail="quantity name"),
     st_("tolerances.dx.distribution", "cauchy"),
@@ -581,7 +629,9 @@ STUDY_CASES: list[ConfigCase] = [
     st_("tolerances.peg_chamfer_angle.bounds", [0.5, 2.0], "tolerances.peg_chamfer_angle.bounds[1]"),
     st_("tolerances.servo_stiffness_scale.bounds", [0.0, 1.0], "tolerances.servo_stiffness_scale.bounds[0]"),
     st_("tolerances.friction", -1.0, "tolerances.friction.value"),
-    st_("tolerances.dz", {"distribution": "normal", "mean": 0.0, "sigma": 0.01}, "tolerances.dz.sigma", detail="bounds"),
+    st_(
+        "tolerances.dz", {"distribution": "normal", "mean": 0.0, "sigma": 0.01}, "tolerances.dz.sigma", detail="bounds"
+    ),
     # fixed: parts up to 1 m, and a chamfer narrower than half the peg (the core's row rule) at config time
     st_("tolerances.peg_chamfer_width.bounds[1]", 1e308, load_only=True, found=POOR),
     st_("tolerances.peg_chamfer_width.bounds[1]", 0.015, found=POOR, detail="peg_width/2 = "),
@@ -677,43 +727,96 @@ CLI_CASES: list[CliCase] = [
     cli_case("--scheduler-timeout 1e9", study_args("--scheduler-timeout", "1e9"), 2, "argument --scheduler-timeout"),
     # resuming
     cli_case("--resume without --out", study_args("--resume"), 2, "--resume needs --out"),
-    cli_case("--resume on an empty directory", study_args("--resume", "--out", "{tmp}/empty"), 2, "--resume", "{tmp}/empty"),
-    cli_case("--resume on a missing directory", study_args("--resume", "--out", "{tmp}/nothing"), 2, "--resume",
-             "{tmp}/nothing"),  # fmt: skip
+    cli_case(
+        "--resume on an empty directory", study_args("--resume", "--out", "{tmp}/empty"), 2, "--resume", "{tmp}/empty"
+    ),
+    cli_case(
+        "--resume on a missing directory",
+        study_args("--resume", "--out", "{tmp}/nothing"),
+        2,
+        "--resume",
+        "{tmp}/nothing",
+    ),
     cli_case("--resume on a file", study_args("--resume", "--out", "{tmp}/plain.txt"), 2, "--resume", "plain.txt"),
-    cli_case("--analyze a missing directory", study_args("--analyze", "{tmp}/nothing"), 2, "study directory {tmp}/nothing",
-             "no manifest.json"),  # fmt: skip
-    cli_case("--analyze an empty directory", study_args("--analyze", "{tmp}/empty"), 2, "study directory {tmp}/empty",
-             "no manifest.json"),  # fmt: skip
-    cli_case("--analyze a file", study_args("--analyze", "{tmp}/plain.txt"), 2, "study directory {tmp}/plain.txt",
-             "not a directory", found=BAD),  # was exit 3 "Not a directory"  # fmt: skip
+    cli_case(
+        "--analyze a missing directory",
+        study_args("--analyze", "{tmp}/nothing"),
+        2,
+        "study directory {tmp}/nothing",
+        "no manifest.json",
+    ),
+    cli_case(
+        "--analyze an empty directory",
+        study_args("--analyze", "{tmp}/empty"),
+        2,
+        "study directory {tmp}/empty",
+        "no manifest.json",
+    ),
+    cli_case(
+        "--analyze a file",
+        study_args("--analyze", "{tmp}/plain.txt"),
+        2,
+        "study directory {tmp}/plain.txt",
+        "not a directory",
+        found=BAD,
+    ),  # was exit 3 "Not a directory"
     # what-if
-    cli_case("--what-if garbage", study_args("--what-if", "garbage"), 2, "what_if = 'garbage'", "QUANTITY.FIELD OP VALUE"),
+    cli_case(
+        "--what-if garbage", study_args("--what-if", "garbage"), 2, "what_if = 'garbage'", "QUANTITY.FIELD OP VALUE"
+    ),
     cli_case("--what-if empty", study_args("--what-if", ""), 2, "what_if = ''"),
     cli_case("--what-if dx.sigma*=abc", study_args("--what-if", "dx.sigma*=abc"), 2, "what_if = 'dx.sigma*=abc'"),
     cli_case("--what-if dx.foo=1", study_args("--what-if", "dx.foo=1"), 2, "what_if.dx = 'foo'", "sigma, mean, bounds"),
-    cli_case("--what-if bogus.sigma*=0.5", study_args("--what-if", "bogus.sigma*=0.5"), 2, "what_if = 'bogus'", "varies"),
-    cli_case("--what-if fixed quantity", study_args("--what-if", "hole_chamfer_width.sigma*=2"), 2,
-             "what_if = 'hole_chamfer_width'", "varies"),  # fmt: skip
+    cli_case(
+        "--what-if bogus.sigma*=0.5", study_args("--what-if", "bogus.sigma*=0.5"), 2, "what_if = 'bogus'", "varies"
+    ),
+    cli_case(
+        "--what-if fixed quantity",
+        study_args("--what-if", "hole_chamfer_width.sigma*=2"),
+        2,
+        "what_if = 'hole_chamfer_width'",
+        "varies",
+    ),
     cli_case("--what-if dx.sigma*=-1", study_args("--what-if", "dx.sigma*=-1"), 2, "what_if.dx.sigma = ", "> 0"),
-    cli_case("--what-if dx.sigma*=nan", study_args("--what-if", "dx.sigma*=nan"), 2, "what_if.dx.sigma = nan", found=POOR),
-    cli_case("--what-if dx.sigma=inf", study_args("--what-if", "dx.sigma=inf"), 2, "what_if.dx.sigma = inf", found=POOR),
+    cli_case(
+        "--what-if dx.sigma*=nan", study_args("--what-if", "dx.sigma*=nan"), 2, "what_if.dx.sigma = nan", found=POOR
+    ),
+    cli_case(
+        "--what-if dx.sigma=inf", study_args("--what-if", "dx.sigma=inf"), 2, "what_if.dx.sigma = inf", found=POOR
+    ),
     cli_case("--what-if dx.bounds*=2", study_args("--what-if", "dx.bounds*=2"), 2, "what_if.dx.bounds = ", "[LO, HI]"),
-    cli_case("--what-if dx.bounds=[1,-1]", study_args("--what-if", "dx.bounds=[1,-1]"), 2, "what_if.dx.bounds = ",
-             "lower < upper"),  # fmt: skip
+    cli_case(
+        "--what-if dx.bounds=[1,-1]",
+        study_args("--what-if", "dx.bounds=[1,-1]"),
+        2,
+        "what_if.dx.bounds = ",
+        "lower < upper",
+    ),
     cli_case("--what-if dz.bounds=[-1,1]", study_args("--what-if", "dz.bounds=[-1, 1]"), 2, "what_if.dz.bounds = "),
     cli_case("--what-if dx.mean=1", study_args("--what-if", "dx.mean=1"), 2, "what_if.dx.mean = 1.0", "inside bounds"),
-    cli_case("--what-if a missing TOML", study_args("--what-if", "{tmp}/missing.toml"), 2, "--what-if = ", "missing.toml",
-             found=POOR),  # named the file, not the option  # fmt: skip
-    cli_case("--what-if a bad TOML", study_args("--what-if", "{tmp}/whatif.toml"), 2, "whatif.toml: tolerances.dx.sigma = "),
+    cli_case(
+        "--what-if a missing TOML",
+        study_args("--what-if", "{tmp}/missing.toml"),
+        2,
+        "--what-if = ",
+        "missing.toml",
+        found=POOR,
+    ),  # named the file, not the option
+    cli_case(
+        "--what-if a bad TOML", study_args("--what-if", "{tmp}/whatif.toml"), 2, "whatif.toml: tolerances.dx.sigma = "
+    ),
     # input files
     cli_case("study --config missing", study_args("--config", "{tmp}/missing.toml"), 2, "--config = ", "missing.toml"),
     cli_case("study --config a directory", study_args("--config", "{tmp}/empty"), 2, "--config = ", "directory"),
     cli_case("plan --config missing", plan_args("--config", "{tmp}/missing.toml"), 2, "--config = ", "missing.toml"),
     cli_case("plan --config a directory", plan_args("--config", "{tmp}"), 2, "--config = ", "directory"),
-    cli_case("plan --config /dev/null", plan_args("--config", "/dev/null"), 2, "--config = '/dev/null'", "regular file"),
+    cli_case(
+        "plan --config /dev/null", plan_args("--config", "/dev/null"), 2, "--config = '/dev/null'", "regular file"
+    ),
     cli_case("plan --config a FIFO", plan_args("--config", "{tmp}/fifo"), 2, "--config = ", "FIFO"),
-    cli_case("response --robot missing", ["response", "--robot", "{tmp}/missing.toml"], 2, "--robot = ", "missing.toml"),
+    cli_case(
+        "response --robot missing", ["response", "--robot", "{tmp}/missing.toml"], 2, "--robot = ", "missing.toml"
+    ),
     cli_case("response --robot a directory", ["response", "--robot", "{tmp}/empty"], 2, "--robot = ", "directory"),
     cli_case("response --robot a scenario", ["response", "--robot", "{tmp}/scenario.toml"], 2, "scenario.toml: "),
     # commands and other options
@@ -728,10 +831,18 @@ CLI_CASES: list[CliCase] = [
     cli_case("response --duration -1", ["response", "--duration", "-1"], 2, "--duration = -1.0", found=POOR),
     cli_case("response --duration nan", ["response", "--duration", "nan"], 2, "--duration = nan", found=POOR),
     cli_case("response --pose nan 1 1", ["response", "--pose", "nan", "1", "1"], 2, "--pose[0] = nan", found=POOR),
-    cli_case("response --pose 0 200 0", ["response", "--pose", "0", "200", "0"], 2, "--pose[1] (theta2) = ", "(rad)",
-             found=POOR),  # fmt: skip
+    cli_case(
+        "response --pose 0 200 0",
+        ["response", "--pose", "0", "200", "0"],
+        2,
+        "--pose[1] (theta2) = ",
+        "(rad)",
+        found=POOR,
+    ),
     cli_case("response --pose 0 1", ["response", "--pose", "0", "1"], 2, "argument --pose"),
-    cli_case("response --wrench inf 0 0", ["response", "--wrench", "inf", "0", "0"], 2, "--wrench[0] = inf", found=POOR),
+    cli_case(
+        "response --wrench inf 0 0", ["response", "--wrench", "inf", "0", "0"], 2, "--wrench[0] = inf", found=POOR
+    ),
     cli_case("response --frame x", ["response", "--frame", "x"], 2, "argument --frame"),
 ]
 
@@ -829,7 +940,9 @@ def _batch(**kw: Any) -> Any:
         rows = rows(len(SCENARIO_COLUMNS))
     cmd = CommandProfile.move(-0.001, 0.0005, 0.01, 1.0)
     args: dict[str, Any] = {"duration": 0.001}
-    return simulate_insertion_batch(kw.pop("robot", s.robot), kw.pop("q0", s.q0), rows, kw.pop("commands", [cmd]), **(args | kw))
+    return simulate_insertion_batch(
+        kw.pop("robot", s.robot), kw.pop("q0", s.q0), rows, kw.pop("commands", [cmd]), **(args | kw)
+    )
 
 
 def _tol(kind: str, *args: Any, **kw: Any) -> Any:
@@ -857,28 +970,58 @@ def _plan(scenario: Any) -> Any:
     return plan_insertion(scenario)
 
 
-
 API_CASES: list[ApiCase] = [
     # Scenario.from_mapping and Scenario
     api("Scenario.from_mapping(3)", lambda: _mapping_scenario(3), pg.ConfigError, "<document>"),
     api("Scenario.from_mapping([])", lambda: _mapping_scenario([]), pg.ConfigError, "<document>"),
     api("Scenario.from_mapping({})", lambda: _mapping_scenario({}), pg.ConfigError, "peg.width"),
-    api("Scenario.from_mapping robot=1", lambda: _mapping_scenario(_scenario_mapping(robot=1)), pg.ConfigError, "robot"),
-    api("Scenario.from_mapping unknown section", lambda: _mapping_scenario(_scenario_mapping(bogus={})), pg.ConfigError,
-        "bogus"),  # fmt: skip
-    api("Scenario.from_mapping limits.force=-1", lambda: _mapping_scenario(_scenario_mapping(limits__force=-1.0)),
-        pg.ParameterError, "limits.force"),  # fmt: skip
-    api("Scenario.from_mapping misalignment.dx=nan", lambda: _mapping_scenario(_scenario_mapping(misalignment__dx=math.nan)),
-        pg.ParameterError, "misalignment.dx"),  # fmt: skip
-    api("Scenario.from_mapping robot.masses[0]=0", lambda: _mapping_scenario(_scenario_mapping(robot__masses=[0.0, 1.0, 1.0])),
-        pg.ParameterError, "robot.masses[0]"),  # fmt: skip
-    api("Scenario.replace force_limit='100'", lambda: _scenario().replace(force_limit="100"), pg.ParameterError, "force_limit"),
+    api(
+        "Scenario.from_mapping robot=1", lambda: _mapping_scenario(_scenario_mapping(robot=1)), pg.ConfigError, "robot"
+    ),
+    api(
+        "Scenario.from_mapping unknown section",
+        lambda: _mapping_scenario(_scenario_mapping(bogus={})),
+        pg.ConfigError,
+        "bogus",
+    ),
+    api(
+        "Scenario.from_mapping limits.force=-1",
+        lambda: _mapping_scenario(_scenario_mapping(limits__force=-1.0)),
+        pg.ParameterError,
+        "limits.force",
+    ),
+    api(
+        "Scenario.from_mapping misalignment.dx=nan",
+        lambda: _mapping_scenario(_scenario_mapping(misalignment__dx=math.nan)),
+        pg.ParameterError,
+        "misalignment.dx",
+    ),
+    api(
+        "Scenario.from_mapping robot.masses[0]=0",
+        lambda: _mapping_scenario(_scenario_mapping(robot__masses=[0.0, 1.0, 1.0])),
+        pg.ParameterError,
+        "robot.masses[0]",
+    ),
+    api(
+        "Scenario.replace force_limit='100'",
+        lambda: _scenario().replace(force_limit="100"),
+        pg.ParameterError,
+        "force_limit",
+    ),
     api("Scenario.replace dt=nan", lambda: _scenario().replace(dt=math.nan), pg.ParameterError, "dt"),
     api("Scenario.replace robot='adept'", lambda: _scenario().replace(robot="adept"), pg.ParameterError, "robot"),
-    api("Scenario.replace pose of 2", lambda: _scenario().replace(insertion_pose=(0.0, 1.0)), pg.ParameterError,
-        "insertion_pose"),  # fmt: skip
-    api("Scenario.replace force_limit_kind", lambda: _scenario().replace(force_limit_kind="x"), pg.ParameterError,
-        "force_limit_kind"),  # fmt: skip
+    api(
+        "Scenario.replace pose of 2",
+        lambda: _scenario().replace(insertion_pose=(0.0, 1.0)),
+        pg.ParameterError,
+        "insertion_pose",
+    ),
+    api(
+        "Scenario.replace force_limit_kind",
+        lambda: _scenario().replace(force_limit_kind="x"),
+        pg.ParameterError,
+        "force_limit_kind",
+    ),
     api("Scenario.replace sensor='x'", lambda: _scenario().replace(sensor="x"), pg.ParameterError, "sensor"),
     # plan_insertion with wrong types
     api("plan_insertion('scenario.toml')", lambda: _plan("scenario.toml"), pg.ParameterError, "scenario", found=BAD),
@@ -904,53 +1047,137 @@ API_CASES: list[ApiCase] = [
     api("run_study evaluator=object()", lambda: _study(evaluator=object()), pg.ParameterError, "evaluator"),
     api("run_study resume without out_dir", lambda: _study(resume=True), pg.ParameterError, "resume"),
     api("run_study confidence=1.5", lambda: _study(confidence=1.5), pg.ParameterError, "confidence"),
-    api("run_study scheduler_timeout_s=0", lambda: _study(executor="dask", scheduler="tcp://127.0.0.1:1", scheduler_timeout_s=0),
-        pg.ParameterError, "scheduler_timeout_s"),  # fmt: skip
+    api(
+        "run_study scheduler_timeout_s=0",
+        lambda: _study(executor="dask", scheduler="tcp://127.0.0.1:1", scheduler_timeout_s=0),
+        pg.ParameterError,
+        "scheduler_timeout_s",
+    ),
     api("run_study spec=3", lambda: _study(spec=3), pg.ConfigError, "spec"),
     api("run_study empty spec", lambda: _study(spec={}), pg.ConfigError, "tolerances"),
     api("run_study spec a missing file", lambda: _study(spec="/nonexistent/study.toml"), pg.ConfigError, "<file>"),
     # ToleranceSpec and Tolerance constructors
-    api("Tolerance.normal unknown quantity", lambda: _tol("normal", "bogus", 0.0, 1.0), pg.ConfigError, "tolerances.bogus"),
+    api(
+        "Tolerance.normal unknown quantity",
+        lambda: _tol("normal", "bogus", 0.0, 1.0),
+        pg.ConfigError,
+        "tolerances.bogus",
+    ),
     api("Tolerance.normal sigma<0", lambda: _tol("normal", "dx", 0.0, -1.0), pg.ParameterError, "tolerances.dx.sigma"),
     api("Tolerance.normal sigma=0", lambda: _tol("normal", "dx", 0.0, 0.0), pg.ParameterError, "tolerances.dx.sigma"),
-    api("Tolerance.normal sigma=nan", lambda: _tol("normal", "dx", 0.0, math.nan), pg.ParameterError, "tolerances.dx.sigma"),
+    api(
+        "Tolerance.normal sigma=nan",
+        lambda: _tol("normal", "dx", 0.0, math.nan),
+        pg.ParameterError,
+        "tolerances.dx.sigma",
+    ),
     api("Tolerance.normal sigma='x'", lambda: _tol("normal", "dx", 0.0, "x"), pg.ConfigError, "tolerances.dx.sigma"),
-    api("Tolerance.normal mean=inf", lambda: _tol("normal", "dx", math.inf, 1.0), pg.ParameterError, "tolerances.dx.mean"),
-    api("Tolerance.normal reversed bounds", lambda: _tol("normal", "dx", 0.0, 1.0, (1.0, -1.0)), pg.ParameterError,
-        "tolerances.dx.bounds"),  # fmt: skip
-    api("Tolerance.normal 3 bounds", lambda: _tol("normal", "dx", 0.0, 1.0, (1.0, -1.0, 2.0)), pg.ConfigError,
-        "tolerances.dx.bounds"),  # fmt: skip
-    api("Tolerance.normal mean outside bounds", lambda: _tol("normal", "dx", 0.04, 0.01, (-0.01, 0.01)), pg.ParameterError,
-        "tolerances.dx.mean"),  # fmt: skip
-    api("Tolerance.normal dz too wide", lambda: _tol("normal", "dz", 0.0, 1.0), pg.ParameterError, "tolerances.dz.sigma"),
-    api("Tolerance.uniform reversed", lambda: _tol("uniform", "dx", 1.0, -1.0), pg.ParameterError, "tolerances.dx.bounds"),
+    api(
+        "Tolerance.normal mean=inf",
+        lambda: _tol("normal", "dx", math.inf, 1.0),
+        pg.ParameterError,
+        "tolerances.dx.mean",
+    ),
+    api(
+        "Tolerance.normal reversed bounds",
+        lambda: _tol("normal", "dx", 0.0, 1.0, (1.0, -1.0)),
+        pg.ParameterError,
+        "tolerances.dx.bounds",
+    ),
+    api(
+        "Tolerance.normal 3 bounds",
+        lambda: _tol("normal", "dx", 0.0, 1.0, (1.0, -1.0, 2.0)),
+        pg.ConfigError,
+        "tolerances.dx.bounds",
+    ),
+    api(
+        "Tolerance.normal mean outside bounds",
+        lambda: _tol("normal", "dx", 0.04, 0.01, (-0.01, 0.01)),
+        pg.ParameterError,
+        "tolerances.dx.mean",
+    ),
+    api(
+        "Tolerance.normal dz too wide", lambda: _tol("normal", "dz", 0.0, 1.0), pg.ParameterError, "tolerances.dz.sigma"
+    ),
+    api(
+        "Tolerance.uniform reversed",
+        lambda: _tol("uniform", "dx", 1.0, -1.0),
+        pg.ParameterError,
+        "tolerances.dx.bounds",
+    ),
     api("Tolerance.uniform empty", lambda: _tol("uniform", "dx", 1.0, 1.0), pg.ParameterError, "tolerances.dx.bounds"),
-    api("Tolerance.uniform nan", lambda: _tol("uniform", "dx", math.nan, 1.0), pg.ParameterError, "tolerances.dx.bounds[0]"),
-    api("Tolerance.uniform dyaw out of range", lambda: _tol("uniform", "dyaw", -1.0, 1.0), pg.ParameterError,
-        "tolerances.dyaw.bounds[0]"),  # fmt: skip
-    api("Tolerance.uniform peg_width<0", lambda: _tol("uniform", "peg_width", -1.0, 1.0), pg.ParameterError,
-        "tolerances.peg_width.bounds[0]"),  # fmt: skip
-    api("Tolerance.fixed friction<0", lambda: _tol("fixed", "friction", -0.1), pg.ParameterError, "tolerances.friction.value"),
-    api("Tolerance.fixed nan", lambda: _tol("fixed", "friction", math.nan), pg.ParameterError, "tolerances.friction.value"),
+    api(
+        "Tolerance.uniform nan",
+        lambda: _tol("uniform", "dx", math.nan, 1.0),
+        pg.ParameterError,
+        "tolerances.dx.bounds[0]",
+    ),
+    api(
+        "Tolerance.uniform dyaw out of range",
+        lambda: _tol("uniform", "dyaw", -1.0, 1.0),
+        pg.ParameterError,
+        "tolerances.dyaw.bounds[0]",
+    ),
+    api(
+        "Tolerance.uniform peg_width<0",
+        lambda: _tol("uniform", "peg_width", -1.0, 1.0),
+        pg.ParameterError,
+        "tolerances.peg_width.bounds[0]",
+    ),
+    api(
+        "Tolerance.fixed friction<0",
+        lambda: _tol("fixed", "friction", -0.1),
+        pg.ParameterError,
+        "tolerances.friction.value",
+    ),
+    api(
+        "Tolerance.fixed nan",
+        lambda: _tol("fixed", "friction", math.nan),
+        pg.ParameterError,
+        "tolerances.friction.value",
+    ),
     api("Tolerance.fixed True", lambda: _tol("fixed", "friction", True), pg.ConfigError, "tolerances.friction.value"),
-    api("Tolerance bad distribution", lambda: _tol("", "dx", "cauchy", mean=0.0, sigma=1.0), pg.ConfigError,
-        "tolerances.dx.distribution"),  # fmt: skip
-    api("Tolerance distribution a list", lambda: _tol("", "dx", ["normal"], mean=0.0, sigma=1.0), pg.ConfigError,
-        "tolerances.dx.distribution", found=BAD),  # TypeError: unhashable type  # fmt: skip
-    api("Tolerance fixed with sigma", lambda: _tol("", "dx", "fixed", value=0.0, sigma=1.0), pg.ConfigError,
-        "tolerances.dx.sigma"),  # fmt: skip
-    api("ToleranceSpec duplicate", lambda: _study_api().ToleranceSpec(
-        [_tol("fixed", "dx", 0.0), _tol("fixed", "dx", 0.001)]), pg.ConfigError, "tolerances.dx"),  # fmt: skip
-    api("ToleranceSpec of a number", lambda: _study_api().ToleranceSpec([3]),
-        pg.ConfigError, "tolerances"),  # fmt: skip
-    api("ToleranceSpec.from_mapping(3)", lambda: _study_api().ToleranceSpec.from_mapping(3),
-        pg.ConfigError, "tolerances"),  # fmt: skip
-    api("ToleranceSpec.coerce(3)", lambda: _study_api().ToleranceSpec.coerce(3),
-        pg.ConfigError, "spec"),  # fmt: skip
-    api("StudyConfig.from_mapping(3)", lambda: _study_api().StudyConfig.from_mapping(3),
-        pg.ConfigError, "<document>", found=BAD),  # was TypeError: 'int' object is not iterable  # fmt: skip
-    api("StudyConfig replace n=0", lambda: _study_api().StudyConfig.default().replace(n=0),
-        pg.ParameterError, "n"),  # fmt: skip
+    api(
+        "Tolerance bad distribution",
+        lambda: _tol("", "dx", "cauchy", mean=0.0, sigma=1.0),
+        pg.ConfigError,
+        "tolerances.dx.distribution",
+    ),
+    api(
+        "Tolerance distribution a list",
+        lambda: _tol("", "dx", ["normal"], mean=0.0, sigma=1.0),
+        pg.ConfigError,
+        "tolerances.dx.distribution",
+        found=BAD,
+    ),  # TypeError: unhashable type
+    api(
+        "Tolerance fixed with sigma",
+        lambda: _tol("", "dx", "fixed", value=0.0, sigma=1.0),
+        pg.ConfigError,
+        "tolerances.dx.sigma",
+    ),
+    api(
+        "ToleranceSpec duplicate",
+        lambda: _study_api().ToleranceSpec([_tol("fixed", "dx", 0.0), _tol("fixed", "dx", 0.001)]),
+        pg.ConfigError,
+        "tolerances.dx",
+    ),
+    api("ToleranceSpec of a number", lambda: _study_api().ToleranceSpec([3]), pg.ConfigError, "tolerances"),
+    api(
+        "ToleranceSpec.from_mapping(3)",
+        lambda: _study_api().ToleranceSpec.from_mapping(3),
+        pg.ConfigError,
+        "tolerances",
+    ),
+    api("ToleranceSpec.coerce(3)", lambda: _study_api().ToleranceSpec.coerce(3), pg.ConfigError, "spec"),
+    api(
+        "StudyConfig.from_mapping(3)",
+        lambda: _study_api().StudyConfig.from_mapping(3),
+        pg.ConfigError,
+        "<document>",
+        found=BAD,
+    ),  # was TypeError: 'int' object is not iterable
+    api("StudyConfig replace n=0", lambda: _study_api().StudyConfig.default().replace(n=0), pg.ParameterError, "n"),
     # Scara and its files
     api("Scara masses[0]<0", lambda: _scara(masses=(-1.0, 1.0, 1.0)), pg.ParameterError, "masses[0]"),
     api("Scara 2 masses", lambda: _scara(masses=(1.0, 1.0)), pg.ShapeError, "masses"),
@@ -959,33 +1186,62 @@ API_CASES: list[ApiCase] = [
     api("Scara masses[0]=object()", lambda: _scara(masses=(object(), 1.0, 1.0)), pg.ParameterError, "masses[0]"),
     api("Scara masses[0]=True", lambda: _scara(masses=(True, 1.0, 1.0)), pg.ParameterError, "masses[0]"),
     api("Scara masses of shape (3, 2)", lambda: _scara(masses=np.ones((3, 2))), pg.ShapeError, "masses", found=POOR),
-    api("Scara link_lengths[0]=inf", lambda: _scara(link_lengths=(math.inf, 0.3)), pg.ParameterError, "link_lengths[0]"),
+    api(
+        "Scara link_lengths[0]=inf", lambda: _scara(link_lengths=(math.inf, 0.3)), pg.ParameterError, "link_lengths[0]"
+    ),
     api("Scara quill_mass='2'", lambda: _scara(quill_mass="2"), pg.ParameterError, "quill_mass"),
     api("Scara quill_mass=None", lambda: _scara(quill_mass=None), pg.ParameterError, "quill_mass"),
     api("Scara quill_full_speed=0", lambda: _scara(quill_full_speed=0.0), pg.ParameterError, "quill_full_speed"),
     api("Scara quill_stiffness=1e308", lambda: _scara(quill_stiffness=1e308), pg.ParameterError, "quill_stiffness"),
     api("Scara inertias[0]=1e-308", lambda: _scara(inertias=(1e-308, 1.0, 1.0)), pg.ParameterError, "inertias[0]"),
     api("Scara name=3", lambda: _scara(name=3), pg.ParameterError, "name"),
-    api("Scara reversed joint limits", lambda: _scara(joint_limits=((1.0, 0.0),) * 3), pg.ParameterError, "joint_limits[0][1]"),
-    api("Scara joint_limits of numbers", lambda: _scara(joint_limits=(1.0, 2.0, 3.0)), pg.ShapeError, "joint_limits[0]"),
+    api(
+        "Scara reversed joint limits",
+        lambda: _scara(joint_limits=((1.0, 0.0),) * 3),
+        pg.ParameterError,
+        "joint_limits[0][1]",
+    ),
+    api(
+        "Scara joint_limits of numbers", lambda: _scara(joint_limits=(1.0, 2.0, 3.0)), pg.ShapeError, "joint_limits[0]"
+    ),
     api("Scara unknown keyword", lambda: _scara(bogus=1), TypeError, "'bogus'"),
     api("Scara missing keywords", lambda: pg.Scara(masses=(1.0, 1.0, 1.0)), TypeError, "link_lengths"),  # type: ignore[call-arg]
     api("Scara.replace unknown", lambda: pg.Scara.adept_one().replace(bogus=1), pg.ConfigError, "bogus"),
-    api("Scara.replace masses[0]=0", lambda: pg.Scara.adept_one().replace(masses=(0.0, 1.0, 1.0)), pg.ParameterError,
-        "masses[0]"),  # fmt: skip
+    api(
+        "Scara.replace masses[0]=0",
+        lambda: pg.Scara.adept_one().replace(masses=(0.0, 1.0, 1.0)),
+        pg.ParameterError,
+        "masses[0]",
+    ),
     api("Scara.from_mapping(3)", lambda: pg.Scara.from_mapping(3), pg.ConfigError, "robot"),  # type: ignore[arg-type]
     api("Scara.from_toml missing", lambda: pg.Scara.from_toml("/nonexistent/robot.toml"), pg.ConfigError, "<file>"),
-    api("Scara.check_pose nan", lambda: pg.Scara.adept_one().check_pose((math.nan, 1.0, 1.0)), pg.ParameterError, "q[0]"),
+    api(
+        "Scara.check_pose nan", lambda: pg.Scara.adept_one().check_pose((math.nan, 1.0, 1.0)), pg.ParameterError, "q[0]"
+    ),
     api("Peg width<0", lambda: pg.Peg(width=-1.0), pg.ParameterError, "peg.width"),
     api("Hole width='x'", lambda: pg.Hole(width="x"), pg.ParameterError, "hole.width"),  # type: ignore[arg-type]
     api("Misalignment shapes", lambda: pg.Misalignment(np.zeros(3), np.zeros(2), 0.0), pg.ShapeError, "mis"),
     # simulate_insertion_batch with wrong shapes and values
     api("batch rows of one dimension", lambda: _batch(scenarios=lambda k: np.zeros(k)), pg.ShapeError, "scenarios"),
-    api("batch rows one column short", lambda: _batch(scenarios=lambda k: np.zeros((2, k - 1))), pg.ShapeError, "scenarios"),
-    api("batch rows of three dimensions", lambda: _batch(scenarios=lambda k: np.zeros((2, k, 1))), pg.ShapeError, "scenarios"),
+    api(
+        "batch rows one column short",
+        lambda: _batch(scenarios=lambda k: np.zeros((2, k - 1))),
+        pg.ShapeError,
+        "scenarios",
+    ),
+    api(
+        "batch rows of three dimensions",
+        lambda: _batch(scenarios=lambda k: np.zeros((2, k, 1))),
+        pg.ShapeError,
+        "scenarios",
+    ),
     api("batch rows a string", lambda: _batch(scenarios="abc"), pg.ShapeError, "scenarios"),
-    api("batch rows nan", lambda: _batch(scenarios=lambda k: np.full((2, k), np.nan)), pg.ParameterError,
-        "scenarios[0][0] (dx)"),  # fmt: skip
+    api(
+        "batch rows nan",
+        lambda: _batch(scenarios=lambda k: np.full((2, k), np.nan)),
+        pg.ParameterError,
+        "scenarios[0][0] (dx)",
+    ),
     api("batch q0 of 2", lambda: _batch(q0=np.zeros(2)), pg.ShapeError, "q0"),
     api("batch q0 nan", lambda: _batch(q0=[math.nan, 1.0, 0.0]), pg.ParameterError, "q0[0]"),
     api("batch robot a string", lambda: _batch(robot="robot"), pg.ParameterError, "robot"),
@@ -999,19 +1255,40 @@ API_CASES: list[ApiCase] = [
     api("batch duration=1e308", lambda: _batch(duration=1e308), pg.ParameterError, "duration"),
     api("batch sample_every=0", lambda: _batch(sample_every=0), pg.ParameterError, "sample_every"),
     api("batch threads=0", lambda: _batch(threads=0), pg.ParameterError, "threads"),
-    api("batch abort_above bad kind", lambda: _batch(abort_above=("x", 1.0)), pg.ParameterError, "abort_above[0]", found=POOR),
+    api(
+        "batch abort_above bad kind",
+        lambda: _batch(abort_above=("x", 1.0)),
+        pg.ParameterError,
+        "abort_above[0]",
+        found=POOR,
+    ),
     api("batch sensor a string", lambda: _batch(sensor="x"), pg.ParameterError, "sensor"),
     api("batch case_keys=-1", lambda: _batch(case_keys=[-1, 0]), pg.ParameterError, "case_keys", found=BAD),
     api("batch sample_every=-1", lambda: _batch(sample_every=-1), pg.ParameterError, "sample_every", found=BAD),
     api("batch threads=-1", lambda: _batch(threads=-1), pg.ParameterError, "threads", found=BAD),
     api("batch abort_above=3", lambda: _batch(abort_above=3), pg.ParameterError, "abort_above", found=BAD),
-    api("response batch q0s of 2 columns", lambda: pg.simulate_response_batch(
-        pg.Scara.adept_one(), np.zeros((2, 2)), np.zeros((2, 3)), duration=0.01), pg.ShapeError, "q0s"),  # fmt: skip
-    api("response batch wrenches of 3 rows", lambda: pg.simulate_response_batch(
-        pg.Scara.adept_one(), np.zeros((2, 3)) + [0.0, 1.5, 0.0], np.zeros((3, 3)), duration=0.01),
-        pg.ShapeError, "wrenches"),  # fmt: skip
-    api("response frame='x'", lambda: pg.simulate_response(pg.Scara.adept_one(), [0.0, 1.5, 0.0], [20.0, 0.0, 0.0],
-        duration=0.01, wrench_frame="x"), pg.ParameterError, "wrench_frame"),  # type: ignore[arg-type]  # fmt: skip
+    api(
+        "response batch q0s of 2 columns",
+        lambda: pg.simulate_response_batch(pg.Scara.adept_one(), np.zeros((2, 2)), np.zeros((2, 3)), duration=0.01),
+        pg.ShapeError,
+        "q0s",
+    ),
+    api(
+        "response batch wrenches of 3 rows",
+        lambda: pg.simulate_response_batch(
+            pg.Scara.adept_one(), np.zeros((2, 3)) + [0.0, 1.5, 0.0], np.zeros((3, 3)), duration=0.01
+        ),
+        pg.ShapeError,
+        "wrenches",
+    ),
+    api(
+        "response frame='x'",
+        lambda: pg.simulate_response(
+            pg.Scara.adept_one(), [0.0, 1.5, 0.0], [20.0, 0.0, 0.0], duration=0.01, wrench_frame="x"
+        ),
+        pg.ParameterError,
+        "wrench_frame",
+    ),  # type: ignore[arg-type]
 ]
 
 
@@ -1035,46 +1312,120 @@ def test_a_bad_argument_raises_the_class_naming_the_field(case: ApiCase) -> None
 OUTPUT_CASES: list[CliCase] = [
     cli_case("--csv into a missing directory", plan_args("--csv", "{tmp}/nothing/plan.csv"), 2, "--csv = ", "nothing"),
     cli_case("--csv a directory", plan_args("--csv", "{tmp}/empty"), 2, "--csv = ", "not a directory"),
-    cli_case("--csv the input itself", plan_args("--config", "{tmp}/scenario.toml", "--csv", "{tmp}/scenario.toml"), 2,
-             "--csv = ", "the input"),  # fmt: skip
+    cli_case(
+        "--csv the input itself",
+        plan_args("--config", "{tmp}/scenario.toml", "--csv", "{tmp}/scenario.toml"),
+        2,
+        "--csv = ",
+        "the input",
+    ),
     cli_case("--csv a device", plan_args("--csv", "/dev/null"), 2, "--csv = '/dev/null'"),
-    cli_case("--vplus into a missing directory", plan_args("--vplus", "{tmp}/nothing/plan.v2"), 2, "--vplus = ", "nothing"),
+    cli_case(
+        "--vplus into a missing directory", plan_args("--vplus", "{tmp}/nothing/plan.v2"), 2, "--vplus = ", "nothing"
+    ),
     cli_case("--vplus a directory", plan_args("--vplus", "{tmp}/empty"), 2, "--vplus = ", "not a directory"),
-    cli_case("--vplus the input itself", plan_args("--config", "{tmp}/scenario.toml", "--vplus", "{tmp}/scenario.toml"), 2,
-             "--vplus = ", "the input"),  # fmt: skip
+    cli_case(
+        "--vplus the input itself",
+        plan_args("--config", "{tmp}/scenario.toml", "--vplus", "{tmp}/scenario.toml"),
+        2,
+        "--vplus = ",
+        "the input",
+    ),
     cli_case("--plot wrong suffix", plan_args("--plot", "{tmp}/plan.txt"), 2, "--plot = ", ".png"),
-    cli_case("--plot into a missing directory", plan_args("--plot", "{tmp}/nothing/plan.png"), 2, "--plot = ", "nothing"),
+    cli_case(
+        "--plot into a missing directory", plan_args("--plot", "{tmp}/nothing/plan.png"), 2, "--plot = ", "nothing"
+    ),
     cli_case("--plot a directory", plan_args("--plot", "{tmp}/empty"), 2, "--plot = ", "not a directory"),
-    cli_case("--plot the input itself", plan_args("--config", "{tmp}/scenario.toml", "--plot", "{tmp}/scenario.toml"), 2,
-             "--plot = "),  # fmt: skip
+    cli_case(
+        "--plot the input itself",
+        plan_args("--config", "{tmp}/scenario.toml", "--plot", "{tmp}/scenario.toml"),
+        2,
+        "--plot = ",
+    ),
     cli_case("study --plot wrong suffix", study_args("--plot", "{tmp}/study.pdfx"), 2, "--plot = ", ".png"),
     cli_case("study --plot a directory", study_args("--plot", "{tmp}/empty"), 2, "--plot = ", "not a directory"),
     cli_case("response --plot wrong suffix", ["response", "--plot", "{tmp}/r.txt"], 2, "--plot = ", ".png"),
-    cli_case("plan --write-config an existing file", ["plan", "--write-config", "{tmp}/scenario.toml"], 2,
-             "--write-config = ", "--force"),  # fmt: skip
-    cli_case("plan --write-config into a missing directory", ["plan", "--write-config", "{tmp}/nothing/s.toml"], 2,
-             "--write-config = ", "nothing"),  # fmt: skip
-    cli_case("plan --write-config a directory", ["plan", "--write-config", "{tmp}/empty"], 2, "--write-config = ",
-             "not a directory"),  # fmt: skip
-    cli_case("plan --write-config --force the input", ["plan", "--config", "{tmp}/scenario.toml", "--write-config",
-             "{tmp}/scenario.toml", "--force"], 2, "--write-config = ", "the input"),  # fmt: skip
-    cli_case("study --write-config an existing file", ["study", "--write-config", "{tmp}/study.toml"], 2,
-             "--write-config = ", "--force"),  # fmt: skip
-    cli_case("study --write-config into a missing directory", ["study", "--write-config", "{tmp}/nothing/s.toml"], 2,
-             "--write-config = ", "nothing"),  # fmt: skip
-    cli_case("study --write-config a directory", ["study", "--write-config", "{tmp}/empty"], 2, "--write-config = ",
-             "not a directory"),  # fmt: skip
-    cli_case("study --out a file", study_args("--out", "{tmp}/plain.txt"), 2, "study directory {tmp}/plain.txt",
-             "not a directory", found=POOR),  # was refused after the nominal plan, "cannot create it (File exists)"  # fmt: skip
-    cli_case("study --out a directory of other files", study_args("--out", "{tmp}"), 2, "study directory {tmp}",
-             "not empty", found=POOR),  # was refused only after the nominal plan  # fmt: skip
+    cli_case(
+        "plan --write-config an existing file",
+        ["plan", "--write-config", "{tmp}/scenario.toml"],
+        2,
+        "--write-config = ",
+        "--force",
+    ),
+    cli_case(
+        "plan --write-config into a missing directory",
+        ["plan", "--write-config", "{tmp}/nothing/s.toml"],
+        2,
+        "--write-config = ",
+        "nothing",
+    ),
+    cli_case(
+        "plan --write-config a directory",
+        ["plan", "--write-config", "{tmp}/empty"],
+        2,
+        "--write-config = ",
+        "not a directory",
+    ),
+    cli_case(
+        "plan --write-config --force the input",
+        ["plan", "--config", "{tmp}/scenario.toml", "--write-config", "{tmp}/scenario.toml", "--force"],
+        2,
+        "--write-config = ",
+        "the input",
+    ),
+    cli_case(
+        "study --write-config an existing file",
+        ["study", "--write-config", "{tmp}/study.toml"],
+        2,
+        "--write-config = ",
+        "--force",
+    ),
+    cli_case(
+        "study --write-config into a missing directory",
+        ["study", "--write-config", "{tmp}/nothing/s.toml"],
+        2,
+        "--write-config = ",
+        "nothing",
+    ),
+    cli_case(
+        "study --write-config a directory",
+        ["study", "--write-config", "{tmp}/empty"],
+        2,
+        "--write-config = ",
+        "not a directory",
+    ),
+    cli_case(
+        "study --out a file",
+        study_args("--out", "{tmp}/plain.txt"),
+        2,
+        "study directory {tmp}/plain.txt",
+        "not a directory",
+        found=POOR,
+    ),  # was refused after the nominal plan, "cannot create it (File exists)"
+    cli_case(
+        "study --out a directory of other files",
+        study_args("--out", "{tmp}"),
+        2,
+        "study directory {tmp}",
+        "not empty",
+        found=POOR,
+    ),  # was refused only after the nominal plan
 ]
 
 _UNWRITABLE = [
-    cli_case("--csv into an unwritable directory", plan_args("--csv", "{tmp}/locked/plan.csv"), 2, "--csv = ", "writable"),
-    cli_case("--plot into an unwritable directory", plan_args("--plot", "{tmp}/locked/plan.png"), 2, "--plot = ", "writable"),
-    cli_case("--write-config into an unwritable directory", ["plan", "--write-config", "{tmp}/locked/s.toml"], 2,
-             "--write-config = ", "writable"),  # fmt: skip
+    cli_case(
+        "--csv into an unwritable directory", plan_args("--csv", "{tmp}/locked/plan.csv"), 2, "--csv = ", "writable"
+    ),
+    cli_case(
+        "--plot into an unwritable directory", plan_args("--plot", "{tmp}/locked/plan.png"), 2, "--plot = ", "writable"
+    ),
+    cli_case(
+        "--write-config into an unwritable directory",
+        ["plan", "--write-config", "{tmp}/locked/s.toml"],
+        2,
+        "--write-config = ",
+        "writable",
+    ),
 ]
 _ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
@@ -1174,19 +1525,43 @@ FAULTS = [
     Fault("manifest chunk_size '32'", lambda d: _manifest(d, chunk_size="32"), "chunk_size = '32'"),
     Fault("manifest n -1", lambda d: _manifest(d, n=-1), "n = -1"),
     Fault("manifest chunks 'x'", lambda d: _manifest(d, chunks="x"), "chunks = 'x'"),
-    Fault("manifest without quantities", lambda d: _manifest(d, quantities=None), "quantities missing",
-          found=(BAD, POOR, BAD)),  # --analyze: exit 0 on nothing; load_results: KeyError  # fmt: skip
-    Fault("manifest without statuses", lambda d: _manifest(d, statuses=None), "statuses missing",
-          found=(BAD, POOR, POOR)),  # --analyze: KeyError traceback; load_results: accepted  # fmt: skip
-    Fault("manifest chunk entry without file", lambda d: _manifest(d, chunks=[{"chunk": 0}]), "chunk entry",
-          manifest=False, found=(BAD, GOOD, BAD)),  # KeyError: 'file'; a resume redoes the chunk  # fmt: skip
-    Fault("manifest a directory", _manifest_dir, "manifest.json", found=(POOR, GOOD, POOR)),  # exit 3 / IsADirectoryError
+    Fault(
+        "manifest without quantities",
+        lambda d: _manifest(d, quantities=None),
+        "quantities missing",
+        found=(BAD, POOR, BAD),
+    ),  # --analyze: exit 0 on nothing; load_results: KeyError
+    Fault(
+        "manifest without statuses", lambda d: _manifest(d, statuses=None), "statuses missing", found=(BAD, POOR, POOR)
+    ),  # --analyze: KeyError traceback; load_results: accepted
+    Fault(
+        "manifest chunk entry without file",
+        lambda d: _manifest(d, chunks=[{"chunk": 0}]),
+        "chunk entry",
+        manifest=False,
+        found=(BAD, GOOD, BAD),
+    ),  # KeyError: 'file'; a resume redoes the chunk
+    Fault(
+        "manifest a directory", _manifest_dir, "manifest.json", found=(POOR, GOOD, POOR)
+    ),  # exit 3 / IsADirectoryError
     Fault("no manifest", _no_manifest, "manifest.json", found=(GOOD, GOOD, GOOD)),
-    Fault("chunk corrupted", _write("chunk-000000.parquet", b"garbage"), "chunk 0 is corrupt", manifest=False, hint=True,
-          found=(POOR, GOOD, GOOD)),  # told the command line "resume=True"  # fmt: skip
+    Fault(
+        "chunk corrupted",
+        _write("chunk-000000.parquet", b"garbage"),
+        "chunk 0 is corrupt",
+        manifest=False,
+        hint=True,
+        found=(POOR, GOOD, GOOD),
+    ),  # told the command line "resume=True"
     Fault("chunk truncated", _truncate, "chunk 1 is corrupt", manifest=False, hint=True, found=(POOR, GOOD, GOOD)),
-    Fault("chunk missing", lambda d: (d / "chunk-000000.parquet").unlink(), "chunk 0 (chunk-000000.parquet) is missing",
-          manifest=False, hint=True, found=(POOR, GOOD, POOR)),  # exit 3 / FileNotFoundError, without the remedy  # fmt: skip
+    Fault(
+        "chunk missing",
+        lambda d: (d / "chunk-000000.parquet").unlink(),
+        "chunk 0 (chunk-000000.parquet) is missing",
+        manifest=False,
+        hint=True,
+        found=(POOR, GOOD, POOR),
+    ),  # exit 3 / FileNotFoundError, without the remedy
 ]
 
 
@@ -1402,7 +1777,9 @@ def _check_ending(run: Run, elapsed: float) -> None:
         assert run.out or run.err
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
+)
 @given(data=st.data())
 def test_a_mutated_scenario_ends_with_a_documented_code(
     data: st.DataObject, tmp_path: Path, capsys: pytest.CaptureFixture[str], plans_once: None
@@ -1417,7 +1794,9 @@ def test_a_mutated_scenario_ends_with_a_documented_code(
         assert "scenario.toml" in run.err, run.err
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
+)
 @given(data=st.data())
 def test_a_mutated_study_ends_with_a_documented_code(
     data: st.DataObject, tmp_path: Path, capsys: pytest.CaptureFixture[str], plans_once: None

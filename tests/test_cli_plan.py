@@ -51,7 +51,11 @@ def write_config(path: Path, **changes: Any) -> Path:
 def default_json() -> dict[str, Any]:
     """``python -m peginsert.cli plan --json`` on the default scenario, in a subprocess."""
     proc = subprocess.run(
-        [sys.executable, "-m", "peginsert.cli", "plan", "--json"], capture_output=True, text=True, timeout=300, check=False
+        [sys.executable, "-m", "peginsert.cli", "plan", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
     )
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)  # one object, and nothing else on stdout
@@ -133,16 +137,25 @@ def test_the_peginsert_script_exits_1_for_an_infeasible_scenario(tmp_path: Path)
     script = shutil.which("peginsert") or shutil.which("peginsert", path=str(Path(sys.executable).parent))
     assert script is not None, "pip install puts a peginsert console script on PATH"
     path = write_config(tmp_path / "scenario.toml", limits__force=10.0)
-    proc = subprocess.run([script, "plan", "--config", str(path)], capture_output=True, text=True, timeout=300, check=False)
+    proc = subprocess.run(
+        [script, "plan", "--config", str(path)], capture_output=True, text=True, timeout=300, check=False
+    )
     assert proc.returncode == 1
     assert "INFEASIBLE" in proc.stdout and "floor resultant force" in proc.stdout
 
 
 @pytest.mark.parametrize(
     "kind, field",
-    [("unknown_key", "peg.colour"), ("malformed", "<file>"), ("negative_width", "peg.width"), ("missing_file", "nowhere.toml")],
+    [
+        ("unknown_key", "peg.colour"),
+        ("malformed", "<file>"),
+        ("negative_width", "peg.width"),
+        ("missing_file", "nowhere.toml"),
+    ],
 )
-def test_bad_configs_exit_2_naming_the_field(capsys: pytest.CaptureFixture[str], tmp_path: Path, kind: str, field: str) -> None:
+def test_bad_configs_exit_2_naming_the_field(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, kind: str, field: str
+) -> None:
     path = tmp_path / "scenario.toml"
     if kind == "unknown_key":
         write_config(path, peg__colour="red")

@@ -47,9 +47,19 @@ def _main(*args: str | Path) -> tuple[int, str, str]:
 
 def _study_args(out: Path, *extra: str) -> list[str]:
     return [
-        "study", "--n", str(N_RESUME), "--chunk-size", str(CHUNK_RESUME), "--out", str(out),
-        "--no-worst-case", "--robust", "0", "--no-progress", *extra,
-    ]  # fmt: skip
+        "study",
+        "--n",
+        str(N_RESUME),
+        "--chunk-size",
+        str(CHUNK_RESUME),
+        "--out",
+        str(out),
+        "--no-worst-case",
+        "--robust",
+        "0",
+        "--no-progress",
+        *extra,
+    ]
 
 
 def _same_study(a: dict[str, Any], b: dict[str, Any]) -> None:
@@ -106,8 +116,12 @@ def test_the_written_config_documents_every_quantity_and_form(tmp_path: Path) ->
     for form in DISTRIBUTIONS:
         assert f'distribution = "{form}"' in comments, form
     # Each documented form parses as written.
-    forms = ['{ distribution = "normal", mean = 0.1, sigma = 0.01 }', '{ distribution = "uniform", bounds = [0.08, 0.15] }',
-             '{ distribution = "fixed", value = 0.3 }', "0.3"]  # fmt: skip
+    forms = [
+        '{ distribution = "normal", mean = 0.1, sigma = 0.01 }',
+        '{ distribution = "uniform", bounds = [0.08, 0.15] }',
+        '{ distribution = "fixed", value = 0.3 }',
+        "0.3",
+    ]
     line = 'friction = { distribution = "uniform", bounds = [0.08, 0.15] }'
     assert line in text
     for form, kind in zip(forms, ["normal", "uniform", "fixed", "fixed"]):
@@ -178,7 +192,9 @@ def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path) -> Non
         robust_samples="robust_samples = 256",
         dx='dx = { distribution = "uniform", bounds = [-0.0013, 0.0013] }',
     )
-    rc, stdout, stderr = _main("study", "--config", cfg, "--json", "--no-progress", "--no-worst-case", "--robust", "0.9")
+    rc, stdout, stderr = _main(
+        "study", "--config", cfg, "--json", "--no-progress", "--no-worst-case", "--robust", "0.9"
+    )
     assert rc == 0, stderr
     d = json.loads(stdout)
     assert 0 < d["n_captured"] < d["n"]
@@ -192,7 +208,9 @@ def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path) -> Non
     rc, stdout, _ = _main("study", "--config", cfg, "--no-progress", "--no-worst-case", "--robust", "0.9")
     assert rc == 0
     line = next(x for x in stdout.splitlines() if x.strip().startswith("robust plan "))
-    assert f"none inserts 90 % of the held-out parts (capture alone allows {100 * r['capture_probability']:.2f} %)" in line
+    assert (
+        f"none inserts 90 % of the held-out parts (capture alone allows {100 * r['capture_probability']:.2f} %)" in line
+    )
 
 
 # -- crashes -----------------------------------------------------------------------------------
@@ -220,7 +238,9 @@ def test_kill_9_then_resume_equals_uninterrupted(reference: tuple[Path, dict[str
     assert {c["file"]: c["sha256"] for c in read_manifest(out)["chunks"]} == ref_chunks
 
 
-def test_ctrl_c_leaves_a_resumable_directory_and_says_how(reference: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+def test_ctrl_c_leaves_a_resumable_directory_and_says_how(
+    reference: tuple[Path, dict[str, Any]], tmp_path: Path
+) -> None:
     ref_dir, ref = reference
     out = tmp_path / "interrupted"
     cmd = [sys.executable, str(HERE / "study_cli_script.py"), *_study_args(out)]
@@ -259,7 +279,18 @@ def cluster() -> Iterator[Any]:
 
 
 def test_scheduler_gives_the_local_summary_and_rows(cluster: Any, tmp_path: Path) -> None:
-    common = ["study", "--n", "1024", "--chunk-size", "100", "--no-worst-case", "--robust", "0", "--json", "--no-progress"]
+    common = [
+        "study",
+        "--n",
+        "1024",
+        "--chunk-size",
+        "100",
+        "--no-worst-case",
+        "--robust",
+        "0",
+        "--json",
+        "--no-progress",
+    ]
     png = tmp_path / "study.png"
     rc, local, stderr = _main(*common, "--out", tmp_path / "local", "--plot", png)
     assert rc == 0, stderr
@@ -278,8 +309,16 @@ def test_scheduler_gives_the_local_summary_and_rows(cluster: Any, tmp_path: Path
 _BAD = {
     "unknown study key": ("[study]\n", "[study]\nbogus = 1\n", "study.bogus"),
     "unknown quantity": ("[tolerances]\n", "[tolerances]\ndzz = 1e-4\n", "tolerances.dzz"),
-    "bad tolerance field": ("sigma = 3e-5, bounds = [-0.00039", "sigma = -3e-5, bounds = [-0.00039", "tolerances.dx.sigma"),
-    "unknown distribution": ('dx = { distribution = "normal"', 'dx = { distribution = "gauss"', "tolerances.dx.distribution"),
+    "bad tolerance field": (
+        "sigma = 3e-5, bounds = [-0.00039",
+        "sigma = -3e-5, bounds = [-0.00039",
+        "tolerances.dx.sigma",
+    ),
+    "unknown distribution": (
+        'dx = { distribution = "normal"',
+        'dx = { distribution = "gauss"',
+        "tolerances.dx.distribution",
+    ),
     "out of range": ("n = 10000", "n = 0", "study.n"),
     "unknown sampler": ('sampler = "sobol"', 'sampler = "halton"', "study.sampler"),
     "wrong type": ("n = 10000", 'n = "many"', "study.n"),
@@ -309,7 +348,19 @@ def test_resume_without_out_exits_2() -> None:
 
 def test_resuming_another_study_exits_2_naming_the_directory(tmp_path: Path) -> None:
     out = tmp_path / "s"
-    small = ["study", "--n", "64", "--chunk-size", "32", "--out", str(out), "--no-worst-case", "--robust", "0", "--no-progress"]
+    small = [
+        "study",
+        "--n",
+        "64",
+        "--chunk-size",
+        "32",
+        "--out",
+        str(out),
+        "--no-worst-case",
+        "--robust",
+        "0",
+        "--no-progress",
+    ]
     assert _main(*small)[0] == 0
     before = {p.name: _sha(p) for p in out.iterdir() if p.is_file()}
     for extra, why in (
@@ -354,11 +405,24 @@ def _drawn_figure(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
 
 
 @pytest.mark.parametrize("keep", [True, False])
-def test_the_plot_draws_every_row_with_or_without_out(keep: bool, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_plot_draws_every_row_with_or_without_out(
+    keep: bool, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     pytest.importorskip("matplotlib")
     drawn = _drawn_figure(monkeypatch)
     out = tmp_path / "s"
-    common = ["study", "--n", "300", "--chunk-size", "64", "--no-worst-case", "--robust", "0", "--json", "--no-progress"]
+    common = [
+        "study",
+        "--n",
+        "300",
+        "--chunk-size",
+        "64",
+        "--no-worst-case",
+        "--robust",
+        "0",
+        "--json",
+        "--no-progress",
+    ]
     rc, stdout, stderr = _main(*common, *(["--out", out] if keep else []), "--plot", tmp_path / "study.png")
     assert rc == 0, stderr
     summary = json.loads(stdout)
@@ -376,7 +440,9 @@ def test_the_plot_draws_every_row_with_or_without_out(keep: bool, tmp_path: Path
     labels = sorted(zip(tornado.get_yticks(), (t.get_text() for t in tornado.get_yticklabels())), reverse=True)
     assert [text.split(" (")[0] for _, text in labels] == ranked  # the first ranked at the top
     panels = [a.get_title() for a in fig.axes if a.get_title().startswith("success by decile")]
-    assert panels == [f"success by decile: {r['name']}" for r in summary["contributors"]["regions"]] and len(panels) == 3
+    assert (
+        panels == [f"success by decile: {r['name']}" for r in summary["contributors"]["regions"]] and len(panels) == 3
+    )
     assert sum(p.get_height() for p in hist.patches) == np.isfinite(peaks).sum() > 0
     # One scatter per varied quantity, every row, against its peak force.
     assert len(scatters) == len(StudyConfig.default().tolerances.varied) == 11
@@ -389,7 +455,9 @@ def test_the_plot_draws_every_row_with_or_without_out(keep: bool, tmp_path: Path
         np.testing.assert_array_equal(xy[:, 1], peaks)
 
 
-def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     pytest.importorskip("matplotlib")
     from peginsert.study import run_study
     from peginsert.study.plots import plot_study
@@ -398,7 +466,9 @@ def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(tmp_path: Pat
     drawn = _drawn_figure(monkeypatch)
     config = StudyConfig.default()
     evaluator = PlanEvaluator.from_plan(plan_insertion(config.scenario, baseline=False))
-    result = run_study(config.tolerances, evaluator, n=500, seed=3, chunk_size=128, out_dir=tmp_path / "s", progress=False)
+    result = run_study(
+        config.tolerances, evaluator, n=500, seed=3, chunk_size=128, out_dir=tmp_path / "s", progress=False
+    )
     summary = study_dict(result, plan_cycle_time_s=evaluator.cycle_time_s, force_limit_n=100.0, worst=None, robust=None)
     plot_study(result, summary, tmp_path / "x.png", max_points=50)
     rows = load_results(tmp_path / "s").to_pydict()
@@ -413,17 +483,34 @@ def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(tmp_path: Pat
 
 def test_a_redone_chunk_is_reported_as_one_line_naming_the_command(tmp_path: Path) -> None:
     out = tmp_path / "s"
-    small = ["study", "--n", "96", "--chunk-size", "32", "--out", str(out), "--no-worst-case", "--robust", "0", "--no-progress"]
+    small = [
+        "study",
+        "--n",
+        "96",
+        "--chunk-size",
+        "32",
+        "--out",
+        str(out),
+        "--no-worst-case",
+        "--robust",
+        "0",
+        "--no-progress",
+    ]
     assert _main(*small)[0] == 0
     (out / "chunk-000001.parquet").write_bytes(b"garbage")
     rc, _, stderr = _main(*small, "--resume")
     assert rc == 0, stderr
-    assert stderr == f"peginsert study: warning: {out}: chunk 1 is corrupt (its sha256 does not match the manifest); redoing it\n"
+    assert (
+        stderr
+        == f"peginsert study: warning: {out}: chunk 1 is corrupt (its sha256 does not match the manifest); redoing it\n"
+    )
 
 
 @pytest.mark.parametrize("form", ["varying", "segments", "baseline"])
 def test_the_summary_names_the_form_of_the_plan_studied(tmp_path: Path, form: str) -> None:
-    cfg = _write_config(tmp_path / "study.toml", n="n = 64", plan=f'plan = "{form}"', robust_probability="robust_probability = 0.0")
+    cfg = _write_config(
+        tmp_path / "study.toml", n="n = 64", plan=f'plan = "{form}"', robust_probability="robust_probability = 0.0"
+    )
     common = ["study", "--config", cfg, "--no-worst-case", "--no-progress"]
     rc, stdout, stderr = _main(*common, "--json")
     assert rc == 0, stderr

@@ -86,7 +86,7 @@ def test_an_undocumented_key_is_refused() -> None:
 
 
 def test_values_read_back_exactly() -> None:
-    values = [0.1, 1e-7, -0.0, 1.2345678901234567e-300, 1e300, 7, True, "a \"quoted\" name\n", math.inf]
+    values = [0.1, 1e-7, -0.0, 1.2345678901234567e-300, 1e300, 7, True, 'a "quoted" name\n', math.inf]
     keys = {"t": {f"k{i}": Key("m") for i in range(len(values))}}
     text = toml_text({"t": {f"k{i}": v for i, v in enumerate(values)}}, keys)
     back = tomllib.loads(text)["t"]

@@ -86,7 +86,14 @@ def test_sliding_on_the_chamfer_gives_the_quasi_static_force_ratio(pair: str, mu
     expected = (math.cos(a) + mu * math.sin(a)) / (math.sin(a) - mu * math.cos(a))
     contact = ContactModel(friction_velocity=1e-4)
     run = simulate_insertion(
-        stiff_shoulder(s.robot), s.q0, s.row(X_ONLY), slow_crossing(s, 0.002), contact, dt=2e-5, sample_every=5, force_scale=50.0
+        stiff_shoulder(s.robot),
+        s.q0,
+        s.row(X_ONLY),
+        slow_crossing(s, 0.002),
+        contact,
+        dt=2e-5,
+        sample_every=5,
+        force_scale=50.0,
     )
     assert run.ok
     f = run.force_hand
@@ -123,13 +130,17 @@ def test_no_force_while_the_peg_stays_above_the_hole() -> None:
     """Full speed down to the stand-off, 0.5 mm above the top face, and stop there."""
     s = DEFAULT
     profile = CommandProfile.move(-s.start_height, -s.standoff, s.robot.quill_full_speed, s.robot.quill_acceleration)
-    run = simulate_insertion(s.robot, s.q0, s.row(), profile, s.contact, duration=profile.end_time + 0.1, sample_every=1)
+    run = simulate_insertion(
+        s.robot, s.q0, s.row(), profile, s.contact, duration=profile.end_time + 0.1, sample_every=1
+    )
     assert run.ok
     assert_no_contact(run)
     assert run.final_depth == pytest.approx(-s.standoff, abs=1e-7)
     # Untouched, the arm holds its pose: the peg stays at its misalignment.
     mis = s.misalignment
-    np.testing.assert_allclose(run.pose_hole, np.broadcast_to([mis.dx, mis.dy, mis.dyaw], run.pose_hole.shape), atol=1e-12)
+    np.testing.assert_allclose(
+        run.pose_hole, np.broadcast_to([mis.dx, mis.dy, mis.dyaw], run.pose_hole.shape), atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("pair", sorted(PAIRS))
@@ -246,21 +257,39 @@ def batch_inputs() -> tuple[np.ndarray, list[CommandProfile], np.ndarray]:
     return np.array(rows), profiles, ids
 
 
-FIELDS = ("t", "force_hand", "moment_hand", "sensor_moment", "pose_hole", "depth", "depth_cmd", "penetration",
-          "peaks", "final_depth", "first_contact", "detect_time", "status")
+FIELDS = (
+    "t",
+    "force_hand",
+    "moment_hand",
+    "sensor_moment",
+    "pose_hole",
+    "depth",
+    "depth_cmd",
+    "penetration",
+    "peaks",
+    "final_depth",
+    "first_contact",
+    "detect_time",
+    "status",
+)
 RUN: dict[str, float] = {"duration": 0.25, "dt": 1e-4, "force_scale": 100.0}
 
 
 def same(a: object, b: object) -> bool:
     a_, b_ = np.asarray(a), np.asarray(b)
-    return a_.shape == b_.shape and a_.dtype == b_.dtype and bool(np.array_equal(a_, b_, equal_nan=a_.dtype.kind == "f"))
+    return (
+        a_.shape == b_.shape and a_.dtype == b_.dtype and bool(np.array_equal(a_, b_, equal_nan=a_.dtype.kind == "f"))
+    )
 
 
 @pytest.fixture(scope="module")
 def singles() -> list[object]:
     rows, profiles, ids = batch_inputs()
     s = DEFAULT
-    return [simulate_insertion(s.robot, s.q0, rows[i], profiles[ids[i]], s.contact, sample_every=5, **RUN) for i in range(len(rows))]
+    return [
+        simulate_insertion(s.robot, s.q0, rows[i], profiles[ids[i]], s.contact, sample_every=5, **RUN)
+        for i in range(len(rows))
+    ]
 
 
 def test_the_batch_inputs_cover_contact_nan_and_every_status_path(singles: list[object]) -> None:
@@ -290,7 +319,9 @@ def test_batch_equals_single_runs_bit_for_bit(singles: list[object], threads: in
 def test_batch_without_samples_has_the_same_summaries(singles: list[object]) -> None:
     rows, profiles, ids = batch_inputs()
     s = DEFAULT
-    batch = simulate_insertion_batch(s.robot, s.q0, rows, profiles, s.contact, command_ids=ids, sample_every=None, threads=2, **RUN)
+    batch = simulate_insertion_batch(
+        s.robot, s.q0, rows, profiles, s.contact, command_ids=ids, sample_every=None, threads=2, **RUN
+    )
     assert batch.t.size == 0 and batch.force_hand.shape[1] == 0
     for i, alone in enumerate(singles):
         for name in ("peaks", "final_depth", "first_contact", "status"):
@@ -348,7 +379,9 @@ def test_every_simd_instruction_set_in_process_gives_the_same_bits() -> None:
     try:
         for isa in ("portable", "avx2", "avx512"):
             chosen = _core.select_simd_isa(isa)
-            runs[chosen] = simulate_insertion_batch(s.robot, s.q0, rows, profiles, s.contact, command_ids=ids, sample_every=7, threads=1, **RUN)
+            runs[chosen] = simulate_insertion_batch(
+                s.robot, s.q0, rows, profiles, s.contact, command_ids=ids, sample_every=7, threads=1, **RUN
+            )
     finally:
         _core.select_simd_isa(before)
     assert "portable" in runs
@@ -369,14 +402,26 @@ def test_a_step_too_coarse_for_the_contact_stiffness_is_reported_not_run() -> No
     profile = slow_crossing(s, 0.02)
     coarse = simulate_insertion(s.robot, s.q0, s.row(), profile, s.contact, dt=2e-4, sample_every=5)
     assert coarse.status is Status.DT_TOO_COARSE and not coarse.ok
-    for name in ("force_hand", "moment_hand", "sensor_moment", "pose_hole", "depth", "depth_cmd", "penetration", "peaks"):
+    for name in (
+        "force_hand",
+        "moment_hand",
+        "sensor_moment",
+        "pose_hole",
+        "depth",
+        "depth_cmd",
+        "penetration",
+        "peaks",
+    ):
         values = getattr(coarse, name)
         assert values.size > 0 and np.all(np.isnan(values)), name
     assert math.isnan(coarse.final_depth) and math.isnan(coarse.first_contact)
     assert math.isnan(coarse.peak())
     soft = s.replace(contact=ContactModel(stiffness=s.contact.stiffness / 4))
     assert soft.row()[SCENARIO_COLUMNS.index("contact_stiffness")] == s.contact.stiffness / 4
-    assert simulate_insertion(s.robot, s.q0, soft.row(), profile, soft.contact, dt=2e-4, sample_every=5).status is Status.OK
+    assert (
+        simulate_insertion(s.robot, s.q0, soft.row(), profile, soft.contact, dt=2e-4, sample_every=5).status
+        is Status.OK
+    )
     assert simulate_insertion(s.robot, s.q0, s.row(), profile, s.contact, dt=1e-4, sample_every=5).status is Status.OK
 
 

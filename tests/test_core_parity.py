@@ -79,8 +79,13 @@ def test_the_python_table_is_the_core_table() -> None:
     for c in COLUMNS:
         q = QUANTITIES[c.name]
         assert (q.unit, q.lower, q.upper, q.lower_inclusive, q.upper_inclusive, q.description) == (
-            c.unit, c.lower, c.upper, c.lower_closed, c.upper_closed, c.doc,
-        )  # fmt: skip
+            c.unit,
+            c.lower,
+            c.upper,
+            c.lower_closed,
+            c.upper_closed,
+            c.doc,
+        )
     assert column("dz").upper == _core.MAX_ABS_DZ
 
 
@@ -105,7 +110,11 @@ def test_the_peg_chamfers_own_upper_limit_is_behind_the_rule(nominal: np.ndarray
     widest = column(rule.of).upper
     assert rule.factor * widest < column("peg_chamfer_width").upper
     # On the widest peg, the chamfer just inside its own limit is refused, by the rule's words.
-    row = with_value(with_value(nominal, rule.of, widest), "peg_chamfer_width", math.nextafter(column("peg_chamfer_width").upper, 0.0))
+    row = with_value(
+        with_value(nominal, rule.of, widest),
+        "peg_chamfer_width",
+        math.nextafter(column("peg_chamfer_width").upper, 0.0),
+    )
     refused = core_refusal(row)
     assert refused is not None and refused.field == core_field("peg_chamfer_width")
     assert refused.allowed == rule.allowed(widest)
@@ -174,7 +183,9 @@ def test_the_chamfer_rule_is_the_core_rule(width: float, fraction: float) -> Non
     row[SCENARIO_COLUMNS.index("peg_chamfer_width")] = chamfer
     refused = core_refusal(row)
     try:
-        check_rules({"peg_width": width, "peg_chamfer_width": chamfer}, {"peg_chamfer_width": core_field("peg_chamfer_width")})
+        check_rules(
+            {"peg_width": width, "peg_chamfer_width": chamfer}, {"peg_chamfer_width": core_field("peg_chamfer_width")}
+        )
     except pg.ParameterError as e:
         assert refused is not None
         assert (e.field, e.value, e.allowed) == (refused.field, refused.value, refused.allowed)
@@ -193,7 +204,9 @@ def test_a_study_whose_rows_break_the_rule_is_refused_at_config_time() -> None:
     assert e.value.field == "tolerances.peg_chamfer_width.bounds[1]"
     assert f"peg_width/2 = {0.5 * p:g}" in e.value.allowed
     # The limit comes from the peg tolerance's smallest width when the peg varies too.
-    both = ToleranceSpec([Tolerance.uniform("peg_width", 0.8 * p, p), Tolerance.uniform("peg_chamfer_width", 0.0, 0.45 * p)])
+    both = ToleranceSpec(
+        [Tolerance.uniform("peg_width", 0.8 * p, p), Tolerance.uniform("peg_chamfer_width", 0.0, 0.45 * p)]
+    )
     with pytest.raises(pg.ParameterError) as e2:
         StudyConfig(s, both)
     assert e2.value.field == "tolerances.peg_chamfer_width.bounds[1]"

@@ -102,9 +102,7 @@ def test_joint_acceleration_matches_a_numpy_reimplementation(
 ) -> None:
     p = Params.of(robot)
     q0 = q + dq0
-    want = np.linalg.solve(
-        mass_matrix(p, q), servo_and_friction(p, q, qd, e, q0) + tau_ext - bias_torques(p, q, qd)
-    )
+    want = np.linalg.solve(mass_matrix(p, q), servo_and_friction(p, q, qd, e, q0) + tau_ext - bias_torques(p, q, qd))
     got = robot.joint_acceleration(q, qd, q0, tau_ext, integral=e)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 

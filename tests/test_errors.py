@@ -80,7 +80,9 @@ BAD_PARAMETERS = [
 
 
 @pytest.mark.parametrize("key, value, field, bad, allowed", BAD_PARAMETERS, ids=[c[2] for c in BAD_PARAMETERS])
-def test_out_of_range_robot_parameter(adept: pg.Scara, key: str, value: Any, field: str, bad: float, allowed: str) -> None:
+def test_out_of_range_robot_parameter(
+    adept: pg.Scara, key: str, value: Any, field: str, bad: float, allowed: str
+) -> None:
     for build in (lambda: adept.replace(**{key: value}), lambda: pg.Scara(**{**adept.to_dict(), key: value})):
         err = raises(pg.ParameterError, build)
         assert type(err) is pg.ParameterError
@@ -107,9 +109,7 @@ BAD_SHAPES = [
 ]
 
 
-@pytest.mark.parametrize(
-    "key, value, cls, field, allowed", BAD_SHAPES, ids=[f"{c[0]}={c[1]!r}" for c in BAD_SHAPES]
-)
+@pytest.mark.parametrize("key, value, cls, field, allowed", BAD_SHAPES, ids=[f"{c[0]}={c[1]!r}" for c in BAD_SHAPES])
 def test_robot_parameter_of_the_wrong_shape_or_type(
     adept: pg.Scara, key: str, value: Any, cls: type[pg.ParameterError], field: str, allowed: str
 ) -> None:
@@ -196,8 +196,18 @@ def test_non_finite_pose_and_wrench(adept: pg.Scara, bad: float) -> None:
     assert err.field == "wrenches[0][2]" and err.allowed == "finite (N m)"
 
 
-METHODS_OF_Q = ["forward_kinematics", "jacobian_hand", "jacobian_base", "mass_matrix", "compliance_hand",
-                "stiffness_hand", "natural_frequencies", "natural_modes", "fastest_rate", "check_pose"]
+METHODS_OF_Q = [
+    "forward_kinematics",
+    "jacobian_hand",
+    "jacobian_base",
+    "mass_matrix",
+    "compliance_hand",
+    "stiffness_hand",
+    "natural_frequencies",
+    "natural_modes",
+    "fastest_rate",
+    "check_pose",
+]
 
 
 @pytest.mark.parametrize("method", METHODS_OF_Q)
@@ -263,7 +273,9 @@ def test_bad_simulation_argument(adept: pg.Scara, kwargs: dict[str, Any], field:
 
 @pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"])
 def test_bad_thread_count(adept: pg.Scara, threads: Any) -> None:
-    err = raises(pg.ParameterError, lambda: pg.simulate_response_batch(adept, Q0S, WRENCHES, duration=0.01, threads=threads))
+    err = raises(
+        pg.ParameterError, lambda: pg.simulate_response_batch(adept, Q0S, WRENCHES, duration=0.01, threads=threads)
+    )
     assert err.field == "threads" and err.value == threads and ">= 1" in err.allowed
 
 
@@ -298,7 +310,9 @@ BAD_ARRAYS = {
 @pytest.mark.parametrize("name", list(BAD_ARRAYS))
 def test_bad_batch_array(adept: pg.Scara, which: str, name: str) -> None:
     arrays = {"q0s": Q0S, "wrenches": WRENCHES, which: BAD_ARRAYS[name]}
-    err = raises(pg.ShapeError, lambda: pg.simulate_response_batch(adept, arrays["q0s"], arrays["wrenches"], duration=0.01))
+    err = raises(
+        pg.ShapeError, lambda: pg.simulate_response_batch(adept, arrays["q0s"], arrays["wrenches"], duration=0.01)
+    )
     assert err.field == which
     assert "(N, 3)" in err.allowed
     assert str(err).startswith(f"{which} has shape ")
@@ -449,7 +463,10 @@ def test_config_error_is_a_sibling_of_parameter_error() -> None:
         assert issubclass(cls, pg.PeginsertError) and issubclass(cls, ValueError)
         err = cls("peg.width", "x", "a number", "s.toml")
         assert (err.field, err.value, err.allowed, err.source) == ("peg.width", "x", "a number", "s.toml")
-    assert str(pg.ConfigError("peg.width", "x", "a number", "s.toml")) == "s.toml: peg.width = 'x' is invalid: expected a number"
+    assert (
+        str(pg.ConfigError("peg.width", "x", "a number", "s.toml"))
+        == "s.toml: peg.width = 'x' is invalid: expected a number"
+    )
     assert str(pg.ParameterError("peg.width", -1.0, "> 0 (m)")) == "peg.width = -1.0 is out of range: allowed > 0 (m)"
     with pytest.raises(pg.ConfigError):
         try:

@@ -19,9 +19,25 @@ from peginsert.scenario import Scenario
 
 DEFAULT = Scenario.default()
 EXTREMES = (1e308, 1e200, 1e12, 1e-12, 1e-200, 1e-300, 5e-324, 0.0, -1e-300, -1e308)
-SCALARS = ("friction_velocity", "quill_mass", "quill_stiffness", "quill_damping", "quill_full_speed", "quill_acceleration")
-ARRAYS = ("link_lengths", "masses", "com_distances", "inertias", "servo_stiffness", "servo_damping", "servo_integral",
-          "coulomb_friction", "viscous_friction")  # fmt: skip
+SCALARS = (
+    "friction_velocity",
+    "quill_mass",
+    "quill_stiffness",
+    "quill_damping",
+    "quill_full_speed",
+    "quill_acceleration",
+)
+ARRAYS = (
+    "link_lengths",
+    "masses",
+    "com_distances",
+    "inertias",
+    "servo_stiffness",
+    "servo_damping",
+    "servo_integral",
+    "coulomb_friction",
+    "viscous_friction",
+)
 
 
 def _params() -> dict[str, Any]:
@@ -37,7 +53,9 @@ def _exercise(robot: Any) -> None:
     robot.natural_modes(q0)
     simulate_response(robot, q0, [5.0, 0.0, 0.0], duration=2e-3)
     profile, start, _ = baseline_profile(DEFAULT, 0.01)
-    simulate_insertion_batch(robot, q0, DEFAULT.row()[None, :], [profile.window(start)], DEFAULT.contact, duration=2e-3, dt=1e-4)
+    simulate_insertion_batch(
+        robot, q0, DEFAULT.row()[None, :], [profile.window(start)], DEFAULT.contact, duration=2e-3, dt=1e-4
+    )
 
 
 @pytest.mark.parametrize(("field", "value"), _variants())
@@ -68,8 +86,20 @@ def test_an_extreme_robot_parameter_is_an_error_or_a_result_never_a_panic(field:
 def test_the_bounds_refuse_the_values_that_used_to_panic() -> None:
     """Masses and inertias near the ends of f64 panicked in the modal code; they are refused,
     and so is each parameter just outside its documented range, while its ends are accepted."""
-    for name, lo, hi in (("masses", 1e-3, 1e4), ("inertias", 1e-6, 1e4), ("link_lengths", 1e-3, 10.0), ("servo_stiffness", 1e-3, 1e9)):
-        for v, ok in ((lo, True), (hi, True), (lo * (1 - 1e-9), False), (hi * (1 + 1e-9), False), (1e308, False), (1e-300, False)):
+    for name, lo, hi in (
+        ("masses", 1e-3, 1e4),
+        ("inertias", 1e-6, 1e4),
+        ("link_lengths", 1e-3, 10.0),
+        ("servo_stiffness", 1e-3, 1e9),
+    ):
+        for v, ok in (
+            (lo, True),
+            (hi, True),
+            (lo * (1 - 1e-9), False),
+            (hi * (1 + 1e-9), False),
+            (1e308, False),
+            (1e-300, False),
+        ):
             params = _params()
             arr = list(params[name])
             arr[1] = v

@@ -48,7 +48,9 @@ def test_an_fsync_failure_in_the_cli_is_one_line_exit_3_and_the_old_file_stays(
 
 
 @pytest.mark.parametrize("command", ["plan", "study"])
-def test_write_config_does_not_replace_a_file_without_force(command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_write_config_does_not_replace_a_file_without_force(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "config.toml"
     out.write_text("# my edits\n", encoding="utf-8")
     assert cli.main([command, "--write-config", str(out)]) == 2
@@ -57,11 +59,17 @@ def test_write_config_does_not_replace_a_file_without_force(command: str, tmp_pa
     assert out.read_text(encoding="utf-8") != "# my edits\n" and _leftovers(tmp_path) == []
 
 
-def test_an_input_that_is_not_a_regular_file_is_refused_at_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_an_input_that_is_not_a_regular_file_is_refused_at_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     for path, kind in ((fifo, "a FIFO"), (tmp_path, "a directory"), (tmp_path / "missing.toml", "an existing")):
-        for argv in (["plan", "--config", str(path)], ["study", "--config", str(path)], ["response", "--robot", str(path)]):
+        for argv in (
+            ["plan", "--config", str(path)],
+            ["study", "--config", str(path)],
+            ["response", "--robot", str(path)],
+        ):
             assert cli.main(argv) == 2, argv
             err = capsys.readouterr().err
             assert kind in err and argv[1] in err and "Traceback" not in err
@@ -70,7 +78,9 @@ def test_an_input_that_is_not_a_regular_file_is_refused_at_once(tmp_path: Path, 
     assert e.value.field == "--config"
 
 
-def test_outputs_are_checked_before_any_work(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+def test_outputs_are_checked_before_any_work(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     import peginsert.planner as planner
 
     def never(*_: object, **__: object) -> None:
@@ -114,8 +124,9 @@ def small_study(tmp_path_factory: pytest.TempPathFactory) -> Path:
         (None, "not UTF-8"),
     ],
 )
-def test_a_damaged_manifest_is_a_named_error(small_study: Path, tmp_path: Path, damage: object, reason: str,
-                                             capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+def test_a_damaged_manifest_is_a_named_error(
+    small_study: Path, tmp_path: Path, damage: object, reason: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     import json
     import shutil
 
@@ -129,6 +140,8 @@ def test_a_damaged_manifest_is_a_named_error(small_study: Path, tmp_path: Path, 
         damage(m)  # type: ignore[operator]
         manifest.write_text(json.dumps(m), encoding="utf-8")
     capsys.readouterr()
-    code = cli.main(["study", "--n", "32", "--out", str(out), "--resume", "--no-worst-case", "--robust", "0", "--no-progress"])
+    code = cli.main(
+        ["study", "--n", "32", "--out", str(out), "--resume", "--no-worst-case", "--robust", "0", "--no-progress"]
+    )
     err = capsys.readouterr().err
     assert code == 2 and reason in err and "manifest.json" in err and "Traceback" not in err, err

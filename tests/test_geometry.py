@@ -534,9 +534,7 @@ def test_eq5_is_the_depth_held_up_by_yaw_for_a_chamfered_hole() -> None:
     peg, hole = Peg(10 * MM), Hole(10.02 * MM, 1.0 * MM, math.radians(40))
     d = 0.3 * MM
     for psi in (0.0, 0.01, 0.05, 0.1, -0.1 + math.pi):
-        lost = chamfer_depth(peg, hole, Misalignment(d, 0.0, 0.0)) - chamfer_depth(
-            peg, hole, Misalignment(d, 0.0, psi)
-        )
+        lost = chamfer_depth(peg, hole, Misalignment(d, 0.0, 0.0)) - chamfer_depth(peg, hole, Misalignment(d, 0.0, psi))
         expected = yaw_depth(peg.width, hole.chamfer_angle, psi, chamfer="hole")
         assert lost == pytest.approx(expected, rel=1e-9, abs=1e-15)
 

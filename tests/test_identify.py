@@ -144,7 +144,9 @@ def test_pushes_that_do_not_turn_the_wrist_leave_kp4_undetermined(tmp_path: Path
 
 def test_the_cli_prints_json_and_writes_the_robot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "robot.toml"
-    code = main(["identify", "--static", str(static_csv(tmp_path)), "--robot", "adept_one", "--write", str(out), "--json"])
+    code = main(
+        ["identify", "--static", str(static_csv(tmp_path)), "--robot", "adept_one", "--write", str(out), "--json"]
+    )
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["not_determined_by_this_data"] == ["Kd1", "Kd2", "Kd4"]

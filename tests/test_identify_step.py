@@ -33,8 +33,14 @@ TRUTH = PRIOR.replace(
     servo_stiffness=tuple(np.array(PRIOR.servo_stiffness) * KP_FACTORS),
     servo_damping=tuple(np.array(PRIOR.servo_damping) * KD_FACTORS),
 )
-LABELS = {"Kp1": ("servo_stiffness", 0), "Kp2": ("servo_stiffness", 1), "Kp4": ("servo_stiffness", 2),
-          "Kd1": ("servo_damping", 0), "Kd2": ("servo_damping", 1), "Kd4": ("servo_damping", 2)}  # fmt: skip
+LABELS = {
+    "Kp1": ("servo_stiffness", 0),
+    "Kp2": ("servo_stiffness", 1),
+    "Kp4": ("servo_stiffness", 2),
+    "Kd1": ("servo_damping", 0),
+    "Kd2": ("servo_damping", 1),
+    "Kd4": ("servo_damping", 2),
+}
 #: Three tests: a pose (rad) and a step (N, N, N m) each.
 POSES = np.radians([[0.0, 90.0, -90.0], [30.0, 60.0, 0.0], [-20.0, 120.0, 45.0]])
 STEPS = np.array([[40.0, 20.0, 1.0], [-20.0, 40.0, -1.5], [30.0, -30.0, 2.0]])
@@ -53,8 +59,14 @@ def truth_response(robot: pg.Scara, poses: np.ndarray, steps: np.ndarray, t: np.
     return b.deflection[:, np.round(t / TRUTH_DT).astype(int)]
 
 
-def step_rows(rng: np.random.Generator, poses: np.ndarray = POSES, steps: np.ndarray = STEPS,
-              robot: pg.Scara = TRUTH, samples: int = SAMPLES, force_noise: np.ndarray = FORCE_NOISE) -> list[list[object]]:  # fmt: skip
+def step_rows(
+    rng: np.random.Generator,
+    poses: np.ndarray = POSES,
+    steps: np.ndarray = STEPS,
+    robot: pg.Scara = TRUTH,
+    samples: int = SAMPLES,
+    force_noise: np.ndarray = FORCE_NOISE,
+) -> list[list[object]]:
     """Step-test rows by ``robot``: the true step makes the deflection; the sensors read the
     wrench and the deflection with noise."""
     t = np.arange(samples) / RATE_HZ
@@ -62,8 +74,15 @@ def step_rows(rng: np.random.Generator, poses: np.ndarray = POSES, steps: np.nda
     rows: list[list[object]] = []
     for k, (q, w) in enumerate(zip(poses, steps)):
         for i in range(samples):
-            rows.append([f"pose{k + 1}", t[i], *q, *(w + rng.normal(0.0, force_noise)),
-                         *(d[k, i] + rng.normal(0.0, DEFLECTION_NOISE))])  # fmt: skip
+            rows.append(
+                [
+                    f"pose{k + 1}",
+                    t[i],
+                    *q,
+                    *(w + rng.normal(0.0, force_noise)),
+                    *(d[k, i] + rng.normal(0.0, DEFLECTION_NOISE)),
+                ]
+            )
     return rows
 
 
@@ -154,7 +173,9 @@ def test_the_payload_is_fitted_from_a_step(tmp_path: Path) -> None:
     # is then known well enough to tell m4 from Kp1 (see the next test).
     truth = PAYLOAD_TRUTH
     rng = np.random.default_rng(11)
-    path = write_csv(tmp_path / "payload.csv", list(STEP_COLUMNS), step_rows(rng, robot=truth, force_noise=FORCE_NOISE / 5))
+    path = write_csv(
+        tmp_path / "payload.csv", list(STEP_COLUMNS), step_rows(rng, robot=truth, force_noise=FORCE_NOISE / 5)
+    )
     report = identify(PRIOR, step=path, fit=["payload"])
     assert [p.label for p in report.parameters][-2:] == ["m4", "I4"]
     for label, value in (("m4", 2.6), ("I4", 0.016)):
@@ -165,7 +186,9 @@ def test_the_payload_is_fitted_from_a_step(tmp_path: Path) -> None:
         assert abs(z) < 3.0, (label, z)
     assert report.robot.masses[2] == pytest.approx(2.6, rel=0.01)
     text = report.to_toml()
-    assert next(s for s in text.splitlines() if s.startswith("masses")).split("#")[1].strip().startswith("identified: m4 ")
+    assert (
+        next(s for s in text.splitlines() if s.startswith("masses")).split("#")[1].strip().startswith("identified: m4 ")
+    )
     # Without the payload fitted, the same data is fitted badly: the residuals exceed the noise.
     gains_only = identify(PRIOR, step=path)
     assert gains_only.residual_rms["step deflection"] > 3 * DEFLECTION_NOISE[0]
@@ -198,8 +221,16 @@ def test_the_model_is_interpolated_exactly_at_its_own_steps() -> None:
     t = np.arange(500) * 1e-4
     for shift, dt, tol in ((0.0, 1e-4, 1e-15), (0.5e-4, 0.5e-4, 1e-9)):
         ts = t + shift
-        data = pg.identify.StepData("x", ("a", "b"), POSES[:2], STEPS[:2], np.repeat([0, 1], ts.size),
-                                    np.tile(ts, 2), np.zeros((2 * ts.size, 3)), np.arange(2 * ts.size))  # fmt: skip
+        data = pg.identify.StepData(
+            "x",
+            ("a", "b"),
+            POSES[:2],
+            STEPS[:2],
+            np.repeat([0, 1], ts.size),
+            np.tile(ts, 2),
+            np.zeros((2 * ts.size, 3)),
+            np.arange(2 * ts.size),
+        )
         model = predict_step(TRUTH, data, IdentifySettings(dt_s=1e-4)).reshape(2, ts.size, 3)
         ref = pg.simulate_response_batch(TRUTH, POSES[:2], STEPS[:2], duration=float(ts[-1]) + 1e-4, dt=dt)
         exact = ref.deflection[:, np.round(ts / dt).astype(int)]
@@ -212,21 +243,29 @@ def test_the_model_is_interpolated_exactly_at_its_own_steps() -> None:
 def test_the_figure_shows_the_measured_and_the_fitted_responses(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     rng = np.random.default_rng(2)
-    pushes = [[*q, 50.0, 0.0, 1.0, *(TRUTH.compliance_hand(q) @ [50.0, 0.0, 1.0] + rng.normal(0, DEFLECTION_NOISE))]
-              for q in POSES]  # fmt: skip
+    pushes = [
+        [*q, 50.0, 0.0, 1.0, *(TRUTH.compliance_hand(q) @ [50.0, 0.0, 1.0] + rng.normal(0, DEFLECTION_NOISE))]
+        for q in POSES
+    ]
     push = write_csv(tmp_path / "push.csv", list(STATIC_COLUMNS), pushes)  # type: ignore[arg-type]
     modes = []
     for q in POSES[:1]:
         f, zeta = TRUTH.natural_modes(q)
         modes += [[*q, k + 1, f[k], zeta[k]] for k in range(3)]
-    modal = write_csv(tmp_path / "modes.csv", ["q1_rad", "q2_rad", "q4_rad", "mode", "frequency_hz", "damping_ratio"], modes)  # type: ignore[arg-type]
+    modal = write_csv(
+        tmp_path / "modes.csv", ["q1_rad", "q2_rad", "q4_rad", "mode", "frequency_hz", "damping_ratio"], modes
+    )  # type: ignore[arg-type]
     report = identify(PRIOR, static=push, step=step_csv(tmp_path), modal=modal)
     fig = report.figure()
     axes = [ax for ax in fig.axes]
     assert len(axes) == 1 + 3 + 1  # static, one per step test, modal
     titles = [ax.get_title() for ax in axes]
     assert titles[0].startswith("static push") and titles[-1].startswith("modal")
-    assert [t.split(":")[0] for t in titles[1:4]] == ["step response pose1", "step response pose2", "step response pose3"]
+    assert [t.split(":")[0] for t in titles[1:4]] == [
+        "step response pose1",
+        "step response pose2",
+        "step response pose3",
+    ]
 
     def line(ax: object, label: str) -> tuple[np.ndarray, np.ndarray]:
         (hit,) = [ln for ln in ax.get_lines() if ln.get_label() == label]  # type: ignore[attr-defined]
@@ -256,8 +295,20 @@ def test_the_figure_shows_the_measured_and_the_fitted_responses(tmp_path: Path) 
 def test_the_cli_fits_a_step_writes_the_robot_and_the_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     pytest.importorskip("matplotlib")
     out, png = tmp_path / "mine.toml", tmp_path / "fit.png"
-    code = main(["identify", "--step", str(step_csv(tmp_path)), "--fit", "payload", "--write", str(out),
-                 "--plot", str(png), "--json"])  # fmt: skip
+    code = main(
+        [
+            "identify",
+            "--step",
+            str(step_csv(tmp_path)),
+            "--fit",
+            "payload",
+            "--write",
+            str(out),
+            "--plot",
+            str(png),
+            "--json",
+        ]
+    )
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["rows"] == {"step": 3 * SAMPLES} and doc["plot"] == str(png) and doc["not_determined_by_this_data"] == []
@@ -275,7 +326,9 @@ def _rows() -> list[list[object]]:
     return step_rows(np.random.default_rng(0), samples=20)
 
 
-def _error(tmp_path: Path, rows: list[list[object]], header: list[str] | None = None, **kwargs: object) -> pg.ConfigError:
+def _error(
+    tmp_path: Path, rows: list[list[object]], header: list[str] | None = None, **kwargs: object
+) -> pg.ConfigError:
     path = write_csv(tmp_path / "bad_step.csv", list(STEP_COLUMNS) if header is None else header, rows)
     with pytest.raises(pg.ConfigError) as e:
         identify(PRIOR, step=path, **kwargs)  # type: ignore[arg-type]
@@ -336,7 +389,11 @@ def test_a_wrench_that_is_not_a_step_is_named(tmp_path: Path) -> None:
     e = _error(tmp_path, rows)  # pose3's mean is 15 N: its first row (30 N) is off by 15 N
     assert e.field == "row 42, column fx_n" and e.value == pytest.approx(30.0, abs=2) and "tap" in e.allowed
     # The readings' noise (0.5 N, 0.02 N m) is not refused.
-    assert read_step_csv(write_csv(tmp_path / "ok.csv", list(STEP_COLUMNS), _rows())).tests == ("pose1", "pose2", "pose3")
+    assert read_step_csv(write_csv(tmp_path / "ok.csv", list(STEP_COLUMNS), _rows())).tests == (
+        "pose1",
+        "pose2",
+        "pose3",
+    )
 
 
 def test_too_few_samples_for_the_test_or_the_parameters(tmp_path: Path) -> None:
@@ -351,8 +408,11 @@ def test_too_few_samples_for_the_test_or_the_parameters(tmp_path: Path) -> None:
 
 
 def test_the_payload_needs_dynamic_data_and_fit_names_its_groups(tmp_path: Path) -> None:
-    push = write_csv(tmp_path / "push.csv", list(STATIC_COLUMNS),
-                     [[*q, 50.0, 0.0, 1.0, *(TRUTH.compliance_hand(q) @ [50.0, 0.0, 1.0])] for q in POSES])  # type: ignore[arg-type]  # fmt: skip
+    push = write_csv(
+        tmp_path / "push.csv",
+        list(STATIC_COLUMNS),
+        [[*q, 50.0, 0.0, 1.0, *(TRUTH.compliance_hand(q) @ [50.0, 0.0, 1.0])] for q in POSES],
+    )  # type: ignore[arg-type]
     with pytest.raises(pg.ConfigError, match="static push does not see the payload"):
         identify(PRIOR, static=push, fit=["payload"])
     with pytest.raises(pg.ConfigError, match="'payload'") as e:

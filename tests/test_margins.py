@@ -100,7 +100,9 @@ def test_loguniform_samples_follow_scipy() -> None:
     assert spec["contact_stiffness"].nominal == pytest.approx(1e7)
 
 
-@pytest.mark.parametrize(("bounds", "field"), [((0.0, 1e7), "bounds[0]"), ((-1.0, 1e7), "bounds[0]"), ((2e7, 1e7), "bounds")])
+@pytest.mark.parametrize(
+    ("bounds", "field"), [((0.0, 1e7), "bounds[0]"), ((-1.0, 1e7), "bounds[0]"), ((2e7, 1e7), "bounds")]
+)
 def test_loguniform_bad_bounds_are_named(bounds: tuple[float, float], field: str) -> None:
     with pytest.raises(ParameterError) as e:
         Tolerance.loguniform("contact_stiffness", *bounds)

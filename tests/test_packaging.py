@@ -45,8 +45,12 @@ def test_release_workflow_covers_the_platforms() -> None:
     assert set(jobs) >= {"linux", "macos", "windows", "sdist", "publish"}
     assert set(jobs["linux"]["strategy"]["matrix"]["target"]) == {"x86_64", "aarch64"}
     assert {m["target"] for m in jobs["macos"]["strategy"]["matrix"]["include"]} == {"x86_64", "aarch64"}
-    built = [s for job in ("linux", "macos", "windows") for s in jobs[job]["steps"]
-             if str(s.get("uses", "")).startswith("PyO3/maturin-action")]  # fmt: skip
+    built = [
+        s
+        for job in ("linux", "macos", "windows")
+        for s in jobs[job]["steps"]
+        if str(s.get("uses", "")).startswith("PyO3/maturin-action")
+    ]
     assert len(built) == 3 and all("--release" in s["with"]["args"] for s in built)
     # Each platform's wheel is installed and runs the main job before it is published.
     for job in ("linux", "macos", "windows"):
@@ -65,7 +69,9 @@ def _test_extras() -> dict[str, str]:
     from packaging.requirements import Requirement
 
     project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
-    return {Requirement(r).name.lower(): str(Requirement(r).specifier) for r in project["optional-dependencies"]["test"]}
+    return {
+        Requirement(r).name.lower(): str(Requirement(r).specifier) for r in project["optional-dependencies"]["test"]
+    }
 
 
 def test_every_gating_checker_is_pinned_to_a_range() -> None:

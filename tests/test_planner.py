@@ -85,14 +85,20 @@ def test_a_higher_limit_never_loses_the_varying_plan_or_slows_it(plans: dict[str
     assert reverify(plan.scenario, plan.varying) <= limit
 
 
-
 def reverify(s: Scenario, m: Motion) -> float:
     """Run the motion again, alone, through the public simulator: its peak of the limit's kind,
     after checking that it ran to the end and reached the final depth."""
     window = m.profile.window(m.window_start)
     run = simulate_insertion(
-        s.robot, s.q0, s.row(), window, s.contact,
-        duration=m.cycle_time_s - m.window_start + s.settle_time, dt=s.dt, sample_every=None, force_scale=s.force_limit,
+        s.robot,
+        s.q0,
+        s.row(),
+        window,
+        s.contact,
+        duration=m.cycle_time_s - m.window_start + s.settle_time,
+        dt=s.dt,
+        sample_every=None,
+        force_scale=s.force_limit,
     )
     assert run.ok
     assert abs(run.final_depth - s.insertion_depth) <= 5e-5
@@ -135,7 +141,11 @@ def test_ten_percent_above_the_baseline_speed_is_over_the_limit(plans: dict[str,
 
 
 def spy_search(
-    monkeypatch: pytest.MonkeyPatch, make: Callable[[float], tuple[CommandProfile, float, float]], s: Scenario, lo: float, hi: float
+    monkeypatch: pytest.MonkeyPatch,
+    make: Callable[[float], tuple[CommandProfile, float, float]],
+    s: Scenario,
+    lo: float,
+    hi: float,
 ) -> tuple[float | None, list[tuple[float, bool]]]:
     """Run :func:`search.search_fastest` with the real verifier, recording each speed tried
     and whether it was judged safe."""
@@ -189,7 +199,9 @@ def test_every_speed_the_baseline_search_tried_below_its_result_verified_safe(
         assert ok, (v, peak)
 
 
-def fake_search(monkeypatch: pytest.MonkeyPatch, safe: Callable[[float], bool], lo: float = 1e-3, hi: float = 1.0) -> tuple[float | None, list[float]]:
+def fake_search(
+    monkeypatch: pytest.MonkeyPatch, safe: Callable[[float], bool], lo: float = 1e-3, hi: float = 1.0
+) -> tuple[float | None, list[float]]:
     """:func:`search.search_fastest` on a synthetic judge: each candidate is a hold at depth
     v (so that the judge can read its speed back) and safe(v) decides it."""
     tried: list[float] = []
@@ -200,7 +212,9 @@ def fake_search(monkeypatch: pytest.MonkeyPatch, safe: Callable[[float], bool], 
     def verify(s: Scenario, profiles: list[CommandProfile], *args: object, **kwargs: object) -> list[CommandProfile]:
         return profiles
 
-    def judge(s: Scenario, batch: list[CommandProfile], i: int, depth: float | None = None) -> tuple[bool, float, float]:
+    def judge(
+        s: Scenario, batch: list[CommandProfile], i: int, depth: float | None = None
+    ) -> tuple[bool, float, float]:
         v = float(batch[i].knots[0, 1])
         tried.append(v)
         return safe(v), 0.0, 0.0
@@ -231,6 +245,7 @@ def test_search_on_a_non_monotone_judge_returns_a_speed_with_every_slower_tried_
 ) -> None:
     """Unsafe in a window (0.05, 0.07) below a threshold 0.3: the result is below the window, and
     every tried speed at or below it was safe."""
+
     def safe(v: float) -> bool:
         return v <= 0.3 and not 0.05 < v < 0.07
 
@@ -285,7 +300,14 @@ def test_the_floor_force_is_the_chamfer_force_of_the_correcting_wrench() -> None
     n = (abs(fx) + abs(fy) + abs(tz) / (0.5 * s.peg.width)) / denom
     assert f.floor_forces_n["axial"] == pytest.approx(n * (math.cos(a) + mu * math.sin(a)), rel=1e-12)
     assert f.floor_force_n == f.floor_forces_n["resultant"] < s.force_limit
-    np.testing.assert_allclose(f.floor_wrench, s.robot.stiffness_hand(s.q0) @ np.array([c * f.correction[0] + sn * f.correction[1], -sn * f.correction[0] + c * f.correction[1], f.correction[2]]), rtol=1e-12)
+    np.testing.assert_allclose(
+        f.floor_wrench,
+        s.robot.stiffness_hand(s.q0)
+        @ np.array(
+            [c * f.correction[0] + sn * f.correction[1], -sn * f.correction[0] + c * f.correction[1], f.correction[2]]
+        ),
+        rtol=1e-12,
+    )
 
 
 def test_a_scenario_infeasible_for_its_floor_has_no_safe_slow_motion() -> None:
@@ -383,7 +405,9 @@ def test_the_correction_lands_in_the_bore_entry_region(name: str, mis: Misalignm
     assert np.abs(c[:2]).max() >= max(abs(float(mis.dx)), abs(float(mis.dy))) - clearance - 1e-12
 
 
-@pytest.mark.parametrize("mis", [Misalignment(0.0, 0.0, 0.0), Misalignment(1.5e-5, -2e-5, 0.0), Misalignment(-5e-6, 5e-6, 0.002)])
+@pytest.mark.parametrize(
+    "mis", [Misalignment(0.0, 0.0, 0.0), Misalignment(1.5e-5, -2e-5, 0.0), Misalignment(-5e-6, 5e-6, 0.002)]
+)
 def test_no_correction_when_the_peg_already_fits(mis: Misalignment) -> None:
     s = DEFAULT.replace(misalignment=mis)
     assert bore_entry(s.peg, s.hole, mis)

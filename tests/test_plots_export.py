@@ -383,24 +383,34 @@ def test_plot_plan_feasible(plan: Plan, tmp_path: Path) -> None:
     deflection, yaw, crossing = fig.axes[:3]
     assert deflection.get_title().startswith("step response to (Fx, Fy, tau_z) = ")
     assert (deflection.get_xlabel(), deflection.get_ylabel(), yaw.get_ylabel()) == (
-        "time since the step (s)", "deflection x, y (mm)", "yaw (mrad)"
+        "time since the step (s)",
+        "deflection x, y (mm)",
+        "yaw (mrad)",
     )
     _assert_response_panel(deflection, yaw, plan.response.t, plan.response.deflection)
     assert crossing.get_title() == "chamfer crossing: planned tip depth from the response"
     assert crossing.get_ylabel() == "tip depth (mm)"
     _assert_line(crossing, "z_plan(t): crossing profile", plan.crossing[0], 1e3 * plan.crossing[1])
-    motions = [("varying-speed plan", plan.varying), ("constant-speed segments", plan.segments),
-               ("baseline (constant speed)", plan.baseline)]  # fmt: skip
+    motions = [
+        ("varying-speed plan", plan.varying),
+        ("constant-speed segments", plan.segments),
+        ("baseline (constant speed)", plan.baseline),
+    ]
     for i, (label, m) in enumerate(motions):
         assert m is not None
         force, depth, speed = fig.axes[3 + 3 * i : 6 + 3 * i]
-        assert force.get_title().startswith(f"{label}: {m.cycle_time_s:.3f} s, verified peak resultant {m.peak_force_n:.4g} N, safe")
+        assert force.get_title().startswith(
+            f"{label}: {m.cycle_time_s:.3f} s, verified peak resultant {m.peak_force_n:.4g} N, safe"
+        )
         assert (force.get_xlabel(), force.get_ylabel()) == ("time since first contact (s)", "contact force (N)")
         t = m.verification.t + m.window_start - (m.window_start + m.verification.first_contact)
         _assert_line(force, "resultant |F|", t, np.linalg.norm(m.verification.force_hand, axis=1))
         _assert_line(force, "axial |Fz|", t, np.abs(m.verification.force_hand[:, 2]))
         assert _line(force, f"limit {s.force_limit:g} N (resultant)").get_ydata()[0] == s.force_limit
-        assert depth.get_title() == f"depth and speed: final depth {m.final_depth * 1e3:.3f} mm (target {s.insertion_depth * 1e3:g} mm)"
+        assert (
+            depth.get_title()
+            == f"depth and speed: final depth {m.final_depth * 1e3:.3f} mm (target {s.insertion_depth * 1e3:g} mm)"
+        )
         _assert_line(depth, "actual tip depth", t, 1e3 * m.verification.depth)
         _assert_line(depth, "commanded depth", t, 1e3 * m.verification.depth_cmd)
         assert speed.get_ylabel() == "speed (% of full)" and speed.get_yscale() == "log"

@@ -186,12 +186,14 @@ def test_from_samples_is_piecewise_linear_then_holds() -> None:
 
 
 def test_knots_closer_than_1e_12_s_are_merged_and_the_core_accepts_them() -> None:
-    knots = np.array([
-        [0.0, 0.0, 0.0, 0.0],
-        [4e-13, 0.0, 0.01, 0.0],  # a leftover: 0.4 ps after the first
-        [0.1, 0.001, 0.01, 0.0],
-        [0.1 + 5e-13, 0.001, 0.0, 0.0],  # and another
-    ])
+    knots = np.array(
+        [
+            [0.0, 0.0, 0.0, 0.0],
+            [4e-13, 0.0, 0.01, 0.0],  # a leftover: 0.4 ps after the first
+            [0.1, 0.001, 0.01, 0.0],
+            [0.1 + 5e-13, 0.001, 0.0, 0.0],  # and another
+        ]
+    )
     p = CommandProfile(knots)
     assert p.knots.shape == (2, 4)
     np.testing.assert_array_equal(p.knots[:, 0], [0.0, 0.1 + 5e-13])

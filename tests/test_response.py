@@ -89,9 +89,13 @@ def test_rk4_converges_with_order_four(adept: pg.Scara, frame: str) -> None:
     ref = pg.simulate_response(adept, POSE, WRENCH, duration=duration, dt=dt / 16, wrench_frame=frame, sample_every=16)
     errors = []
     for k in (1, 2):
-        res = pg.simulate_response(adept, POSE, WRENCH, duration=duration, dt=dt / k, wrench_frame=frame, sample_every=k)
+        res = pg.simulate_response(
+            adept, POSE, WRENCH, duration=duration, dt=dt / k, wrench_frame=frame, sample_every=k
+        )
         np.testing.assert_allclose(res.t, ref.t, rtol=1e-12)
-        errors.append(max(np.abs(getattr(res, f) - getattr(ref, f)).max() / np.abs(getattr(ref, f)).max() for f in FIELDS))
+        errors.append(
+            max(np.abs(getattr(res, f) - getattr(ref, f)).max() / np.abs(getattr(ref, f)).max() for f in FIELDS)
+        )
     order = np.log2(errors[0] / errors[1])
     assert 3.5 < order < 4.5, (errors, order)
 
@@ -170,7 +174,9 @@ def test_deflection_is_forward_kinematics_in_the_hand_frame_at_q0(adept: pg.Scar
         p = adept.forward_kinematics(q)
         np.testing.assert_allclose(d[:2], r0.T @ (p[:2] - p0[:2]), rtol=0, atol=1e-15)
         assert d[2] == pytest.approx(p[2] - p0[2], abs=1e-15)
-        np.testing.assert_allclose(v, np.vstack([r0.T @ adept.jacobian_base(q)[:2], [1, 1, 1]]) @ qd, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(
+            v, np.vstack([r0.T @ adept.jacobian_base(q)[:2], [1, 1, 1]]) @ qd, rtol=0, atol=1e-14
+        )
     assert np.abs(res.deflection).max() > 1e-4
 
 

@@ -47,9 +47,10 @@ def test_embedded_toml_labels_the_unpublished_values_as_illustrative() -> None:
         assert "illustrative" in rows[key], key
     for key in ("link_lengths", "joint_limits"):
         assert "published" in rows[key], key
-    assert pg.Scara.adept_one().to_dict() == pg.Scara.from_toml(
-        Path(str(resources.files("peginsert").joinpath("data/adept_one.toml")))
-    ).to_dict()
+    assert (
+        pg.Scara.adept_one().to_dict()
+        == pg.Scara.from_toml(Path(str(resources.files("peginsert").joinpath("data/adept_one.toml")))).to_dict()
+    )
 
 
 def test_adept_one_is_cached_and_subclasses_get_their_own_class() -> None:
@@ -102,7 +103,9 @@ def test_toml_round_trip_is_exact_for_random_robots(robot: pg.Scara) -> None:
 
 def test_from_mapping_with_only_the_required_keys_uses_the_defaults(adept: pg.Scara) -> None:
     d = adept.to_dict()
-    required = {k: d[k] for k in ("link_lengths", "masses", "com_distances", "inertias", "servo_stiffness", "servo_damping")}
+    required = {
+        k: d[k] for k in ("link_lengths", "masses", "com_distances", "inertias", "servo_stiffness", "servo_damping")
+    }
     robot = pg.Scara.from_mapping(required)
     assert robot.name == "custom"
     assert robot.joint_limits == ((-math.pi, math.pi),) * 3
@@ -112,7 +115,9 @@ def test_from_mapping_with_only_the_required_keys_uses_the_defaults(adept: pg.Sc
 def test_python_defaults_are_the_extensions(adept: pg.Scara) -> None:
     # peginsert.Scara restates the extension's defaults in its signature; they must agree.
     d = adept.to_dict()
-    required = {k: d[k] for k in ("link_lengths", "masses", "com_distances", "inertias", "servo_stiffness", "servo_damping")}
+    required = {
+        k: d[k] for k in ("link_lengths", "masses", "com_distances", "inertias", "servo_stiffness", "servo_damping")
+    }
     ours, theirs = pg.Scara(**required), _core.Scara(**required)
     assert ours.to_dict() == theirs.to_dict()
     params = inspect.signature(pg.Scara.__new__).parameters

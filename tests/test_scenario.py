@@ -66,8 +66,23 @@ def test_toml_round_trip_gives_an_equal_scenario(make: Callable[[], Scenario], t
 def test_equality_sees_every_field() -> None:
     """The round trip's equality is not vacuous: changing any one field breaks it."""
     m = modified()
-    for name in ("robot", "insertion_pose", "peg", "hole", "misalignment", "force_limit", "friction", "contact",
-                 "force_limit_kind", "moment_limit", "start_height", "standoff", "insertion_depth", "settle_time", "dt"):
+    for name in (
+        "robot",
+        "insertion_pose",
+        "peg",
+        "hole",
+        "misalignment",
+        "force_limit",
+        "friction",
+        "contact",
+        "force_limit_kind",
+        "moment_limit",
+        "start_height",
+        "standoff",
+        "insertion_depth",
+        "settle_time",
+        "dt",
+    ):
         assert DEFAULT.replace(**{name: getattr(m, name)}) != DEFAULT, name
 
 

@@ -69,7 +69,9 @@ def test_shares_match_the_known_weights_within_their_intervals(weighted_dir: Pat
     json.dumps(d, allow_nan=False)
 
 
-def test_without_salib_the_table_is_rank_correlations_and_says_so(weighted_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_without_salib_the_table_is_rank_correlations_and_says_so(
+    weighted_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setattr(contributors_module, "salib_available", lambda: False)
     r = contributors_of(weighted_dir)
     assert r.method == "spearman" and "SALib is not installed" in r.note
@@ -111,8 +113,13 @@ def test_reweighted_halving_counts_the_rows_inside_and_is_refused_below_the_ess(
     est = reweighted_success(old, new, {"dx": xs}, np.ones(1400, dtype=bool), change="dx.sigma*=0.05")
     assert est.refused is not None and est.ess < 100
     wider = ToleranceSpec((Tolerance.uniform("dx", -2e-4, 2e-4),))
-    out = reweighted_success(ToleranceSpec((Tolerance.uniform("dx", -1e-4, 1e-4),)), wider, {"dx": xs[:10]},
-                             np.ones(10, dtype=bool), change="dx.bounds")
+    out = reweighted_success(
+        ToleranceSpec((Tolerance.uniform("dx", -1e-4, 1e-4),)),
+        wider,
+        {"dx": xs[:10]},
+        np.ones(10, dtype=bool),
+        change="dx.bounds",
+    )
     assert out.refused is not None and "outside the studied range" in out.refused
 
 
@@ -129,16 +136,33 @@ def _table(out: Path) -> dict[str, Any]:
 def test_the_table_is_the_same_whatever_threads_chunks_and_resumption(weighted_dir: Path, tmp_path: Path) -> None:
     reference = _table(weighted_dir)
     threaded = tmp_path / "threads"
-    run_study(weighted_spec(), WeightedEvaluator(), n=N, seed=7, chunk_size=333, out_dir=threaded, executor="threads",
-              workers=3, progress=False)
+    run_study(
+        weighted_spec(),
+        WeightedEvaluator(),
+        n=N,
+        seed=7,
+        chunk_size=333,
+        out_dir=threaded,
+        executor="threads",
+        workers=3,
+        progress=False,
+    )
     assert _table(threaded) == reference
     resumed = tmp_path / "resumed"
     run_study(weighted_spec(), WeightedEvaluator(), n=N, seed=7, chunk_size=512, out_dir=resumed, progress=False)
     (resumed / read_manifest(resumed)["chunks"][3]["file"]).unlink()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StudyWarning)
-        run_study(weighted_spec(), WeightedEvaluator(), n=N, seed=7, chunk_size=512, out_dir=resumed, resume=True,
-                  progress=False)
+        run_study(
+            weighted_spec(),
+            WeightedEvaluator(),
+            n=N,
+            seed=7,
+            chunk_size=512,
+            out_dir=resumed,
+            resume=True,
+            progress=False,
+        )
     assert _table(resumed) == reference
     other_seed = tmp_path / "seed"
     run_study(weighted_spec(), WeightedEvaluator(), n=N, seed=8, chunk_size=1000, out_dir=other_seed, progress=False)
@@ -177,8 +201,14 @@ def test_bad_what_ifs_name_the_field_the_value_and_what_is_allowed() -> None:
 
 
 def test_settings_refuse_values_out_of_range() -> None:
-    for kwargs, name in (({"resamples": 1}, "resamples"), ({"bins": 1}, "bins"), ({"probability": 1.0}, "probability"),
-                         ({"method": "sobol"}, "method"), ({"min_ess": 0.0}, "min_ess"), ({"spread_scale": -1.0}, "spread_scale")):
+    for kwargs, name in (
+        ({"resamples": 1}, "resamples"),
+        ({"bins": 1}, "bins"),
+        ({"probability": 1.0}, "probability"),
+        ({"method": "sobol"}, "method"),
+        ({"min_ess": 0.0}, "min_ess"),
+        ({"spread_scale": -1.0}, "spread_scale"),
+    ):
         with pytest.raises(ParameterError) as info:
             ContributorSettings(**kwargs)  # type: ignore[arg-type]
         assert info.value.field == name

@@ -139,7 +139,9 @@ def test_an_unreachable_scheduler_is_refused_before_the_disk_is_touched(tmp_path
     out = tmp_path / "s"
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), pytest.raises(ParameterError) as e:
         # A missing scheduler file used to hang: Dask waits for it to appear.
-        run_study(example_spec(), ClosedFormEvaluator(), n=N, out_dir=out, progress=False, scheduler_timeout_s=1.0, **kwargs)
+        run_study(
+            example_spec(), ClosedFormEvaluator(), n=N, out_dir=out, progress=False, scheduler_timeout_s=1.0, **kwargs
+        )
     assert e.value.field == field and str(kwargs[field]) in str(e.value)
     assert not out.exists()
 
@@ -213,8 +215,15 @@ def test_a_scheduler_that_does_not_answer_is_refused_within_the_timeout(tmp_path
     t0 = time.monotonic()
     try:
         with pytest.raises(ParameterError) as e:
-            run_study(example_spec(), ClosedFormEvaluator(), n=N, scheduler=address, scheduler_timeout_s=1.0,
-                      out_dir=tmp_path / "s", progress=False)
+            run_study(
+                example_spec(),
+                ClosedFormEvaluator(),
+                n=N,
+                scheduler=address,
+                scheduler_timeout_s=1.0,
+                out_dir=tmp_path / "s",
+                progress=False,
+            )
     finally:
         elapsed = time.monotonic() - t0
         if server is not None:
@@ -229,6 +238,12 @@ def test_the_scheduler_timeout_is_checked(timeout: Any) -> None:
     from peginsert.errors import ParameterError
 
     with pytest.raises(ParameterError) as e:
-        run_study(example_spec(), ClosedFormEvaluator(), n=N, scheduler="tcp://127.0.0.1:1",
-                  scheduler_timeout_s=timeout, progress=False)
+        run_study(
+            example_spec(),
+            ClosedFormEvaluator(),
+            n=N,
+            scheduler="tcp://127.0.0.1:1",
+            scheduler_timeout_s=timeout,
+            progress=False,
+        )
     assert e.value.field == "scheduler_timeout_s" and "(0, 3600]" in str(e.value)

@@ -122,7 +122,15 @@ def test_rows_identical_whatever_chunking_threads_and_executor(
 ) -> None:
     ev = dataclasses.replace(evaluator, threads=threads)
     result = run_study(
-        WIDE, ev, n=N, seed=SEED, chunk_size=chunk_size, out_dir=tmp_path, executor=executor, workers=workers, progress=False
+        WIDE,
+        ev,
+        n=N,
+        seed=SEED,
+        chunk_size=chunk_size,
+        out_dir=tmp_path,
+        executor=executor,
+        workers=workers,
+        progress=False,
     )
     table, config_hash = reference
     assert_tables_identical(load_results(tmp_path), table)
@@ -248,7 +256,9 @@ def test_capture_is_the_exact_geometric_test(config: StudyConfig, evaluator: Pla
     # A sampled hole chamfer widens the entry opening by twice its width.
     for chamfer in (0.0, 2e-4):
         limit = 1.009e-3 + chamfer
-        dx = np.concatenate([np.linspace(-limit - 5e-5, -limit + 5e-5, 21), np.linspace(limit - 5e-5, limit + 5e-5, 21)])
+        dx = np.concatenate(
+            [np.linspace(-limit - 5e-5, -limit + 5e-5, 21), np.linspace(limit - 5e-5, limit + 5e-5, 21)]
+        )
         dyaw = np.full_like(dx, float(s.misalignment.dyaw))
         dy = np.full_like(dx, float(s.misalignment.dy))
         inputs = {"dx": dx, "dy": dy, "dyaw": dyaw, "hole_chamfer_width": np.full_like(dx, chamfer)}
@@ -308,5 +318,3 @@ def test_worst_case_over_a_box_past_the_capture_limit_is_a_captured_case(
     )
     w = find_worst_case(spec, evaluator, seed=0, maxiter=3)
     assert w.worst.outcome.captured, w.worst
-
-

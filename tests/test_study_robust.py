@@ -52,7 +52,10 @@ def test_fastest_meeting_finds_the_quantile_and_simulates_only_the_parts_in_doub
     assert fastest_meeting(lambda x, idx: np.zeros(10 if idx is None else len(idx), bool), 10, 1e-3, 1.0, 0.5) is None
     # Everything does: the top of the range, asked once and verified once.
     asked.clear()
-    assert fastest_meeting(lambda x, idx: np.ones(5 if idx is None else len(idx), bool), 5, 1e-3, 1.0, 0.9) == (1.0, 1.0)
+    assert fastest_meeting(lambda x, idx: np.ones(5 if idx is None else len(idx), bool), 5, 1e-3, 1.0, 0.9) == (
+        1.0,
+        1.0,
+    )
 
 
 def test_the_design_demands_more_than_the_request() -> None:
@@ -87,13 +90,17 @@ def test_the_touch_triggered_plan_holds_on_held_out_parts_of_variants(config: St
     assert f.heldout_success >= config.robust_probability, f
 
 
-def test_every_form_holds_on_the_default_study_and_the_touch_triggered_one_is_fastest(default_forms: RobustForms) -> None:
+def test_every_form_holds_on_the_default_study_and_the_touch_triggered_one_is_fastest(
+    default_forms: RobustForms,
+) -> None:
     r = default_forms
     p = DEFAULT.robust_probability
     assert list(r.forms) == list(ROBUST_FORMS)
     for f in r.forms.values():
         assert f.achieved, f
-        assert f.design_samples == DEFAULT.robust_samples and f.heldout_samples == min(DEFAULT.n, DEFAULT.robust_heldout)
+        assert f.design_samples == DEFAULT.robust_samples and f.heldout_samples == min(
+            DEFAULT.n, DEFAULT.robust_heldout
+        )
         assert f.heldout_success >= p and f.heldout_ci[0] <= f.heldout_success <= f.heldout_ci[1]
         assert f.peak_force_p99_n <= DEFAULT.scenario.force_limit
     best = r.recommended
@@ -108,7 +115,10 @@ def test_every_form_holds_on_the_default_study_and_the_touch_triggered_one_is_fa
 def test_design_and_held_out_rows_do_not_overlap_and_the_judgement_is_reproducible(default_forms: RobustForms) -> None:
     r = default_forms
     (d0, d1), (h0, h1) = r.design_rows, r.heldout_rows
-    assert (d0, d1) == (DEFAULT.n, DEFAULT.n + DEFAULT.robust_samples) and (h0, h1) == (0, min(DEFAULT.n, DEFAULT.robust_heldout))
+    assert (d0, d1) == (DEFAULT.n, DEFAULT.n + DEFAULT.robust_samples) and (h0, h1) == (
+        0,
+        min(DEFAULT.n, DEFAULT.robust_heldout),
+    )
     assert set(range(d0, d1)).isdisjoint(range(h0, h1))
     # The held-out verdict is the study evaluator's on those rows with their study keys.
     f = r.forms["touch_varying"]
@@ -147,13 +157,25 @@ def test_the_report_and_json_put_every_form_side_by_side(default_forms: RobustFo
     assert d["recommended"] == "touch_varying" and d["probability"] == DEFAULT.robust_probability
     forms = {f["form"]: f for f in d["forms"]}
     for f in forms.values():
-        for key in ("cycle_time_s", "success_probability", "success_ci", "peak_force_p99_n", "design_samples", "heldout_samples"):
+        for key in (
+            "cycle_time_s",
+            "success_probability",
+            "success_ci",
+            "peak_force_p99_n",
+            "design_samples",
+            "heldout_samples",
+        ):
             assert f[key] is not None, key
     # Through the study summary: the JSON keys the issue names, and the printed table.
     from peginsert.planner import plan_insertion
     from peginsert.study import run_study
 
-    result = run_study(DEFAULT.tolerances, PlanEvaluator.from_plan(plan_insertion(DEFAULT.scenario, baseline=False)), n=16, progress=False)
+    result = run_study(
+        DEFAULT.tolerances,
+        PlanEvaluator.from_plan(plan_insertion(DEFAULT.scenario, baseline=False)),
+        n=16,
+        progress=False,
+    )
     summary = study_dict(result, plan_cycle_time_s=0.28, force_limit_n=100.0, worst=None, robust=default_forms)
     assert set(summary["robust"]) == set(ROBUST_FORMS)
     text = study_report(summary)
@@ -183,12 +205,20 @@ def test_the_study_figure_draws_every_form(default_forms: RobustForms, monkeypat
 
     drawn: list[object] = []
     monkeypatch.setattr(study_plots, "_save", lambda fig, path: drawn.append(fig))
-    result = run_study(DEFAULT.tolerances, PlanEvaluator.from_plan(plan_insertion(DEFAULT.scenario, baseline=False)), n=16, progress=False)
+    result = run_study(
+        DEFAULT.tolerances,
+        PlanEvaluator.from_plan(plan_insertion(DEFAULT.scenario, baseline=False)),
+        n=16,
+        progress=False,
+    )
     summary = study_dict(result, plan_cycle_time_s=0.28, force_limit_n=100.0, worst=None, robust=default_forms)
     study_plots.plot_study(result, summary, "unused.png", robust=default_forms, config=DEFAULT)
     (fig,) = drawn
     histories, tradeoff = fig.axes[-2], fig.axes[-1]  # type: ignore[attr-defined]
-    assert histories.get_title().startswith("robust plans on 4 held-out parts") and tradeoff.get_title() == "success against cycle time"
+    assert (
+        histories.get_title().startswith("robust plans on 4 held-out parts")
+        and tradeoff.get_title() == "success against cycle time"
+    )
     for form in ROBUST_FORMS:
         lines = [ln for ln in histories.get_lines() if ln.get_color() == study_plots._FORM_COLOURS[form]]
         assert len(lines) == study_plots.HISTORY_PARTS, form

@@ -391,8 +391,13 @@ def test_study_set_up_memory_is_independent_of_n(tmp_path: Path, sampler: str, n
     try:
         with pytest.raises(KeyboardInterrupt):
             run_study(
-                example_spec(), _StopAtFirstChunk(), n=n, sampler=sampler, chunk_size=chunk_size,
-                out_dir=tmp_path / "s", progress=False,
+                example_spec(),
+                _StopAtFirstChunk(),
+                n=n,
+                sampler=sampler,
+                chunk_size=chunk_size,
+                out_dir=tmp_path / "s",
+                progress=False,
             )
     finally:
         tracemalloc.stop()
@@ -408,7 +413,9 @@ def test_study_refuses_n_past_the_sampler_bound() -> None:
     for sampler, bound in MAX_SAMPLES.items():
         with pytest.raises(ParameterError) as e:
             run_study(example_spec(), ClosedFormEvaluator(), n=bound + 1, sampler=sampler, progress=False)
-        assert e.value.field == "n" and str(bound) in e.value.allowed or f"2**{bound.bit_length() - 1}" in e.value.allowed
+        assert (
+            e.value.field == "n" and str(bound) in e.value.allowed or f"2**{bound.bit_length() - 1}" in e.value.allowed
+        )
 
 
 def test_the_configuration_hash_does_not_depend_on_how_the_scenario_file_is_laid_out() -> None:

@@ -58,7 +58,14 @@ def test_percentiles() -> None:
 def test_status_counts_lists_every_status() -> None:
     c = status_counts(np.array([0, 0, 3], dtype=np.int8))
     assert list(c) == list(STUDY_STATUSES)
-    assert c == {"inserted": 2, "not_captured": 0, "over_force_limit": 0, "diverged": 1, "stalled": 0, "dt_too_coarse": 0}
+    assert c == {
+        "inserted": 2,
+        "not_captured": 0,
+        "over_force_limit": 0,
+        "diverged": 1,
+        "stalled": 0,
+        "dt_too_coarse": 0,
+    }
     with pytest.raises(ParameterError):
         status_counts([len(STUDY_STATUSES)])
     # A longer status list (a later "jammed") is counted without code changes.
@@ -74,7 +81,14 @@ def test_summarize_selects_rows() -> None:
     cycle = np.array([1.0, 2.0, 50.0, 3.0, np.nan, 4.0])
     s = summarize(status, captured, force, cycle)
     assert s.n == 6
-    assert s.counts == {"inserted": 3, "not_captured": 1, "over_force_limit": 1, "diverged": 1, "stalled": 0, "dt_too_coarse": 0}
+    assert s.counts == {
+        "inserted": 3,
+        "not_captured": 1,
+        "over_force_limit": 1,
+        "diverged": 1,
+        "stalled": 0,
+        "dt_too_coarse": 0,
+    }
     assert s.n_captured == 5 and s.capture_probability == 5 / 6
     assert s.n_success == 3 and s.success_probability == 0.5
     assert s.capture_ci == clopper_pearson(5, 6) and s.success_ci == clopper_pearson(3, 6)

@@ -31,8 +31,9 @@ def default_study(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, A
     """The default study (10,000 parts) with its what-if, without the worst case and the robust
     plans (not what is tested here)."""
     out = tmp_path_factory.mktemp("default") / "rows"
-    rc, text, err = _main("study", "--json", "--no-worst-case", "--robust", "0", "--no-progress", "--out", out,
-                          "--what-if", WHAT_IF)
+    rc, text, err = _main(
+        "study", "--json", "--no-worst-case", "--robust", "0", "--no-progress", "--out", out, "--what-if", WHAT_IF
+    )
     assert rc == 0, err
     return json.loads(text), out
 
@@ -63,7 +64,9 @@ def test_the_leading_contributors_of_the_default_study(default_study: tuple[dict
     # contact stiffness is varied), failing parts at both ends too: its success by decile peaks inside.
     assert [q["name"] for q in c["quantities"][:3]] == ["dy", "dx", "dz"]
     region = next(r for r in c["regions"] if r["name"] == "dz")
-    assert max(region["success"]) > region["success"][0] + 0.08 and max(region["success"]) > region["success"][-1] + 0.08
+    assert (
+        max(region["success"]) > region["success"][0] + 0.08 and max(region["success"]) > region["success"][-1] + 0.08
+    )
     assert all(r["success_range"] is None for r in c["regions"])  # no range of one quantity reaches 99 %
 
 
@@ -97,8 +100,12 @@ def test_the_summary_leads_with_the_table_and_analyze_reprints_it(default_study:
 
 @pytest.mark.parametrize(
     ("change", "field"),
-    [("hole_chamfer_width.sigma*=0.5", "what_if"), ("dz.sigma*=-0.5", "what_if.dz.sigma"),
-     ("dz.bounds=[1e-5, -1e-5]", "what_if.dz.bounds"), ("dz.spread*=2", "what_if.dz")],
+    [
+        ("hole_chamfer_width.sigma*=0.5", "what_if"),
+        ("dz.sigma*=-0.5", "what_if.dz.sigma"),
+        ("dz.bounds=[1e-5, -1e-5]", "what_if.dz.bounds"),
+        ("dz.spread*=2", "what_if.dz"),
+    ],
 )
 def test_a_bad_what_if_exits_2_naming_it_before_anything_runs(change: str, field: str) -> None:
     rc, text, err = _main("study", "--no-progress", "--what-if", change)
@@ -112,20 +119,36 @@ def test_analyzing_a_directory_without_rows_exits_2(tmp_path: Path) -> None:
 
 def test_a_what_if_toml_replaces_the_tolerances_it_lists(tmp_path: Path) -> None:
     changed = tmp_path / "tighter.toml"
-    changed.write_text('[tolerances]\npeg_chamfer_width = { distribution = "uniform", bounds = [0.000975, 0.001025] }\n',
-                       encoding="utf-8")
-    rc, text, err = _main("study", "--n", "600", "--json", "--no-worst-case", "--robust", "0", "--no-progress",
-                          "--what-if", changed)
+    changed.write_text(
+        '[tolerances]\npeg_chamfer_width = { distribution = "uniform", bounds = [0.000975, 0.001025] }\n',
+        encoding="utf-8",
+    )
+    rc, text, err = _main(
+        "study", "--n", "600", "--json", "--no-worst-case", "--robust", "0", "--no-progress", "--what-if", changed
+    )
     assert rc == 0, err
     w = json.loads(text)["what_if"]
     assert w["change"] == str(changed) and w["quantities"] == ["peg_chamfer_width"]
     # The same change as sigma*=0.5: the inner half of the range, weight 2 on the rows inside.
     assert w["reweighted"]["ess"] == pytest.approx(300, rel=0.1)
-    rc, text, err = _main("study", "--n", "600", "--json", "--no-worst-case", "--robust", "0", "--no-progress",
-                          "--what-if", "peg_chamfer_width.sigma*=0.5")
-    assert rc == 0 and json.loads(text)["what_if"]["changed"]["success_probability"] == w["changed"]["success_probability"]
+    rc, text, err = _main(
+        "study",
+        "--n",
+        "600",
+        "--json",
+        "--no-worst-case",
+        "--robust",
+        "0",
+        "--no-progress",
+        "--what-if",
+        "peg_chamfer_width.sigma*=0.5",
+    )
+    assert (
+        rc == 0 and json.loads(text)["what_if"]["changed"]["success_probability"] == w["changed"]["success_probability"]
+    )
     unvaried = tmp_path / "unvaried.toml"
-    unvaried.write_text('[tolerances]\nhole_chamfer_width = { distribution = "uniform", bounds = [0.0, 1e-5] }\n',
-                        encoding="utf-8")
+    unvaried.write_text(
+        '[tolerances]\nhole_chamfer_width = { distribution = "uniform", bounds = [0.0, 1e-5] }\n', encoding="utf-8"
+    )
     rc, text, err = _main("study", "--no-progress", "--what-if", unvaried)
     assert rc == 2 and text == "" and "what_if" in err and "hole_chamfer_width" in err

@@ -46,10 +46,20 @@ def touch_plan(quiet: Scenario) -> Plan:
     return plan_insertion(quiet, baseline=False)
 
 
-def run(s: Scenario, rows: np.ndarray, command: TouchTriggered | CommandProfile, start: float, end: float, **kw: object):  # type: ignore[no-untyped-def]
+def run(
+    s: Scenario, rows: np.ndarray, command: TouchTriggered | CommandProfile, start: float, end: float, **kw: object
+):  # type: ignore[no-untyped-def]
     sensor = s.sensor if isinstance(command, TouchTriggered) else None
     return simulate_insertion_batch(
-        s.robot, s.q0, rows, [command.window(start)], s.contact, sensor=sensor, duration=end - start + 0.01, dt=s.dt, **kw  # type: ignore[arg-type]
+        s.robot,
+        s.q0,
+        rows,
+        [command.window(start)],
+        s.contact,
+        sensor=sensor,
+        duration=end - start + 0.01,
+        dt=s.dt,
+        **kw,  # type: ignore[arg-type]
     )
 
 
@@ -63,8 +73,14 @@ def test_without_a_sensor_the_default_plan_and_study_are_todays_bit_for_bit() ->
     ref = np.load(DATA / "pre_sensor_reference.npz")
     plan = plan_insertion(DEFAULT)
     assert plan.varying is not None and plan.segments is not None and plan.baseline is not None
-    now = [plan.varying.cycle_time_s, plan.varying.peak_force_n, plan.segments.cycle_time_s, plan.segments.peak_force_n,
-           plan.baseline.cycle_time_s, plan.baseline.peak_force_n]  # fmt: skip
+    now = [
+        plan.varying.cycle_time_s,
+        plan.varying.peak_force_n,
+        plan.segments.cycle_time_s,
+        plan.segments.peak_force_n,
+        plan.baseline.cycle_time_s,
+        plan.baseline.peak_force_n,
+    ]
     assert [x.hex() for x in now] == [float(x).hex() for x in ref["plan"]]
     config = StudyConfig.default()
     spec = ToleranceSpec([t for t in config.tolerances if t.name not in ("dz", "contact_stiffness")])
@@ -160,7 +176,9 @@ def test_a_case_with_noise_is_the_same_whatever_runs_beside_it(quiet: Scenario) 
     kw = {"sample_every": 7, "case_keys": keys}
     both = [run(s, rows, m.command, m.window_start, m.cycle_time_s, threads=th, **kw) for th in (1, 2)]
     for i in (0, 8, 18):
-        alone = run(s, rows[i : i + 1], m.command, m.window_start, m.cycle_time_s, sample_every=7, case_keys=keys[i : i + 1])
+        alone = run(
+            s, rows[i : i + 1], m.command, m.window_start, m.cycle_time_s, sample_every=7, case_keys=keys[i : i + 1]
+        )
         for name in ("depth", "force_hand", "peaks", "detect_time", "final_depth", "status"):
             for b in both:
                 a, x = np.asarray(getattr(alone, name))[0], np.asarray(getattr(b, name))[i]
@@ -205,7 +223,9 @@ def test_the_guard_window_of_parts_is_above_every_contact_and_below_every_crossi
     for i in (0, 17, 499):
         s = quiet.replace(
             misalignment=type(quiet.misalignment)(*(rows[i, COL[q]] for q in ("dx", "dy", "dyaw", "dz"))),
-            peg=type(quiet.peg)(rows[i, COL["peg_width"]], rows[i, COL["peg_chamfer_width"]], rows[i, COL["peg_chamfer_angle"]]),
+            peg=type(quiet.peg)(
+                rows[i, COL["peg_width"]], rows[i, COL["peg_chamfer_width"]], rows[i, COL["peg_chamfer_angle"]]
+            ),
             hole=type(quiet.hole)(rows[i, COL["hole_width"]]),
         )
         assert contact[i] == pytest.approx(s.contact_depth, abs=1e-15)
@@ -224,8 +244,13 @@ def test_the_touch_triggered_plan_is_safe_and_says_so(touch_plan: Plan) -> None:
         assert touch <= m.detect_time <= touch + 1e-3 + 1e-12
     assert "touch-triggered" in touch_plan.verdict and touch_plan.recommended is not None
     text = plan_report(touch_plan)
-    for needle in ("sensor        wrist: resultant force > 5 N", "touch     guard", "detected  at", "reaction  at",
-                   "touch-triggered varying-speed plan (verified)"):  # fmt: skip
+    for needle in (
+        "sensor        wrist: resultant force > 5 N",
+        "touch     guard",
+        "detected  at",
+        "reaction  at",
+        "touch-triggered varying-speed plan (verified)",
+    ):
         assert needle in text, needle
 
 
@@ -249,8 +274,15 @@ def test_the_exports_carry_the_trigger(touch_plan: Plan, tmp_path: Path) -> None
     seg = plan_to_dict(touch_plan)["segments_plan"]["trigger"]
     assert times["detect"] == seg["detect_s"] and times["react"] == seg["react_s"]
     program = vplus_program(touch_plan)
-    for needle in ("REACTI 1001, touched", "IGNORE 1001", ".PROGRAM touched()", "MMPS", "SET touch.loc = HERE",
-                   "V+ sees a signal", "RETURN"):  # fmt: skip
+    for needle in (
+        "REACTI 1001, touched",
+        "IGNORE 1001",
+        ".PROGRAM touched()",
+        "MMPS",
+        "SET touch.loc = HERE",
+        "V+ sees a signal",
+        "RETURN",
+    ):
         assert needle in program, needle
     assert "MEAN SPEED" not in program  # the segments form is written as verified
     from dataclasses import replace
@@ -265,8 +297,12 @@ def test_plan_with_a_sensor_from_the_command_line(tmp_path: Path) -> None:
     text = path.read_text()
     assert '[sensor]\nkind = "wrist"' in text
     assert Scenario.from_toml(path).sensor == WristSensor()
-    done = subprocess.run([sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path), "--no-baseline", "--json"],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path), "--no-baseline", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     d = json.loads(done.stdout)
     assert d["plan"]["touch_triggered"] and d["plan"]["trigger"]["detect_s"] is not None
@@ -308,7 +344,12 @@ def test_a_bad_sensor_is_a_config_error_naming_the_key(tmp_path: Path, sensor: s
     with pytest.raises(ConfigError) as err:
         Scenario.from_toml(path)
     assert err.value.field == field and err.value.source == str(path)
-    done = subprocess.run([sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path)], capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 2 and field in done.stderr and "Traceback" not in done.stderr
 
 
@@ -327,7 +368,9 @@ def test_a_latency_longer_than_the_crossing_is_refused(quiet: Scenario) -> None:
     assert err.value.field == "sensor.latency" and "cross the chamfer" in err.value.allowed
 
 
-def test_a_guard_speed_whose_stop_exceeds_the_limit_is_infeasible_with_the_largest_that_fits(quiet: Scenario, tmp_path: Path) -> None:
+def test_a_guard_speed_whose_stop_exceeds_the_limit_is_infeasible_with_the_largest_that_fits(
+    quiet: Scenario, tmp_path: Path
+) -> None:
     fits = guard_speed_limit(quiet, quiet.sensor, quiet.force_limit)  # type: ignore[arg-type]
     plan = plan_insertion(quiet.replace(guard_speed=1.5 * fits), baseline=False)
     assert not plan.feasibility.feasible and plan.varying is None
@@ -337,7 +380,12 @@ def test_a_guard_speed_whose_stop_exceeds_the_limit_is_infeasible_with_the_large
     high = quiet.replace(force_limit=4.0)
     assert "not under the force limit" in (plan_insertion(high, baseline=False).feasibility.reason or "")
     path = _scenario_with(tmp_path, 'kind = "wrist"\n', motion=f"guard_speed = {1.5 * fits}")
-    done = subprocess.run([sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path)], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 1 and "largest guard speed that fits" in done.stdout
     with pytest.raises(ParameterError) as e:
         quiet.replace(guard_speed=2.0)
@@ -350,12 +398,19 @@ def test_a_guard_speed_whose_stop_exceeds_the_limit_is_infeasible_with_the_large
 def test_a_study_with_the_sensor_is_the_same_across_threads_chunks_and_executors(tmp_path: Path) -> None:
     s = DEFAULT.replace(sensor=WristSensor(noise_n=7.9, threshold_n=40.0))
     plan = plan_insertion(s, baseline=False)
-    spec = ToleranceSpec([Tolerance.normal("dz", 0.0, 3e-5), Tolerance.uniform("friction", 0.08, 0.15),
-                          Tolerance.normal("dx", -3e-4, 3e-5)])  # fmt: skip
+    spec = ToleranceSpec(
+        [
+            Tolerance.normal("dz", 0.0, 3e-5),
+            Tolerance.uniform("friction", 0.08, 0.15),
+            Tolerance.normal("dx", -3e-4, 3e-5),
+        ]
+    )
     runs = []
     for i, (threads, chunk, executor) in enumerate([(1, 40, "local"), (2, 64, "threads"), (None, 100, "local")]):
         ev = PlanEvaluator.from_plan(plan, threads=threads)
-        run_study(spec, ev, n=200, seed=9, chunk_size=chunk, executor=executor, out_dir=tmp_path / str(i), progress=False)
+        run_study(
+            spec, ev, n=200, seed=9, chunk_size=chunk, executor=executor, out_dir=tmp_path / str(i), progress=False
+        )
         runs.append(load_results(tmp_path / str(i)))
     for r in runs[1:]:
         for name in runs[0].column_names:

@@ -23,7 +23,9 @@ SERVO = {"servo_stiffness": [2.0e4, 8.0e3, 300.0], "servo_damping": [100.0, 35.0
 POSES = [(0.0, 1.0, -0.5), (0.7, -2.0, 3.0), (-1.2, 0.3, 0.0), (2.0, 2.4, -3.5)]
 
 
-def _inertial(mass: float, com: tuple[float, float, float], izz: float, rpy: str = "0 0 0", iyy: float | None = None) -> str:
+def _inertial(
+    mass: float, com: tuple[float, float, float], izz: float, rpy: str = "0 0 0", iyy: float | None = None
+) -> str:
     x, y, z = com
     if iyy is None:
         iyy = 0.5 * izz
@@ -33,8 +35,16 @@ def _inertial(mass: float, com: tuple[float, float, float], izz: float, rpy: str
     )
 
 
-def _joint(name: str, kind: str, parent: str, child: str, xyz: str, axis: str = "0 0 1",
-           limits: tuple[float, float] | None = None, rpy: str = "0 0 0") -> str:  # fmt: skip
+def _joint(
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    xyz: str,
+    axis: str = "0 0 1",
+    limits: tuple[float, float] | None = None,
+    rpy: str = "0 0 0",
+) -> str:
     limit = "" if limits is None else f'<limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="100" velocity="1"/>'
     return (
         f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
@@ -51,8 +61,16 @@ MQ, IQ, DQ = 1.5, 0.01, 0.001  # the quill link, its COM 1 mm off the wrist axis
 LIMITS = ((-2.0, 2.1), (-2.5, 2.4), (-4.0, 4.0))
 
 
-def scara_urdf(path: Path, *, order: str = "RRRP", elbow_axis: str = "0 0 1", quill_kind: str = "prismatic",
-               link2_com_y: float = 0.0, link1_inertial: bool = True, bend: float = 0.0) -> Path:  # fmt: skip
+def scara_urdf(
+    path: Path,
+    *,
+    order: str = "RRRP",
+    elbow_axis: str = "0 0 1",
+    quill_kind: str = "prismatic",
+    link2_com_y: float = 0.0,
+    link1_inertial: bool = True,
+    bend: float = 0.0,
+) -> Path:
     """A SCARA URDF: base (its shoulder offset by (0.1, 0.2, 0.3)), upper_arm, forearm, then the
     wrist and quill links in the given order of their joints."""
     link1 = _inertial(M1, (R1, 0.0, 0.05), I1) if link1_inertial else ""
@@ -64,7 +82,9 @@ def scara_urdf(path: Path, *, order: str = "RRRP", elbow_axis: str = "0 0 1", qu
         f'<link name="upper_arm">{link1}</link>',
         f'<link name="forearm">{link2}</link>',
         _joint("shoulder", "revolute", "base", "upper_arm", "0.1 0.2 0.3", limits=LIMITS[0]),
-        _joint("elbow", "revolute", "upper_arm", "forearm", f"{A1!r} 0 0.1", elbow_axis, LIMITS[1], rpy=f"0 0 {bend!r}"),
+        _joint(
+            "elbow", "revolute", "upper_arm", "forearm", f"{A1!r} 0 0.1", elbow_axis, LIMITS[1], rpy=f"0 0 {bend!r}"
+        ),
     ]
     if order == "RRRP":
         parts += [
@@ -103,9 +123,14 @@ def test_the_urdfs_numbers_are_read(tmp_path: Path) -> None:
     assert robot.quill_mass == pytest.approx(MQ, abs=1e-12)
     _close(robot.servo_stiffness, SERVO["servo_stiffness"])
     direct = Scara(
-        link_lengths=(A1, A2), masses=(M1, M2, MW + MQ), com_distances=(R1, R2),
-        inertias=(I1, I2, IW + IQ + MQ * DQ**2), joint_limits=LIMITS, quill_mass=MQ, **SERVO,
-    )  # fmt: skip
+        link_lengths=(A1, A2),
+        masses=(M1, M2, MW + MQ),
+        com_distances=(R1, R2),
+        inertias=(I1, I2, IW + IQ + MQ * DQ**2),
+        joint_limits=LIMITS,
+        quill_mass=MQ,
+        **SERVO,
+    )
     for q in POSES:
         _close(robot.mass_matrix(q), direct.mass_matrix(q))
     assert Scara.from_urdf(tmp_path / "arm.urdf", SERVO, name="mine").name == "mine"
@@ -134,7 +159,12 @@ def test_an_arm_bent_at_the_urdfs_zero_and_a_downward_axis(tmp_path: Path) -> No
 def adept_urdf(path: Path, robot: Scara) -> Path:
     """The Adept One (its default values) as a URDF: the wrist link massless, the quill link
     carrying m4 and I4."""
-    (a1, a2), (m1, m2, m4), (r1, r2), (i1, i2, i4) = robot.link_lengths, robot.masses, robot.com_distances, robot.inertias
+    (a1, a2), (m1, m2, m4), (r1, r2), (i1, i2, i4) = (
+        robot.link_lengths,
+        robot.masses,
+        robot.com_distances,
+        robot.inertias,
+    )
     lim = robot.joint_limits
     parts = [
         '<link name="base_link"/>',
@@ -220,14 +250,19 @@ def test_a_scenario_names_a_urdf_and_a_servo_file(tmp_path: Path) -> None:
     (cell / "gains.toml").write_text("servo_stiffness = [2.0e4, 8.0e3, 300.0]\nservo_damping = [100.0, 35.0, 1.0]\n")
     default = (Path(pg.__file__).parent / "data" / "default_scenario.toml").read_text()
     assert 'robot = "adept_one"' in default
-    text = default.replace('robot = "adept_one"', 'robot = { urdf = "arm.urdf", servo = "gains.toml", name = "cell arm" }')
+    text = default.replace(
+        'robot = "adept_one"', 'robot = { urdf = "arm.urdf", servo = "gains.toml", name = "cell arm" }'
+    )
     (cell / "scenario.toml").write_text(text)
     scenario = Scenario.from_toml(cell / "scenario.toml")  # relative to the scenario file, not the cwd
     assert scenario.robot.name == "cell arm"
     _close(scenario.robot.link_lengths, Scara.adept_one().link_lengths)
     plan = plan_insertion(scenario, baseline=False)
     assert plan is not None
-    inline = text.replace('servo = "gains.toml"', "servo = { servo_stiffness = [2.0e4, 8.0e3, 300.0], servo_damping = [100.0, 35.0, 1.0] }")
+    inline = text.replace(
+        'servo = "gains.toml"',
+        "servo = { servo_stiffness = [2.0e4, 8.0e3, 300.0], servo_damping = [100.0, 35.0, 1.0] }",
+    )
     (cell / "inline.toml").write_text(inline)
     _close(Scenario.from_toml(cell / "inline.toml").robot.servo_damping, (100.0, 35.0, 1.0))
     (cell / "missing.toml").write_text(text.replace('"arm.urdf"', '"nowhere.urdf"'))
@@ -238,12 +273,23 @@ def test_a_scenario_names_a_urdf_and_a_servo_file(tmp_path: Path) -> None:
 def six_axis_urdf(path: Path) -> Path:
     """A 6-axis arm (a UR5's layout: pan about z, lift, elbow and wrist 1 about y, wrist 2 about
     z, wrist 3 about y), every link with an inertial: a well-formed URDF that is not a SCARA."""
-    links = ["base_link", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"]
+    links = [
+        "base_link",
+        "shoulder_link",
+        "upper_arm_link",
+        "forearm_link",
+        "wrist_1_link",
+        "wrist_2_link",
+        "wrist_3_link",
+    ]
     joints = [
-        ("shoulder_pan", "0 0 0.089", "0 0 1"), ("shoulder_lift", "0 0.136 0", "0 1 0"),
-        ("elbow", "0 -0.12 0.425", "0 1 0"), ("wrist_1", "0 0 0.392", "0 1 0"),
-        ("wrist_2", "0 0.093 0", "0 0 1"), ("wrist_3", "0 0 0.095", "0 1 0"),
-    ]  # fmt: skip
+        ("shoulder_pan", "0 0 0.089", "0 0 1"),
+        ("shoulder_lift", "0 0.136 0", "0 1 0"),
+        ("elbow", "0 -0.12 0.425", "0 1 0"),
+        ("wrist_1", "0 0 0.392", "0 1 0"),
+        ("wrist_2", "0 0.093 0", "0 0 1"),
+        ("wrist_3", "0 0 0.095", "0 1 0"),
+    ]
     parts = [f'<link name="{name}">{_inertial(2.0, (0.0, 0.0, 0.05), 0.01)}</link>' for name in links]
     for (name, xyz, axis), parent, child in zip(joints, links[:-1], links[1:]):
         parts.append(_joint(name, "revolute", parent, child, xyz, axis, (-3.0, 3.0)))
@@ -265,7 +311,9 @@ def test_a_six_axis_arm_is_refused_with_the_reason(tmp_path: Path) -> None:
 
 def test_the_prismatic_joints_velocity_limit_is_the_quills_full_speed(tmp_path: Path) -> None:
     path = scara_urdf(tmp_path / "arm.urdf")  # every <limit> says velocity="1"
-    default = Scara(link_lengths=(A1, A2), masses=(M1, M2, MW), com_distances=(R1, R2), inertias=(I1, I2, IW), **SERVO).quill_full_speed
+    default = Scara(
+        link_lengths=(A1, A2), masses=(M1, M2, MW), com_distances=(R1, R2), inertias=(I1, I2, IW), **SERVO
+    ).quill_full_speed
     assert default != 1.0
     assert robot_from_urdf(path, SERVO).quill_full_speed == 1.0
     # The servo file's value wins over the URDF's.

@@ -83,7 +83,14 @@ def test_the_resolved_force_is_the_boundary_of_the_cores_step_check() -> None:
 def _plain(rows: np.ndarray, dt: float, scale: float, *, duration: float, command: object = None) -> object:
     profile, start, _ = baseline_profile(DEFAULT, 0.2 * DEFAULT.robot.quill_full_speed) if command is None else command  # type: ignore[misc]
     return simulate_insertion_batch(
-        DEFAULT.robot, DEFAULT.q0, rows, [profile.window(start)], DEFAULT.contact, duration=duration, dt=dt, force_scale=scale
+        DEFAULT.robot,
+        DEFAULT.q0,
+        rows,
+        [profile.window(start)],
+        DEFAULT.contact,
+        duration=duration,
+        dt=dt,
+        force_scale=scale,
     )
 
 
@@ -95,10 +102,14 @@ def test_a_case_the_step_does_not_resolve_runs_at_a_finer_step_and_matches_a_fin
     window = profile.window(start)
     rows = s.row()[None, :]
     duration = end - start + 0.01
-    plain = simulate_insertion_batch(s.robot, s.q0, rows, [window], s.contact, duration=duration, dt=s.dt, force_scale=1000.0)
+    plain = simulate_insertion_batch(
+        s.robot, s.q0, rows, [window], s.contact, duration=duration, dt=s.dt, force_scale=1000.0
+    )
     assert plain.status[0] == Status.DT_TOO_COARSE
     got = simulate_resolved(s, rows, [window], duration=duration)
-    fine = simulate_insertion_batch(s.robot, s.q0, rows, [window], s.contact, duration=duration, dt=s.dt / 8, force_scale=1000.0)
+    fine = simulate_insertion_batch(
+        s.robot, s.q0, rows, [window], s.contact, duration=duration, dt=s.dt / 8, force_scale=1000.0
+    )
     assert got.status[0] == Status.OK and fine.status[0] == Status.OK
     assert got.peak()[0] > resolved_force_scales(s, rows, s.dt)[0]  # it did need the finer step
     assert got.peak()[0] == pytest.approx(fine.peak()[0], rel=0.01)
@@ -114,8 +125,18 @@ def test_refined_cases_are_the_same_alone_and_in_a_batch_and_the_others_are_unto
     rows = np.tile(s.row(), (len(windows), 1))
     ids = np.arange(len(windows))
     together = simulate_resolved(s, rows, windows, command_ids=ids, duration=duration, sample_every=10)
-    plain = simulate_insertion_batch(s.robot, s.q0, rows, windows, s.contact, command_ids=ids, duration=duration, dt=s.dt,
-                                     sample_every=10, force_scale=min(1000.0, resolved_force_scales(s, rows, s.dt).min()))  # fmt: skip
+    plain = simulate_insertion_batch(
+        s.robot,
+        s.q0,
+        rows,
+        windows,
+        s.contact,
+        command_ids=ids,
+        duration=duration,
+        dt=s.dt,
+        sample_every=10,
+        force_scale=min(1000.0, resolved_force_scales(s, rows, s.dt).min()),
+    )
     refined = together.steps > plain.steps
     assert refined.any() and not refined.all()
     for f in dataclasses.fields(together):
@@ -126,7 +147,9 @@ def test_refined_cases_are_the_same_alone_and_in_a_batch_and_the_others_are_unto
     for i in range(len(windows)):
         alone = simulate_resolved(s, rows[i : i + 1], [windows[i]], duration=duration, sample_every=10)
         for name in ("peaks", "final_depth", "status", "steps", "depth", "force_hand"):
-            assert np.array_equal(np.asarray(getattr(alone, name))[0], np.asarray(getattr(together, name))[i], equal_nan=True), (i, name)
+            assert np.array_equal(
+                np.asarray(getattr(alone, name))[0], np.asarray(getattr(together, name))[i], equal_nan=True
+            ), (i, name)
 
 
 def test_a_case_no_step_resolves_is_dt_too_coarse_never_a_force() -> None:

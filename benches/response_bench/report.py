@@ -110,7 +110,11 @@ def figures(
         "results": [r.as_dict() for r in rows],
         "targets": {
             "per_core": {"target": TARGET_PER_CORE, "value": per_core, "met": per_core >= TARGET_PER_CORE},
-            "speedup_2_threads": {"target": TARGET_SPEEDUP, "value": found.speedup, "met": found.speedup >= TARGET_SPEEDUP},
+            "speedup_2_threads": {
+                "target": TARGET_SPEEDUP,
+                "value": found.speedup,
+                "met": found.speedup >= TARGET_SPEEDUP,
+            },
         },
         "peginsert_fixed_cost_s": {str(t): v for t, v in found.fixed.items()},
         "tolerance_rel": {"numpy": TOL_NUMPY, "mujoco": TOL_MUJOCO},

@@ -24,8 +24,6 @@ TARGET_PER_CORE = 5e7
 TARGET_SPEEDUP = 1.8
 
 
-
-
 @dataclass(frozen=True)
 class Workload:
     q0: F64  # (N, 3) rad

@@ -71,8 +71,15 @@ def write_examples(directory: Path) -> tuple[Path, Path]:
     step_rows: list[list[object]] = []
     for k, (q, w) in enumerate(zip(poses, steps)):
         for i in range(SAMPLES):
-            step_rows.append([f"pose{k + 1}", t[i], *q, *(w + rng.normal(0.0, FORCE_NOISE)),
-                              *(deflection[k, i] + rng.normal(0.0, DEFLECTION_NOISE))])  # fmt: skip
+            step_rows.append(
+                [
+                    f"pose{k + 1}",
+                    t[i],
+                    *q,
+                    *(w + rng.normal(0.0, FORCE_NOISE)),
+                    *(deflection[k, i] + rng.normal(0.0, DEFLECTION_NOISE)),
+                ]
+            )
     push, step = directory / "push.csv", directory / "step.csv"
     _write(push, STATIC_COLUMNS, push_rows)
     _write(step, STEP_COLUMNS, step_rows)

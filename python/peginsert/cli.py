@@ -39,7 +39,6 @@ DEFAULT_POSE_DEG = (0.0, 90.0, -90.0)
 DEFAULT_WRENCH = (20.0, 0.0, 0.0)
 
 
-
 def _timeout(text: str) -> float:
     """Seconds in (0, 3600]."""
     try:
@@ -64,6 +63,7 @@ def _count(text: str) -> int:
     if not value.is_integer() or abs(value) > 2**62:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (e.g. 100000 or 1e5)")
     return int(value)
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
@@ -104,7 +104,9 @@ def _run_command(run: Callable[[argparse.Namespace], int], args: argparse.Namesp
         print(f"peginsert {args.command}: error: {e}", file=sys.stderr)
         return 2
     except UnicodeDecodeError as e:
-        print(f"peginsert {args.command}: error: a file is not UTF-8 text ({e.reason} at byte {e.start})", file=sys.stderr)
+        print(
+            f"peginsert {args.command}: error: a file is not UTF-8 text ({e.reason} at byte {e.start})", file=sys.stderr
+        )
         return 2
     except OSError as e:
         where = f"{e.filename}: " if e.filename else ""
@@ -119,8 +121,13 @@ def _run_command(run: Callable[[argparse.Namespace], int], args: argparse.Namesp
 
 
 #: The study's fields that ``peginsert study`` options override, and their options.
-_STUDY_OPTIONS = {"n": "--n", "sampler": "--sampler", "seed": "--seed", "chunk_size": "--chunk-size",
-                  "robust_probability": "--robust"}  # fmt: skip
+_STUDY_OPTIONS = {
+    "n": "--n",
+    "sampler": "--sampler",
+    "seed": "--seed",
+    "chunk_size": "--chunk-size",
+    "robust_probability": "--robust",
+}
 
 #: The arguments of ``simulate_response`` that ``peginsert response`` options give (the pose in
 #: radians, as the error's range is).
@@ -161,11 +168,19 @@ def _parser() -> argparse.ArgumentParser:
     )
     response.add_argument("--robot", metavar="FILE", help="robot TOML (default: the embedded Adept One)")
     response.add_argument(
-        "--pose", nargs=3, type=float, metavar=("T1", "T2", "T4"), default=DEFAULT_POSE_DEG,
+        "--pose",
+        nargs=3,
+        type=float,
+        metavar=("T1", "T2", "T4"),
+        default=DEFAULT_POSE_DEG,
         help="joint angles held by the servo, in degrees (default: %(default)s)",
     )
     response.add_argument(
-        "--wrench", nargs=3, type=float, metavar=("FX", "FY", "TZ"), default=DEFAULT_WRENCH,
+        "--wrench",
+        nargs=3,
+        type=float,
+        metavar=("FX", "FY", "TZ"),
+        default=DEFAULT_WRENCH,
         help="step wrench on the tool: N, N, N m (default: %(default)s)",
     )
     response.add_argument("--frame", choices=("hand", "base"), default="hand", help="frame of the wrench")
@@ -193,7 +208,9 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--csv", metavar="FILE", help="write the time-stamped plan")
     plan.add_argument("--vplus", metavar="FILE", help="write the plan as an Adept V+ program")
     plan.add_argument("--no-baseline", action="store_true", help="skip the safe-constant-speed search")
-    plan.add_argument("--no-progress", action="store_true", help="no estimate or progress bar on stderr for a long plan")
+    plan.add_argument(
+        "--no-progress", action="store_true", help="no estimate or progress bar on stderr for a long plan"
+    )
     plan.set_defaults(run=_run_plan)
 
     study = commands.add_parser(
@@ -216,7 +233,9 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument("--out", metavar="DIR", help="keep the rows as Parquet chunks with a manifest in DIR")
     study.add_argument("--resume", action="store_true", help="continue the study held in --out DIR")
     study.add_argument("--scheduler", metavar="ADDR", help="run the chunks on a Dask cluster at tcp://HOST:PORT")
-    study.add_argument("--scheduler-file", metavar="FILE", help="run the chunks on the Dask cluster of this scheduler file")
+    study.add_argument(
+        "--scheduler-file", metavar="FILE", help="run the chunks on the Dask cluster of this scheduler file"
+    )
     study.add_argument(
         "--scheduler-timeout",
         metavar="S",
@@ -225,18 +244,23 @@ def _parser() -> argparse.ArgumentParser:
         help="seconds to wait for the Dask scheduler to answer before giving up (default: 10)",
     )
     study.add_argument(
-        "--robust", type=float, metavar="P",
+        "--robust",
+        type=float,
+        metavar="P",
         help="design, per form, the fastest plan inserting with probability P, judged on held-out rows (0 to skip)",
     )
     study.add_argument("--no-worst-case", action="store_true", help="skip the worst-case search")
     study.add_argument(
-        "--what-if", action="append", metavar="CHANGE",
-        help='also run the same study (seed, sampler, n) with changed tolerances and print both side by side: '
+        "--what-if",
+        action="append",
+        metavar="CHANGE",
+        help="also run the same study (seed, sampler, n) with changed tolerances and print both side by side: "
         '"QUANTITY.FIELD OP VALUE" such as "peg_chamfer_width.sigma*=0.5" (FIELD sigma, mean or bounds; OP =, *=, +=, -=; '
-        'repeat or separate with commas), or a TOML file whose [tolerances] replace those it lists',
+        "repeat or separate with commas), or a TOML file whose [tolerances] replace those it lists",
     )
     study.add_argument(
-        "--analyze", metavar="DIR",
+        "--analyze",
+        metavar="DIR",
         help="no simulation: the contributors, failure regions and what-ifs of the study already in DIR",
     )
     study.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
@@ -278,8 +302,11 @@ def _run_study(args: argparse.Namespace) -> int:
         print("peginsert study: error: --resume needs --out DIR (the study to continue)", file=sys.stderr)
         return 2
     if args.resume and not (Path(args.out) / MANIFEST_NAME).is_file():
-        print(f"peginsert study: error: --resume: no study in {args.out} (no {MANIFEST_NAME}); start one with "
-              f"--out {args.out} and without --resume", file=sys.stderr)  # fmt: skip
+        print(
+            f"peginsert study: error: --resume: no study in {args.out} (no {MANIFEST_NAME}); start one with "
+            f"--out {args.out} and without --resume",
+            file=sys.stderr,
+        )
         return 2
     if args.analyze:
         p = args.robust if args.robust else None
@@ -290,8 +317,17 @@ def _run_study(args: argparse.Namespace) -> int:
             print("\n".join([f"peginsert study: the {table['n']} rows in {args.analyze}", *contributors_lines(table)]))
         return 0
     config = StudyConfig.default() if args.config is None else StudyConfig.from_toml(args.config)
-    changes = {k: v for k, v in (("n", args.n), ("sampler", args.sampler), ("seed", args.seed),
-                                  ("chunk_size", args.chunk_size), ("robust_probability", args.robust)) if v is not None}
+    changes = {
+        k: v
+        for k, v in (
+            ("n", args.n),
+            ("sampler", args.sampler),
+            ("seed", args.seed),
+            ("chunk_size", args.chunk_size),
+            ("robust_probability", args.robust),
+        )
+        if v is not None
+    }
     try:
         config = config.replace(**changes)
     except ParameterError as e:
@@ -312,7 +348,9 @@ def _run_study(args: argparse.Namespace) -> int:
         plan = plan_insertion(config.scenario, baseline=config.plan == "baseline")
     motion = getattr(plan, config.plan)
     if motion is None:
-        print(f"peginsert study: the nominal scenario has no {config.plan} plan to study: {plan.verdict}", file=sys.stderr)
+        print(
+            f"peginsert study: the nominal scenario has no {config.plan} plan to study: {plan.verdict}", file=sys.stderr
+        )
         return 1
     evaluator = PlanEvaluator.from_plan(plan, form=config.plan)
     executor: object = "local"
@@ -356,7 +394,9 @@ def _run_study(args: argparse.Namespace) -> int:
         worst = None if args.no_worst_case else find_worst_case(config.tolerances, evaluator, seed=config.seed)
         robust = find_robust_plans(config) if config.robust_probability > 0 else None
         kept = result if args.out else replace(result, out_dir=None)  # the scratch directory does not stay
-        probability = config.robust_probability if config.robust_probability > 0 else DEFAULT_CONTRIBUTOR_SETTINGS.probability
+        probability = (
+            config.robust_probability if config.robust_probability > 0 else DEFAULT_CONTRIBUTOR_SETTINGS.probability
+        )
         found = contributors_of(out_dir, probability=probability)
         summary = study_dict(
             kept,
@@ -373,18 +413,36 @@ def _run_study(args: argparse.Namespace) -> int:
             change, changed_spec, changed_names = what_if
             changed_config = config.replace(tolerances=changed_spec)
             with tempfile.TemporaryDirectory(prefix="peginsert-what-if-") as scratch:
-                changed = run_study(changed_spec, evaluator, n=config.n, sampler=config.sampler,  # type: ignore[arg-type]
-                                    seed=config.seed, chunk_size=config.chunk_size, out_dir=scratch,
-                                    progress=not args.no_progress)
+                changed = run_study(
+                    changed_spec,
+                    evaluator,
+                    n=config.n,
+                    sampler=config.sampler,  # type: ignore[arg-type]
+                    seed=config.seed,
+                    chunk_size=config.chunk_size,
+                    out_dir=scratch,
+                    progress=not args.no_progress,
+                )
             changed_robust = find_robust_plans(changed_config) if config.robust_probability > 0 else None
-            changed_summary = study_dict(replace(changed, out_dir=None), plan_cycle_time_s=motion.cycle_time_s,
-                                         force_limit_n=config.scenario.force_limit, worst=None, robust=changed_robust)
+            changed_summary = study_dict(
+                replace(changed, out_dir=None),
+                plan_cycle_time_s=motion.cycle_time_s,
+                force_limit_n=config.scenario.force_limit,
+                worst=None,
+                robust=changed_robust,
+            )
             # The studied rows re-weighted to the changed tolerances, beside the simulation.
             columns = {q: read_column(out_dir, q) for q in changed_names}
             success = read_column(out_dir, "status") == STUDY_STATUSES.index("inserted")
-            estimate = reweighted_success(config.tolerances, changed_spec, columns, success, change=change,
-                                          min_ess=DEFAULT_CONTRIBUTOR_SETTINGS.min_ess,
-                                          confidence=DEFAULT_CONTRIBUTOR_SETTINGS.confidence)
+            estimate = reweighted_success(
+                config.tolerances,
+                changed_spec,
+                columns,
+                success,
+                change=change,
+                min_ess=DEFAULT_CONTRIBUTOR_SETTINGS.min_ess,
+                confidence=DEFAULT_CONTRIBUTOR_SETTINGS.confidence,
+            )
             summary["what_if"] = what_if_dict(change, changed_names, summary, changed_summary, estimate.to_dict())
         if args.json:
             print(json.dumps(summary, indent=2))
@@ -440,7 +498,7 @@ def _run_response(args: argparse.Namespace) -> int:
         head = re.split(r"[\[ ]", e.field, maxsplit=1)[0]
         if head not in _RESPONSE_OPTIONS:
             raise
-        raise type(e)(_RESPONSE_OPTIONS[head] + e.field[len(head):], e.value, e.allowed) from None
+        raise type(e)(_RESPONSE_OPTIONS[head] + e.field[len(head) :], e.value, e.allowed) from None
     freq, zeta = robot.natural_modes(q0)
     compliance = robot.compliance_hand(q0)
     static = compliance @ wrench if args.frame == "hand" else None

@@ -26,16 +26,31 @@ def add_identify_parser(commands: Any) -> None:
         "responses. CSV formats: docs/method.md, 'Identification'. "
         "Exit code 0: fitted; 2: bad input (named file, row and column).",
     )
-    p.add_argument("--static", metavar="FILE.csv", help="static push test: q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad")
-    p.add_argument("--step", metavar="FILE.csv",
-                   help="step response, one sample a row: test,t_s,q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad "
-                   "(a constant wrench from t = 0 per test)")  # fmt: skip
-    p.add_argument("--modal", metavar="FILE.csv", help="modal test: q1_rad,q2_rad,q4_rad,mode,frequency_hz,damping_ratio")
-    p.add_argument("--fit", action="append", choices=["payload"], default=[],
-                   help="also fit 'payload': the wrist axis's mass m4 (kg) and spin inertia I4 (kg m^2); "
-                   "needs --step or --modal")  # fmt: skip
-    p.add_argument("--robot", dest="robot_source", metavar="NAME|FILE",
-                   help="the prior robot: a library name (peginsert robots) or a robot TOML (default: adept_one)")  # fmt: skip
+    p.add_argument(
+        "--static", metavar="FILE.csv", help="static push test: q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad"
+    )
+    p.add_argument(
+        "--step",
+        metavar="FILE.csv",
+        help="step response, one sample a row: test,t_s,q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad "
+        "(a constant wrench from t = 0 per test)",
+    )
+    p.add_argument(
+        "--modal", metavar="FILE.csv", help="modal test: q1_rad,q2_rad,q4_rad,mode,frequency_hz,damping_ratio"
+    )
+    p.add_argument(
+        "--fit",
+        action="append",
+        choices=["payload"],
+        default=[],
+        help="also fit 'payload': the wrist axis's mass m4 (kg) and spin inertia I4 (kg m^2); needs --step or --modal",
+    )
+    p.add_argument(
+        "--robot",
+        dest="robot_source",
+        metavar="NAME|FILE",
+        help="the prior robot: a library name (peginsert robots) or a robot TOML (default: adept_one)",
+    )
     p.add_argument("--write", metavar="FILE.toml", help="write the identified robot")
     p.add_argument("--plot", metavar="FILE.png", help="draw the measured and fitted responses (needs peginsert[plot])")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
@@ -61,7 +76,11 @@ def _run_identify(args: argparse.Namespace) -> int:
     from peginsert.robots import load_robot, robot_names
 
     if args.static is None and args.modal is None and args.step is None:
-        raise ConfigError("--static/--step/--modal", None, "at least one data file: --static FILE.csv, --step FILE.csv, --modal FILE.csv")
+        raise ConfigError(
+            "--static/--step/--modal",
+            None,
+            "at least one data file: --static FILE.csv, --step FILE.csv, --modal FILE.csv",
+        )
     inputs = [f for f in (args.static, args.step, args.modal) if f is not None]
     for flag, f in (("--static", args.static), ("--step", args.step), ("--modal", args.modal)):
         if f is not None:
@@ -104,7 +123,7 @@ def _run_robots(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"robots": [e.to_dict() for e in entries]}, indent=2))
         return 0
-    print("peginsert robots: the library (a scenario selects one with robot = \"NAME\")")
+    print('peginsert robots: the library (a scenario selects one with robot = "NAME")')
     print(f"  {'name':<18}{'reach':>9}  published (the rest is illustrative)")
     for e in entries:
         print(f"  {e.name:<18}{e.reach_m * 1e3:6.0f} mm  {', '.join(e.published) or 'nothing'}")

@@ -130,7 +130,9 @@ SCENARIO_KEYS: dict[str, dict[str, Key]] = {
 }
 
 
-def toml_text(tables: Mapping[str, Mapping[str, Any]], keys: Mapping[str, Mapping[str, Key]], *, header: str = "") -> str:
+def toml_text(
+    tables: Mapping[str, Mapping[str, Any]], keys: Mapping[str, Mapping[str, Key]], *, header: str = ""
+) -> str:
     """TOML text of ``tables``, one ``[table]`` each in their order, every key with its comment.
 
     Parameters
@@ -196,7 +198,9 @@ def _scalar(value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("nan" if math.isnan(value) else ("inf" if value > 0 else "-inf"))
+        return (
+            repr(value) if math.isfinite(value) else ("nan" if math.isnan(value) else ("inf" if value > 0 else "-inf"))
+        )
     if isinstance(value, str):
         return tomli_w.dumps({"v": value})[len("v = ") : -1]
     raise TypeError(f"a TOML number, string or bool, not {type(value).__name__}")

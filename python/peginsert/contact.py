@@ -55,7 +55,13 @@ class ContactModel:
             object.__setattr__(self, name, check_column(f"contact_{name}", getattr(self, name), f"contact.{name}"))
         for name, positive in (("friction_velocity", True), ("sensor_height", False)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v < 0
+                or (positive and v == 0)
+            ):
                 raise ParameterError(f"contact.{name}", v, "finite and > 0" if positive else "finite and >= 0")
             object.__setattr__(self, name, float(v))
         if not self.friction_velocity >= MIN_FRICTION_VELOCITY:

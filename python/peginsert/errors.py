@@ -64,10 +64,7 @@ class SingularPoseError(ParameterError):
     that inverts the hand-frame Jacobian."""
 
     def _message(self) -> str:
-        return (
-            f"{self.field} = {self.value!r} rad is too close to the elbow singularity: "
-            f"allowed {self.allowed}"
-        )
+        return f"{self.field} = {self.value!r} rad is too close to the elbow singularity: allowed {self.allowed}"
 
 
 class ConfigError(_FieldError):

@@ -27,7 +27,15 @@ from peginsert.files import atomic_output, write_text_atomic
 from peginsert.geometry import clearance, crossing_depth
 from peginsert.planner import Motion, Plan, Segment
 
-__all__ = ["CSV_COLUMNS", "MOTIONS", "plan_to_dict", "trigger_dict", "vplus_program", "write_plan_csv", "write_plan_json"]
+__all__ = [
+    "CSV_COLUMNS",
+    "MOTIONS",
+    "plan_to_dict",
+    "trigger_dict",
+    "vplus_program",
+    "write_plan_csv",
+    "write_plan_json",
+]
 
 #: Columns of :func:`write_plan_csv`, in order.
 CSV_COLUMNS: tuple[str, ...] = (
@@ -157,7 +165,11 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "moment_limit_nm": None if s.moment_limit is None else _num(s.moment_limit),
         "step_wrench": None
         if plan.step_wrench is None
-        else {"fx_n": _num(plan.step_wrench[0]), "fy_n": _num(plan.step_wrench[1]), "tau_z_nm": _num(plan.step_wrench[2])},
+        else {
+            "fx_n": _num(plan.step_wrench[0]),
+            "fy_n": _num(plan.step_wrench[1]),
+            "tau_z_nm": _num(plan.step_wrench[2]),
+        },
         "plan": None if plan.recommended is None else _motion_dict(plan, plan.recommended),
         "plan_form": plan.recommended_form,
         "varying_plan": None if plan.varying is None else _motion_dict(plan, plan.varying),
@@ -271,9 +283,7 @@ def _num(x: Any) -> float | None:
 # -- CSV -------------------------------------------------------------------------------------------
 
 
-def write_plan_csv(
-    plan: Plan, path: str | PathLike[str], *, motion: str = "varying", step: float = 1e-3
-) -> None:
+def write_plan_csv(plan: Plan, path: str | PathLike[str], *, motion: str = "varying", step: float = 1e-3) -> None:
     """Write the time-stamped plan: one row per command sample, from the start of the motion
     (t = 0, at rest at the start height) to its end (the cycle time).
 
@@ -339,7 +349,13 @@ def write_plan_csv(
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
         for i in range(t.size):
-            row = [repr(float(t[i])), m.profile.phase_at(float(t[i])), _fmt(z_cmd[i]), _fmt(v_cmd[i]), _fmt(100 * v_cmd[i] / full)]
+            row = [
+                repr(float(t[i])),
+                m.profile.phase_at(float(t[i])),
+                _fmt(z_cmd[i]),
+                _fmt(v_cmd[i]),
+                _fmt(100 * v_cmd[i] / full),
+            ]
             row += [_fmt(series[k][i]) if inside[i] else "" for k in CSV_COLUMNS[5:-1]]
             row.append(events.get(float(t[i]), ""))
             w.writerow(row)
@@ -425,7 +441,9 @@ def _vplus_moves(plan: Plan) -> tuple[Motion, bool, list[_Move]]:
     m = plan.segments if plan.segments is not None else plan.varying
     if m is None:
         raise ParameterError(
-            "plan", plan.verdict, "a plan with a segments or varying-speed motion (plan.segments or plan.varying not None)"
+            "plan",
+            plan.verdict,
+            "a plan with a segments or varying-speed motion (plan.segments or plan.varying not None)",
         )
     knots = m.profile.knots
     groups: list[list[Segment]] = []
@@ -570,7 +588,11 @@ def vplus_program(plan: Plan, *, name: str = "peg_insert") -> str:
         speed = _speed_text(mv.speed_percent)
         mmps = float(speed) * full_mm / 100
         what = " + ".join(mv.phases) + (" (MEAN SPEED, not verified)" if mv.mean_speed else "")
-        peak = "no contact" if not math.isfinite(mv.peak_force_n) or mv.peak_force_n == 0.0 else f"peak {mv.peak_force_n:.4g} N"
+        peak = (
+            "no contact"
+            if not math.isfinite(mv.peak_force_n) or mv.peak_force_n == 0.0
+            else f"peak {mv.peak_force_n:.4g} N"
+        )
         lines += [
             "",
             (
@@ -614,6 +636,7 @@ def _vplus_touch(plan: Plan, m: Motion, name: str) -> str:
     def down(z: float) -> float:
         """mm below the start location."""
         return (z - z_start) * 1e3
+
     constant = bool(trig["crossing"]["constant_speed"])
     form = "touch-triggered constant-speed segments" if constant else "touch-triggered varying-speed crossing"
     lines = [f".PROGRAM {name}()", f"; peginsert {__version__}: peg insertion, {form}"]
@@ -710,7 +733,9 @@ def _crossing_pieces(c: Any, constant: bool, pieces: int = 5) -> list[str]:
             f"    SPEED {_mmps(v)} MMPS",
             f"    MOVES SHIFT(touch.loc BY 0, 0, {-total * 1e3:.4f})",
         ]
-    out = [f"    ; 3. the crossing: {total * 1e3:.4f} mm down in {pieces} pieces at their MEAN SPEED (not verified as such)"]
+    out = [
+        f"    ; 3. the crossing: {total * 1e3:.4f} mm down in {pieces} pieces at their MEAN SPEED (not verified as such)"
+    ]
     depths = np.linspace(0.0, total, pieces + 1)
     times = np.interp(depths, knots[:, 1], knots[:, 0])
     for k in range(pieces):

@@ -66,7 +66,9 @@ def atomic_path(path: _Path) -> Iterator[Path]:
     ``savefig``): on a clean exit the file written there is fsynced and replaces ``path`` whole;
     on an exception it is removed and ``path`` is as it was."""
     target = Path(fspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent if fspath(target.parent) else ".")
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{target.name}.", suffix=".tmp", dir=target.parent if fspath(target.parent) else "."
+    )
     os.close(fd)
     try:
         yield Path(tmp)

@@ -91,7 +91,9 @@ def scenario_rows(
         "contact_stiffness": contact_stiffness,
         "contact_damping": contact_damping,
     }
-    return np.stack([np.broadcast_to(np.asarray(columns[c], dtype=np.float64), shape) for c in SCENARIO_COLUMNS], axis=-1)
+    return np.stack(
+        [np.broadcast_to(np.asarray(columns[c], dtype=np.float64), shape) for c in SCENARIO_COLUMNS], axis=-1
+    )
 
 
 @dataclass(frozen=True)
@@ -310,7 +312,9 @@ def simulate_insertion_batch(
     abort = None
     if abort_above is not None:
         if not (isinstance(abort_above, tuple) and len(abort_above) == 2):
-            raise ParameterError("abort_above", abort_above, f"a pair (kind, level N), kind one of {', '.join(PEAK_KINDS)}")
+            raise ParameterError(
+                "abort_above", abort_above, f"a pair (kind, level N), kind one of {', '.join(PEAK_KINDS)}"
+            )
         if abort_above[0] not in PEAK_KINDS:
             raise ParameterError("abort_above[0]", abort_above[0], f"one of {', '.join(PEAK_KINDS)}")
         abort = (_kind_index(abort_above[0]), float(abort_above[1]))
@@ -352,7 +356,9 @@ def _unsigned_keys(case_keys: ArrayLike) -> NDArray[np.uint64]:
     if a.dtype == np.uint64:
         return np.ascontiguousarray(a)
     if a.dtype.kind not in "iu" or (a.size and int(a.min()) < 0):
-        raise ParameterError("case_keys", case_keys if a.size <= 4 else f"array of {a.dtype}", "unsigned 64-bit integers")
+        raise ParameterError(
+            "case_keys", case_keys if a.size <= 4 else f"array of {a.dtype}", "unsigned 64-bit integers"
+        )
     return np.ascontiguousarray(a, dtype=np.uint64)
 
 

@@ -45,8 +45,11 @@ class ErrorControl:
     force_tol: float = 0.5
 
     def __post_init__(self) -> None:
-        for name, hi, allowed in (("rtol", 1.0, "in (0, 1)"), ("atol", math.inf, "finite and > 0 (m)"),
-                                  ("force_tol", math.inf, "finite and > 0 (N)")):
+        for name, hi, allowed in (
+            ("rtol", 1.0, "in (0, 1)"),
+            ("atol", math.inf, "finite and > 0 (m)"),
+            ("force_tol", math.inf, "finite and > 0 (N)"),
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and 0 < v < hi):
                 raise ParameterError(f"simulation.{name}", v, allowed)

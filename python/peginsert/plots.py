@@ -175,7 +175,11 @@ def plot_response(
     )
     bottom.set_xlabel("time since the step (s)")
     if title is None:
-        what = "step response" if wrench is None else "step response to " + _wrench_text(np.asarray(wrench, dtype=float), frame)
+        what = (
+            "step response"
+            if wrench is None
+            else "step response to " + _wrench_text(np.asarray(wrench, dtype=float), frame)
+        )
         title = f"{what}: tool deflection, hand frame (cf. the paper's Fig. 3)"
         if not response.ok:
             title += f" -- run ended: {response.status.label}"
@@ -231,8 +235,16 @@ def _draw_crossing(ax: Axes, plan: Plan) -> None:
     ax.grid(True, alpha=0.3)
     z_cross = crossing_depth(s.peg, s.hole)
     ax.axhline(1e3 * z_cross, color=_C["phase"], ls=":", lw=1)
-    ax.annotate("end of the chamfer", (0.99, 1e3 * z_cross), xycoords=("axes fraction", "data"),
-                xytext=(0, 3), textcoords="offset points", fontsize=7, color="0.3", ha="right")
+    ax.annotate(
+        "end of the chamfer",
+        (0.99, 1e3 * z_cross),
+        xycoords=("axes fraction", "data"),
+        xytext=(0, 3),
+        textcoords="offset points",
+        fontsize=7,
+        color="0.3",
+        ha="right",
+    )
     if plan.crossing is None:
         ax.text(0.5, 0.5, "no crossing profile", transform=ax.transAxes, ha="center")
         return
@@ -277,12 +289,17 @@ def _draw_force(ax: Axes, plan: Plan, m: Motion, label: str) -> None:
     ax.plot(t, measures[main], color=_C["force"], lw=1.4, label=f"{main} |F|" if main == "resultant" else main)
     if main != "axial":
         ax.plot(t, measures["axial"], color=_C["axial"], lw=0.9, alpha=0.8, label="axial |Fz|")
-    limit_label = f"limit {s.force_limit:g} N ({kind}" + (", per contact: not sampled)" if kind not in measures else ")")
+    limit_label = f"limit {s.force_limit:g} N ({kind}" + (
+        ", per contact: not sampled)" if kind not in measures else ")"
+    )
     ax.axhline(s.force_limit, color=_C["limit"], ls="--", lw=1.2, label=limit_label)
     ax.set_ylabel("contact force (N)")
     ax.set_xlabel(_time_label(m))
     ax.grid(True, alpha=0.3)
-    top = max(s.force_limit, float(np.nanmax(measures[main])) if measures[main].size and np.isfinite(measures[main]).any() else 0.0)
+    top = max(
+        s.force_limit,
+        float(np.nanmax(measures[main])) if measures[main].size and np.isfinite(measures[main]).any() else 0.0,
+    )
     ax.set_ylim(0.0, 1.22 * top)
     if t.size:
         ax.set_xlim(float(t[0]), float(t[-1]))
@@ -322,7 +339,9 @@ def _draw_depth(ax: Axes, plan: Plan, m: Motion) -> None:
         h2, l2 = twin.get_legend_handles_labels()
         ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="center right")
     _mark_phases(ax, m, t0, labels=False)
-    ax.set_title(f"depth and speed: final depth {m.final_depth * 1e3:.3f} mm (target {s.insertion_depth * 1e3:g} mm)", fontsize=9)
+    ax.set_title(
+        f"depth and speed: final depth {m.final_depth * 1e3:.3f} mm (target {s.insertion_depth * 1e3:g} mm)", fontsize=9
+    )
 
 
 def _draw_reasons(ax: Axes, plan: Plan) -> None:
@@ -450,7 +469,9 @@ def check_plot_path(path: str | PathLike[str], *, field: str = "path") -> str:
     fmt = Path(fspath(path)).suffix.lower().lstrip(".") or "png"
     supported = canvas_cls.get_supported_filetypes()
     if fmt not in supported:
-        raise ParameterError(field, fspath(path), f"a file name ending in one of {', '.join('.' + k for k in sorted(supported))}")
+        raise ParameterError(
+            field, fspath(path), f"a file name ending in one of {', '.join('.' + k for k in sorted(supported))}"
+        )
     return fmt
 
 

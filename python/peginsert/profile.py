@@ -55,7 +55,9 @@ class CommandProfile:
         k.setflags(write=False)
         object.__setattr__(self, "knots", k)
         if len(self.phase_ends) != len(self.phase_names) - 1:
-            raise ParameterError("phase_ends", self.phase_ends, f"{len(self.phase_names) - 1} times, one per phase but the last")
+            raise ParameterError(
+                "phase_ends", self.phase_ends, f"{len(self.phase_names) - 1} times, one per phase but the last"
+            )
 
     # -- construction --------------------------------------------------------------------------
 
@@ -211,7 +213,9 @@ def _trapezoid(z0: float, z1: float, v: float, a: float, *, v_start: float) -> N
         raise ParameterError("z1", z1, f">= z0 = {z0} (m): moves go down")
     # Braking from v_start at a takes v_start^2/2a: a shorter move cannot end at rest.
     if v_start * v_start > 2 * a * d * (1 + 1e-9):
-        raise ParameterError("v_start", v_start, f"<= sqrt(2 a_max (z1 - z0)) = {math.sqrt(2 * a * d)!r} (m/s): room to stop")
+        raise ParameterError(
+            "v_start", v_start, f"<= sqrt(2 a_max (z1 - z0)) = {math.sqrt(2 * a * d)!r} (m/s): room to stop"
+        )
     if d == 0:
         return np.array([[0.0, z0, 0.0, 0.0]])
     d_acc = (v * v - v_start * v_start) / (2 * a)

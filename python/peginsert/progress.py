@@ -67,7 +67,12 @@ def _duration(seconds: float) -> str:
 
 @contextlib.contextmanager
 def plan_progress(
-    scenario: Any, *, enabled: bool = True, announce_after_s: float = 20.0, stream: TextIO | None = None, name: str = "plan"
+    scenario: Any,
+    *,
+    enabled: bool = True,
+    announce_after_s: float = 20.0,
+    stream: TextIO | None = None,
+    name: str = "plan",
 ) -> Iterator[None]:
     """Within this block, planning ``scenario`` says up front when it will take longer than
     ``announce_after_s`` (s), and shows a progress bar of its case-steps on ``stream``
@@ -87,7 +92,16 @@ def plan_progress(
     from tqdm import tqdm  # type: ignore[import-untyped, unused-ignore]
 
     disable = not (hasattr(out, "isatty") and out.isatty())
-    with tqdm(total=case_steps, unit="step", unit_scale=True, desc=name, file=out, disable=disable, leave=False, mininterval=0.0) as bar:
+    with tqdm(
+        total=case_steps,
+        unit="step",
+        unit_scale=True,
+        desc=name,
+        file=out,
+        disable=disable,
+        leave=False,
+        mininterval=0.0,
+    ) as bar:
         token = _METER.set(bar)
         try:
             yield

@@ -45,7 +45,9 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
             f"with {ws.noise_n:g} N rms noise; the controller reacts {1e3 * ws.latency:g} ms later"
         )
     if float(mis.dz) != 0.0:
-        lines.append(f"  hole height   dz = {1e3 * float(mis.dz):+.3f} mm: its top face is that much above where the robot believes it")
+        lines.append(
+            f"  hole height   dz = {1e3 * float(mis.dz):+.3f} mm: its top face is that much above where the robot believes it"
+        )
     lines.append("")
     cap = f.capture
     lines.append(
@@ -62,7 +64,11 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
         if not math.isnan(f.creep_peak_force_n):
             lines.append(
                 f"  creep check   a constant 0.1 % of full speed verifies at {f.creep_peak_force_n:.1f} N: "
-                + ("under the limit, so the estimate was pessimistic" if f.creep_peak_force_n <= s.force_limit else "over the limit")
+                + (
+                    "under the limit, so the estimate was pessimistic"
+                    if f.creep_peak_force_n <= s.force_limit
+                    else "over the limit"
+                )
             )
         c = f.correction
         lines.append(

@@ -97,8 +97,14 @@ class ResponseBatch:
 
     def __getitem__(self, i: int) -> Response:
         return Response(
-            self.t, self.q[i], self.qd[i], self.deflection[i], self.deflection_rate[i], Status(int(self.status[i])),
-            int(self.steps[i]), int(self.rejected[i]),
+            self.t,
+            self.q[i],
+            self.qd[i],
+            self.deflection[i],
+            self.deflection_rate[i],
+            Status(int(self.status[i])),
+            int(self.steps[i]),
+            int(self.rejected[i]),
         )
 
     @property
@@ -152,7 +158,13 @@ def simulate_response(
     q0s = as_vector(q0, "q0", 3)[None, :]
     wrenches = as_vector(wrench, "wrench", 3)[None, :]
     return simulate_response_batch(
-        robot, q0s, wrenches, duration=duration, dt=dt, wrench_frame=wrench_frame, sample_every=sample_every,
+        robot,
+        q0s,
+        wrenches,
+        duration=duration,
+        dt=dt,
+        wrench_frame=wrench_frame,
+        sample_every=sample_every,
         error_control=error_control,
     )[0]
 

@@ -167,9 +167,7 @@ class Scara(_core.Scara):
         return (functools.partial(type(self), **self.to_dict()), ())
 
 
-def parse_robot_mapping(
-    data: Mapping[str, Any], *, source: str | None = None, prefix: str = ""
-) -> dict[str, Any]:
+def parse_robot_mapping(data: Mapping[str, Any], *, source: str | None = None, prefix: str = "") -> dict[str, Any]:
     """Check a robot mapping's keys and value shapes; return constructor keyword arguments."""
     if not isinstance(data, Mapping):
         raise ConfigError(prefix.rstrip(".") or "robot", data, "a table of robot parameters", source)

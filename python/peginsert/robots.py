@@ -90,7 +90,9 @@ def load_robot(name: str, *, field: str = "robot", source: str | None = None) ->
         if entry.name == name:
             return Scara.adept_one() if entry.file == _DEFAULT_FILE else entry.load()
     known = ", ".join(f'"{n}"' for n in robot_names())
-    raise ConfigError(field, name, f"one of the library's robots ({known}), a robot TOML file, or a [robot] table", source)
+    raise ConfigError(
+        field, name, f"one of the library's robots ({known}), a robot TOML file, or a [robot] table", source
+    )
 
 
 @functools.lru_cache(maxsize=1)
@@ -117,7 +119,9 @@ def _entry(file: str) -> RobotEntry:
         if m and re.search(r"\bpublished\b", m.group(2).lower()) and m.group(1) not in published:
             published.append(m.group(1))
     stem = file.rsplit("/", 1)[-1].removesuffix(".toml")
-    return RobotEntry(stem, str(data.get("name", stem)), file, round(float(a1) + float(a2), 12), tuple(published), source)
+    return RobotEntry(
+        stem, str(data.get("name", stem)), file, round(float(a1) + float(a2), 12), tuple(published), source
+    )
 
 
 @functools.cache

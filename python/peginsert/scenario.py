@@ -39,7 +39,6 @@ __all__ = ["FORCE_LIMIT_KINDS", "Scenario", "read_sensor_table"]
 FORCE_LIMIT_KINDS: tuple[str, ...] = ("resultant", "axial", "lateral", "normal")
 
 
-
 #: The finest step a scenario may ask for (s): finer, one verification takes over 1e8 steps.
 MIN_DT = 1e-7
 #: The largest lateral misalignment |dx|, |dy| (m): more than 50 mm is not a peg-in-hole
@@ -49,6 +48,7 @@ MAX_ABS_OFFSET = column("dx").upper
 MAX_PART_SIZE = column("peg_width").upper
 #: The insertion pose keeps |sin theta2| at least this far from the elbow singularity.
 MIN_ABS_SIN_ELBOW = 0.01
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -131,9 +131,10 @@ class Scenario:
         self.robot.check_pose(pose, "insertion_pose")
         if not abs(math.sin(pose[1])) >= MIN_ABS_SIN_ELBOW:
             raise ParameterError(
-                "insertion_pose[1]", pose[1],
+                "insertion_pose[1]",
+                pose[1],
                 f"away from the elbow singularity: |sin theta2| >= {MIN_ABS_SIN_ELBOW:g} (rad; the arm cannot comply there)",
-            )  # fmt: skip
+            )
         object.__setattr__(self, "insertion_pose", pose)
         if self.misalignment.shape != ():
             raise ParameterError("misalignment", self.misalignment.shape, "a single misalignment (shape ())")
@@ -149,28 +150,47 @@ class Scenario:
             raise ParameterError("standoff", self.standoff, f"in (0, start_height = {self.start_height}) (m)")
         _check("insertion_depth", self.insertion_depth, 0.0, 1.0, "in (0, 1] (m)")
         _check("settle_time", self.settle_time, 0.0, 60.0, "in [0, 60] (s)", closed=True)
-        _check("dt", self.dt, MIN_DT, 0.01, f"in [{MIN_DT:g}, 0.01] (s): finer, a verification takes over 1e8 steps", closed=True)
-        for name, value in (("peg.width", self.peg.width), ("hole.width", self.hole.width),
-                            ("peg.chamfer_width", self.peg.chamfer_width), ("hole.chamfer_width", self.hole.chamfer_width)):  # fmt: skip
+        _check(
+            "dt",
+            self.dt,
+            MIN_DT,
+            0.01,
+            f"in [{MIN_DT:g}, 0.01] (s): finer, a verification takes over 1e8 steps",
+            closed=True,
+        )
+        for name, value in (
+            ("peg.width", self.peg.width),
+            ("hole.width", self.hole.width),
+            ("peg.chamfer_width", self.peg.chamfer_width),
+            ("hole.chamfer_width", self.hole.chamfer_width),
+        ):
             top = column(name.replace(".", "_")).upper  # the parts' other limits: Peg and Hole
             if not value <= top:
                 raise ParameterError(name, value, f"<= {top:g} (m): parts up to a metre")
         if self.peg.width >= self.hole.width:
             raise ParameterError("hole.width", self.hole.width, f"> peg.width = {self.peg.width} (m): the peg must fit")
         if self.guard_speed is not None:
-            _check("guard_speed", self.guard_speed, 0.0, self.robot.quill_full_speed,
-                   f"in (0, the robot's full quill speed {self.robot.quill_full_speed:g}] (m/s)")
+            _check(
+                "guard_speed",
+                self.guard_speed,
+                0.0,
+                self.robot.quill_full_speed,
+                f"in (0, the robot's full quill speed {self.robot.quill_full_speed:g}] (m/s)",
+            )
             object.__setattr__(self, "guard_speed", float(self.guard_speed))
         for name in ("dz", "dx", "dy", "dyaw"):
             check_column(name, float(getattr(self.misalignment, name)), field=f"misalignment.{name}")
         bore = crossing_depth(self.peg, self.hole)
         if not float(self.insertion_depth) > bore:
             raise ParameterError(
-                "insertion_depth", self.insertion_depth,
+                "insertion_depth",
+                self.insertion_depth,
                 f"> {bore:.6g} (m), the depth below the top face where the chamfer crossing ends: the peg must enter the bore",
-            )  # fmt: skip
+            )
         if self.error_control is not None and not isinstance(self.error_control, ErrorControl):
-            raise ParameterError("error_control", type(self.error_control).__name__, "a peginsert.integrator.ErrorControl or None")
+            raise ParameterError(
+                "error_control", type(self.error_control).__name__, "a peginsert.integrator.ErrorControl or None"
+            )
         if self.sensor is not None:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
@@ -228,9 +248,13 @@ class Scenario:
     def row(self, mis: Misalignment | None = None) -> NDArray[np.float64]:
         """This scenario as a core scenario row, shape (15,) (optionally another misalignment)."""
         return scenario_rows(
-            self.peg, self.hole, self.misalignment if mis is None else mis, friction=self.friction,
-            contact_stiffness=self.contact.stiffness, contact_damping=self.contact.damping,
-        )  # fmt: skip
+            self.peg,
+            self.hole,
+            self.misalignment if mis is None else mis,
+            friction=self.friction,
+            contact_stiffness=self.contact.stiffness,
+            contact_damping=self.contact.damping,
+        )
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed."""
@@ -279,7 +303,9 @@ class Scenario:
             )
             if "friction" in contact:
                 kwargs["friction"] = r.number("contact.friction", contact["friction"])
-            kwargs["contact"] = ContactModel(**{k: r.number(f"contact.{k}", v) for k, v in contact.items() if k != "friction"})
+            kwargs["contact"] = ContactModel(
+                **{k: r.number(f"contact.{k}", v) for k, v in contact.items() if k != "friction"}
+            )
             kwargs["force_limit"] = r.number("limits.force", limits["force"])
             if "force_kind" in limits:
                 kwargs["force_limit_kind"] = r.string("limits.force_kind", limits["force_kind"])
@@ -307,8 +333,16 @@ class Scenario:
         data: dict[str, Any] = {
             "robot": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.robot.to_dict().items()},
             "pose": {"insertion_pose": list(self.insertion_pose)},
-            "peg": {"width": self.peg.width, "chamfer_width": self.peg.chamfer_width, "chamfer_angle": self.peg.chamfer_angle},
-            "hole": {"width": self.hole.width, "chamfer_width": self.hole.chamfer_width, "chamfer_angle": self.hole.chamfer_angle},
+            "peg": {
+                "width": self.peg.width,
+                "chamfer_width": self.peg.chamfer_width,
+                "chamfer_angle": self.peg.chamfer_angle,
+            },
+            "hole": {
+                "width": self.hole.width,
+                "chamfer_width": self.hole.chamfer_width,
+                "chamfer_angle": self.hole.chamfer_angle,
+            },
             "misalignment": {"dx": float(mis.dx), "dy": float(mis.dy), "dyaw": float(mis.dyaw), "dz": float(mis.dz)},
             "contact": {"friction": self.friction, **self.contact.to_dict()},
             "limits": {"force": self.force_limit, "force_kind": self.force_limit_kind}
@@ -337,7 +371,7 @@ class Scenario:
             f"# widths up to {MAX_PART_SIZE:g} m, the hole wider than the peg; insertion_depth past the chamfer, at most 1 m;\n"
             f"# insertion_pose theta2 with |sin theta2| >= {MIN_ABS_SIN_ELBOW:g}; simulation.dt in [{MIN_DT:g}, 0.01] s\n"
             "# (a plan of fine steps says how long it will take); contact.stiffness: see docs/method.md,\n"
-            "# \"Choosing the contact stiffness\"; every value is checked, and an error names its key.\n"
+            '# "Choosing the contact stiffness"; every value is checked, and an error names its key.\n'
         )
         text = toml_text(data, SCENARIO_KEYS, header=header)
         if path is not None:
@@ -410,7 +444,9 @@ def _read_integrator(r: _Reader, sim: Mapping[str, Any]) -> ErrorControl | None:
     if name == INTEGRATORS[0]:
         if given:
             key = sorted(given)[0]
-            raise ConfigError(f"simulation.{key}", given[key], f'no tolerance with integrator = "{INTEGRATORS[0]}"', r.source)
+            raise ConfigError(
+                f"simulation.{key}", given[key], f'no tolerance with integrator = "{INTEGRATORS[0]}"', r.source
+            )
         return None
     try:
         return ErrorControl(**{k: r.number(f"simulation.{k}", v) for k, v in given.items()})
@@ -449,9 +485,12 @@ def _read_sensor(r: _Reader, table: Mapping[str, Any]) -> WristSensor | None:
 def _read_robot(value: Any, source: str | None, base: Path | None) -> Scara:
     if isinstance(value, str) and not value.strip():
         raise ConfigError(
-            "robot", value, 'a robot name (peginsert robots lists them), a robot TOML file, a [robot] table or '
-            '{ urdf = "arm.urdf", servo = "gains.toml" }', source,
-        )  # fmt: skip
+            "robot",
+            value,
+            "a robot name (peginsert robots lists them), a robot TOML file, a [robot] table or "
+            '{ urdf = "arm.urdf", servo = "gains.toml" }',
+            source,
+        )
     if isinstance(value, str):
         from peginsert.robots import load_robot, robot_names
 
@@ -490,7 +529,9 @@ class _Reader:
     def only(self, allowed: set[str]) -> None:
         unknown = sorted(set(self.data) - allowed)
         if unknown:
-            raise ConfigError(unknown[0], self.data[unknown[0]], f"one of the sections {', '.join(sorted(allowed))}", self.source)
+            raise ConfigError(
+                unknown[0], self.data[unknown[0]], f"one of the sections {', '.join(sorted(allowed))}", self.source
+            )
 
     def table(self, name: str, allowed: set[str], *, required: set[str] = frozenset()) -> dict[str, Any]:  # type: ignore[assignment]
         value = self.data.get(name, {})
@@ -498,7 +539,9 @@ class _Reader:
             raise ConfigError(name, value, "a table", self.source)
         unknown = sorted(set(value) - allowed)
         if unknown:
-            raise ConfigError(f"{name}.{unknown[0]}", value[unknown[0]], f"one of {', '.join(sorted(allowed))}", self.source)
+            raise ConfigError(
+                f"{name}.{unknown[0]}", value[unknown[0]], f"one of {', '.join(sorted(allowed))}", self.source
+            )
         missing = sorted(required - set(value))
         if missing:
             raise ConfigError(f"{name}.{missing[0]}", None, "a value (this key is required)", self.source)

@@ -58,8 +58,12 @@ class WristSensor:
     latency: float = 2e-3
 
     def __post_init__(self) -> None:
-        for name, lo_open, hi in (("sample_period", True, _MAX_PERIOD), ("noise_n", False, math.inf),
-                                  ("threshold_n", True, math.inf), ("latency", True, _MAX_PERIOD)):
+        for name, lo_open, hi in (
+            ("sample_period", True, _MAX_PERIOD),
+            ("noise_n", False, math.inf),
+            ("threshold_n", True, math.inf),
+            ("latency", True, _MAX_PERIOD),
+        ):
             v = getattr(self, name)
             bad = isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
             if not bad:

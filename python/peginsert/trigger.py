@@ -77,11 +77,17 @@ class TouchTriggered:
             if not getattr(self, name) > 0:
                 raise ParameterError(name, getattr(self, name), "> 0")
         if float(self.crossing.knots[0, 1]) != 0.0:
-            raise ParameterError("crossing.knots[0][1] (z)", float(self.crossing.knots[0, 1]), "0 (m): relative to the reaction")
+            raise ParameterError(
+                "crossing.knots[0][1] (z)", float(self.crossing.knots[0, 1]), "0 (m): relative to the reaction"
+            )
         names = self.profile.phase_names
         tail = self.crossing.phase_names + FINISH_PHASES
-        if len(tail) >= len(names) or names[-len(tail):] != tail:
-            raise ParameterError("crossing.phase_names", self.crossing.phase_names, f"the phases before {FINISH_PHASES} at the end of {names}")
+        if len(tail) >= len(names) or names[-len(tail) :] != tail:
+            raise ParameterError(
+                "crossing.phase_names",
+                self.crossing.phase_names,
+                f"the phases before {FINISH_PHASES} at the end of {names}",
+            )
 
     @property
     def phase_names(self) -> tuple[str, ...]:
@@ -133,7 +139,9 @@ class TouchTriggered:
         crossing, _ = self.crossing.sample(np.minimum(tau, self.crossing.end_time))
         z0, v0, t0 = self._finish_start(r)
         d = self.target - z0
-        t_acc, t_cruise, peak, t_end, brake = _trapezoid_times(d, v0, max(self.finish_speed, v0), self.acceleration, full=True)
+        t_acc, t_cruise, peak, t_end, brake = _trapezoid_times(
+            d, v0, max(self.finish_speed, v0), self.acceleration, full=True
+        )
         u = np.clip(t - t0, 0.0, None)
         a = self.acceleration
         acc = np.minimum(u, t_acc)
@@ -195,7 +203,10 @@ class TouchTriggered:
 
     def as_core(
         self,
-    ) -> tuple[tuple[NDArray[np.float64], list[float]], tuple[float, float, tuple[NDArray[np.float64], list[float]], tuple[float, float, float, float]]]:
+    ) -> tuple[
+        tuple[NDArray[np.float64], list[float]],
+        tuple[float, float, tuple[NDArray[np.float64], list[float]], tuple[float, float, float, float]],
+    ]:
         """The ``(profile, (arm_from, arm_until, crossing, finish))`` pair the Rust core takes."""
         finish = (self.crossing.end_time, self.finish_speed, self.acceleration, self.target)
         return self.profile.as_core(), (self.arm_from, self.arm_until, self.crossing.as_core(), finish)

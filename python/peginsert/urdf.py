@@ -136,9 +136,13 @@ def robot_from_scenario_table(value: Mapping[str, Any], source: str | None, base
     the scenario file; ``servo`` may be an inline table; optional ``name``)."""
     unknown = sorted(set(value) - {"urdf", "servo", "name"})
     if unknown:
-        raise ConfigError(f"robot.{unknown[0]}", value[unknown[0]], "with robot.urdf, only the keys urdf, servo and name", source)
+        raise ConfigError(
+            f"robot.{unknown[0]}", value[unknown[0]], "with robot.urdf, only the keys urdf, servo and name", source
+        )
     if "servo" not in value:
-        raise ConfigError("robot.servo", None, 'a servo file beside robot.urdf: servo = "gains.toml" (URDF has no gains)', source)
+        raise ConfigError(
+            "robot.servo", None, 'a servo file beside robot.urdf: servo = "gains.toml" (URDF has no gains)', source
+        )
     name = value.get("name")
     if name is not None and not isinstance(name, str):
         raise ConfigError("robot.name", name, "a string", source)
@@ -223,21 +227,23 @@ class _Model:
             found = ", ".join(f"{j.name!r} ({j.kind})" for j in self.joints) or "none"
             n_rev = kinds.count("R")
             raise self.fail(
-                "joints", f"{n_rev} revolute and {len(kinds) - n_rev} prismatic: {found}",
+                "joints",
+                f"{n_rev} revolute and {len(kinds) - n_rev} prismatic: {found}",
                 "a SCARA chain from the base: 3 revolute joints and 1 prismatic, in the order "
                 "revolute, revolute, revolute, prismatic or revolute, revolute, prismatic, revolute",
-            )  # fmt: skip
+            )
         for j in self.joints:
             sin = math.hypot(j.axis[0], j.axis[1])
             if sin > AXIS_TOLERANCE:
                 axis = "(" + ", ".join(f"{v:.6g}" for v in j.axis) + ")"
                 what = "revolute" if j.kind != "prismatic" else "prismatic"
                 raise self.fail(
-                    f"joint {j.name!r} axis", axis,
+                    f"joint {j.name!r} axis",
+                    axis,
                     f"a vertical axis: this {what} joint's axis, in the base frame, is "
                     f"{math.degrees(math.asin(min(sin, 1.0))):.3g} deg from z, not vertical; a "
                     "SCARA's revolute and prismatic axes are parallel to the base z axis",
-                )  # fmt: skip
+                )
         revolute = [j for j in self.joints if j.kind != "prismatic"]
         prismatic = next(j for j in self.joints if j.kind == "prismatic")
         shoulder, elbow, wrist = revolute
@@ -248,9 +254,10 @@ class _Model:
             if a < 1e-9:
                 nxt = elbow if j is shoulder else wrist
                 raise self.fail(
-                    f"joint {nxt.name!r} origin", f"on the axis of joint {j.name!r}",
+                    f"joint {nxt.name!r} origin",
+                    f"on the axis of joint {j.name!r}",
                     "a link length > 0: the horizontal distance between successive revolute axes",
-                )  # fmt: skip
+                )
         m1, r1, i1 = self._link(shoulder, link1, u1, a1)
         m2, r2, i2 = self._link(elbow, link2, u2, a2)
         # The wrist bodies: everything beyond the elbow's body.
@@ -261,13 +268,15 @@ class _Model:
         m4 = sum(b.mass for b in distal)
         if not m4 > 0.0:
             links = ", ".join(repr(n) for b in distal for n in b.links)
-            raise self.fail(f"links {links}", "no mass", "an <inertial> with a <mass> > 0 on the wrist and quill links (m4)")
-        after_wrist = self.joints[self.joints.index(wrist):]
+            raise self.fail(
+                f"links {links}", "no mass", "an <inertial> with a <mass> > 0 on the wrist and quill links (m4)"
+            )
+        after_wrist = self.joints[self.joints.index(wrist) :]
         i4 = sum(j.body.izz_about(wrist.origin) for j in after_wrist if j.body.mass > 0.0)
         if prismatic is self.joints[2]:  # R R P R: the quill body turns with link 2
             quill = prismatic.body
             i2 += sum(izz for _, _, izz in quill.parts)
-        quill_mass = sum(j.body.mass for j in self.joints[self.joints.index(prismatic):])
+        quill_mass = sum(j.body.mass for j in self.joints[self.joints.index(prismatic) :])
         # Joint angles in the model's convention: counter-clockwise from above, theta1 from the
         # base x axis to link 1, theta2 from link 1 to link 2 (0: straight), theta4 from the
         # URDF's wrist zero.
@@ -292,9 +301,10 @@ class _Model:
         links = ", ".join(repr(n) for n in body.links)
         if not body.mass > 0.0:
             raise self.fail(
-                f"link {links} (moved by joint {joint.name!r})", "no <inertial> mass",
+                f"link {links} (moved by joint {joint.name!r})",
+                "no <inertial> mass",
                 "an <inertial> block with <mass> > 0, its <origin> (the centre of mass) and <inertia>",
-            )  # fmt: skip
+            )
         c = body.com()
         d = (c - joint.origin)[:2]
         r = float(d @ u[:2])
@@ -303,12 +313,13 @@ class _Model:
         if h > tol or r < -tol:
             where = f"{h * 1e3:.4g} mm off the link line" if h > tol else f"{-r * 1e3:.4g} mm behind the joint axis"
             raise self.fail(
-                f"link {links} centre of mass", where,
+                f"link {links} centre of mass",
+                where,
                 f"within {tol * 1e3:.3g} mm of the line from joint {joint.name!r}'s axis to the next "
                 "axis, and not behind the joint: the planar model puts each link's centre of mass "
                 f"on its line (tolerance: the smaller of {COM_TOLERANCE * 1e3:g} mm and "
                 f"{COM_TOLERANCE_RELATIVE:.0%} of the link length)",
-            )  # fmt: skip
+            )
         # The inertia about the COM's foot on the link line: exact about the joint axis.
         foot = joint.origin[:2] + max(r, 0.0) * u[:2]
         return body.mass, max(r, 0.0), body.izz_about(np.array([foot[0], foot[1], 0.0]))
@@ -319,17 +330,20 @@ class _Model:
         if h > tol:
             links = ", ".join(repr(n) for n in body.links)
             raise self.fail(
-                f"link {links} centre of mass", f"{h * 1e3:.4g} mm off the wrist axis",
+                f"link {links} centre of mass",
+                f"{h * 1e3:.4g} mm off the wrist axis",
                 f"within {tol * 1e3:.3g} mm of the axis of joint {wrist.name!r}: the planar model "
                 "puts the wrist and quill mass on the wrist axis",
-            )  # fmt: skip
+            )
 
     def _limits(self, joint: _Joint, offset: float) -> tuple[float, float]:
         sign = 1.0 if joint.axis[2] > 0.0 else -1.0
         if joint.kind == "continuous":
             return (-math.pi, math.pi)
         if joint.limits is None:
-            raise self.fail(f"joint {joint.name!r} limit", None, "a <limit lower=... upper=...> (rad) on a revolute joint")
+            raise self.fail(
+                f"joint {joint.name!r} limit", None, "a <limit lower=... upper=...> (rad) on a revolute joint"
+            )
         lo, hi = joint.limits
         lo, hi = (lo, hi) if sign > 0 else (-hi, -lo)
         return (lo + offset, hi + offset)
@@ -346,9 +360,12 @@ def _read_urdf(path: Path, source: str) -> _Model:
         raise ConfigError("urdf", source, "an existing URDF file")
     try:
         urdf = yourdfpy.URDF.load(
-            str(path), build_scene_graph=False, build_collision_scene_graph=False,
-            load_meshes=False, load_collision_meshes=False,
-        )  # fmt: skip
+            str(path),
+            build_scene_graph=False,
+            build_collision_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
+        )
     except Exception as e:  # lxml, or a malformed element yourdfpy trips on
         raise ConfigError("urdf", f"{type(e).__name__}: {e}", "a well-formed URDF", source) from None
     robot = urdf.robot
@@ -399,12 +416,22 @@ def _read_urdf(path: Path, source: str) -> _Model:
                 velocity = None
                 if j.limit is not None and j.limit.velocity is not None and float(j.limit.velocity) > 0.0:
                     velocity = float(j.limit.velocity)
-                joint = _Joint(j.name, j.type, child_pose[:3, 3].copy(), child_pose[:3, :3] @ axis / norm, limits,
-                               velocity, _Body(), body)  # fmt: skip
+                joint = _Joint(
+                    j.name,
+                    j.type,
+                    child_pose[:3, 3].copy(),
+                    child_pose[:3, :3] @ axis / norm,
+                    limits,
+                    velocity,
+                    _Body(),
+                    body,
+                )
                 joints.append(joint)
                 stack.append((j.child, child_pose, joint.body, joint))
             else:
-                raise fail(f"joint {j.name!r}", f"type {j.type!r}", "revolute, continuous, prismatic or fixed joints (a SCARA)")
+                raise fail(
+                    f"joint {j.name!r}", f"type {j.type!r}", "revolute, continuous, prismatic or fixed joints (a SCARA)"
+                )
     # The chain: each movable joint's parent body is the previous joint's body, no branches.
     after: dict[int, list[_Joint]] = {}
     for jt in joints:
@@ -413,9 +440,10 @@ def _read_urdf(path: Path, source: str) -> _Model:
         if len(group) > 1:
             names = ", ".join(repr(n) for n in group[0].parent_body.links)
             raise fail(
-                f"link {names}", f"the parent of movable joints {', '.join(repr(jt.name) for jt in group)}",
+                f"link {names}",
+                f"the parent of movable joints {', '.join(repr(jt.name) for jt in group)}",
                 "a single chain of joints (a SCARA has no branches: remove a gripper's finger joints)",
-            )  # fmt: skip
+            )
     ordered: list[_Joint] = []
     current = base_body
     while id(current) in after:

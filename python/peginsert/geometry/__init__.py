@@ -32,7 +32,6 @@ arrays of the misalignment's shape; a misalignment of shape ``()`` gives Python 
 ``bool`` results. A vectorised call equals the loop of scalar calls exactly.
 """
 
-
 from __future__ import annotations
 
 from peginsert.geometry.chamfer import (

@@ -158,7 +158,9 @@ def capture_arrays(
     all broadcast together (m, m, m, m, rad). For tolerance studies that sample the parts."""
     k = yaw_factor_array(np.asarray(dyaw, dtype=np.float64))
     d = np.maximum(np.abs(np.asarray(dx, dtype=np.float64)), np.abs(np.asarray(dy, dtype=np.float64)))
-    captured, margin = _capture_test(np.asarray(lead_width, dtype=np.float64), np.asarray(entry_width, dtype=np.float64), k, d)
+    captured, margin = _capture_test(
+        np.asarray(lead_width, dtype=np.float64), np.asarray(entry_width, dtype=np.float64), k, d
+    )
     return np.asarray(captured, dtype=np.bool_), np.asarray(margin, dtype=np.float64)
 
 
@@ -281,18 +283,31 @@ def chamfer_depth_arrays(
     m and rad, as the study's quantities), for tolerance studies that sample the parts: the
     depth below the real top face at which each peg first rests on a chamfer (NaN where it is
     not captured)."""
-    f = [np.asarray(a, dtype=np.float64) for a in (peg_width, peg_chamfer_width, peg_chamfer_angle, hole_width,
-                                                   hole_chamfer_width, hole_chamfer_angle)]
+    f = [
+        np.asarray(a, dtype=np.float64)
+        for a in (peg_width, peg_chamfer_width, peg_chamfer_angle, hole_width, hole_chamfer_width, hole_chamfer_angle)
+    ]
     pw, pcw, pca, hw, hcw, hca = f
     tan_peg, tan_hole = np.tan(pca), np.tan(hca)
     k = yaw_factor_array(np.asarray(dyaw, dtype=np.float64))
     d = np.maximum(np.abs(np.asarray(dx, dtype=np.float64)), np.abs(np.asarray(dy, dtype=np.float64)))
-    z = _chamfer_depth(pw / 2, pw / 2 - pcw, hw / 2, hw / 2 + hcw, pcw * tan_peg, hcw * tan_hole, tan_peg, tan_hole, k, d)
+    z = _chamfer_depth(
+        pw / 2, pw / 2 - pcw, hw / 2, hw / 2 + hcw, pcw * tan_peg, hcw * tan_hole, tan_peg, tan_hole, k, d
+    )
     return np.asarray(z, dtype=np.float64)
 
 
 def _chamfer_depth(
-    half_p: Any, half_tip: Any, half_w: Any, half_mouth: Any, h_peg: Any, h_hole: Any, tan_peg: Any, tan_hole: Any, k: Any, d: Any
+    half_p: Any,
+    half_tip: Any,
+    half_w: Any,
+    half_mouth: Any,
+    h_peg: Any,
+    h_hole: Any,
+    tan_peg: Any,
+    tan_hole: Any,
+    k: Any,
+    d: Any,
 ) -> Any:
     """The four bounds of :func:`chamfer_depth`'s notes, broadcast over every argument."""
     captured = k * (2 * half_tip) + 2.0 * d <= 2 * half_mouth

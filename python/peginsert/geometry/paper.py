@@ -165,9 +165,7 @@ def depth_increment(
     try:
         np.broadcast_shapes(mis_from.shape, mis_to.shape)
     except ValueError:
-        raise ShapeError(
-            "mis_from, mis_to", (mis_from.shape, mis_to.shape), "shapes that broadcast together"
-        ) from None
+        raise ShapeError("mis_from, mis_to", (mis_from.shape, mis_to.shape), "shapes that broadcast together") from None
     k0, d0 = factor_and_offset(mis_from)
     k1, d1 = factor_and_offset(mis_to)
     tan_a = math.tan(a)

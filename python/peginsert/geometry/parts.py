@@ -266,9 +266,7 @@ def check_parts(peg: Any, hole: Any) -> None:
     if not isinstance(hole, Hole):
         raise ParameterError("hole", type(hole).__name__, "a peginsert.Hole")
     if not peg.width < hole.width:
-        raise ParameterError(
-            "hole.width", hole.width, f"> peg.width = {peg.width!r} m (the peg must fit the bore)"
-        )
+        raise ParameterError("hole.width", hole.width, f"> peg.width = {peg.width!r} m (the peg must fit the bore)")
 
 
 def check_misalignment(field: str, mis: Any) -> None:

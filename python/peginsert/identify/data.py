@@ -63,22 +63,39 @@ _F64 = NDArray[np.float64]
 
 #: The static push test's columns and their units.
 STATIC_COLUMNS: dict[str, str] = {
-    "q1_rad": "rad", "q2_rad": "rad", "q4_rad": "rad",
-    "fx_n": "N", "fy_n": "N", "tz_nm": "N m",
-    "dx_m": "m", "dy_m": "m", "dpsi_rad": "rad",
-}  # fmt: skip
+    "q1_rad": "rad",
+    "q2_rad": "rad",
+    "q4_rad": "rad",
+    "fx_n": "N",
+    "fy_n": "N",
+    "tz_nm": "N m",
+    "dx_m": "m",
+    "dy_m": "m",
+    "dpsi_rad": "rad",
+}
 #: The modal test's columns and their units.
 MODAL_COLUMNS: dict[str, str] = {
-    "q1_rad": "rad", "q2_rad": "rad", "q4_rad": "rad",
-    "mode": "1, 2 or 3, by ascending frequency", "frequency_hz": "Hz", "damping_ratio": "dimensionless",
-}  # fmt: skip
+    "q1_rad": "rad",
+    "q2_rad": "rad",
+    "q4_rad": "rad",
+    "mode": "1, 2 or 3, by ascending frequency",
+    "frequency_hz": "Hz",
+    "damping_ratio": "dimensionless",
+}
 #: The step response's columns and their units.
 STEP_COLUMNS: dict[str, str] = {
-    "test": "a name", "t_s": "s",
-    "q1_rad": "rad", "q2_rad": "rad", "q4_rad": "rad",
-    "fx_n": "N", "fy_n": "N", "tz_nm": "N m",
-    "dx_m": "m", "dy_m": "m", "dpsi_rad": "rad",
-}  # fmt: skip
+    "test": "a name",
+    "t_s": "s",
+    "q1_rad": "rad",
+    "q2_rad": "rad",
+    "q4_rad": "rad",
+    "fx_n": "N",
+    "fy_n": "N",
+    "tz_nm": "N m",
+    "dx_m": "m",
+    "dy_m": "m",
+    "dpsi_rad": "rad",
+}
 _POSE = ("q1_rad", "q2_rad", "q4_rad")
 _WRENCH = ("fx_n", "fy_n", "tz_nm")
 _DEFLECTION = ("dx_m", "dy_m", "dpsi_rad")
@@ -180,7 +197,9 @@ def read_modal_csv(path: str | PathLike[str], robot: _core.Scara | None = None) 
     _check_poses(source, rows, table, robot)
     for i, (row, m) in enumerate(zip(rows, table["mode"])):
         if m not in (1.0, 2.0, 3.0):
-            raise ConfigError(f"row {row}, column mode", m, "1, 2 or 3 (the mode's rank by ascending frequency)", source)
+            raise ConfigError(
+                f"row {row}, column mode", m, "1, 2 or 3 (the mode's rank by ascending frequency)", source
+            )
         if not table["frequency_hz"][i] > 0:
             raise ConfigError(f"row {row}, column frequency_hz", table["frequency_hz"][i], "> 0 (Hz)", source)
         if not table["damping_ratio"][i] >= 0:
@@ -214,7 +233,9 @@ def read_step_csv(
     index = np.empty(rows.size, dtype=np.int64)
     for i, name in enumerate(names):
         if not name:
-            raise ConfigError(f"row {rows[i]}, column test", name, "the name of the test (experiment) the sample belongs to", source)
+            raise ConfigError(
+                f"row {rows[i]}, column test", name, "the name of the test (experiment) the sample belongs to", source
+            )
         if name not in tests:
             tests.append(name)
         index[i] = tests.index(name)
@@ -229,26 +250,34 @@ def read_step_csv(
         first = int(rows[idx[0]])
         if idx.size < cfg.min_step_samples:
             raise ConfigError(
-                f"rows {first}-{int(rows[idx[-1]])}, column t_s", int(idx.size),
-                f"at least {cfg.min_step_samples} samples in test {name!r} (IdentifySettings.min_step_samples)", source,
-            )  # fmt: skip
+                f"rows {first}-{int(rows[idx[-1]])}, column t_s",
+                int(idx.size),
+                f"at least {cfg.min_step_samples} samples in test {name!r} (IdentifySettings.min_step_samples)",
+                source,
+            )
         for a, b in zip(idx[:-1], idx[1:]):
             if not t[b] > t[a]:
                 raise ConfigError(
-                    f"row {rows[b]}, column t_s", float(t[b]),
-                    f"> {t[a]:.9g} s, test {name!r}'s previous sample (row {rows[a]}): time increases within a test", source,
-                )  # fmt: skip
+                    f"row {rows[b]}, column t_s",
+                    float(t[b]),
+                    f"> {t[a]:.9g} s, test {name!r}'s previous sample (row {rows[a]}): time increases within a test",
+                    source,
+                )
         if t[idx[0]] < 0:
-            raise ConfigError(f"row {first}, column t_s", float(t[idx[0]]), ">= 0 (s): t = 0 is the step's onset", source)
+            raise ConfigError(
+                f"row {first}, column t_s", float(t[idx[0]]), ">= 0 (s): t = 0 is the step's onset", source
+            )
         for j, column in enumerate(_POSE):
             off = np.flatnonzero(np.abs(q[idx, j] - q[idx[0], j]) > cfg.pose_tolerance_rad)
             if off.size:
                 i = idx[off[0]]
                 raise ConfigError(
-                    f"row {rows[i]}, column {column}", float(q[i, j]),
+                    f"row {rows[i]}, column {column}",
+                    float(q[i, j]),
                     f"{q[idx[0], j]!r} rad, test {name!r}'s pose from row {first} (to {cfg.pose_tolerance_rad:g} rad): "
-                    "one test holds one pose; give another pose another test name", source,
-                )  # fmt: skip
+                    "one test holds one pose; give another pose another test name",
+                    source,
+                )
         mean = w[idx].mean(axis=0)
         tol_f = max(cfg.step_wrench_tolerance * float(np.hypot(mean[0], mean[1])), cfg.step_force_floor_n)
         tol_t = max(cfg.step_wrench_tolerance * abs(float(mean[2])), cfg.step_torque_floor_nm)
@@ -257,19 +286,28 @@ def read_step_csv(
             if off.size:
                 i = idx[off[0]]
                 raise ConfigError(
-                    f"row {rows[i]}, column {column}", float(w[i, j]),
+                    f"row {rows[i]}, column {column}",
+                    float(w[i, j]),
                     f"{mean[j]:.6g} +- {tol:.3g} {unit}, test {name!r}'s step (the mean of its readings; "
                     "IdentifySettings.step_wrench_tolerance): the response model takes a step, a constant wrench "
-                    "from t = 0, not a tap or a ramp", source,
-                )  # fmt: skip
+                    "from t = 0, not a tap or a ramp",
+                    source,
+                )
         poses[k] = q[idx[0]]
         steps[k] = mean
         step_cov[k] = np.cov(w[idx].T) / idx.size
     order = np.lexsort((t, index))  # each test's samples together, in time order
     return StepData(
-        source, tuple(tests), poses, steps, index[order], t[order],
-        np.column_stack([table[c] for c in _DEFLECTION])[order], rows[order], step_cov,
-    )  # fmt: skip
+        source,
+        tuple(tests),
+        poses,
+        steps,
+        index[order],
+        t[order],
+        np.column_stack([table[c] for c in _DEFLECTION])[order],
+        rows[order],
+        step_cov,
+    )
 
 
 def _read(
@@ -290,8 +328,12 @@ def _read(
         stem = name.rsplit("_", 1)[0] if name not in _UNITLESS else name
         other = next((h for h in header if h.rsplit("_", 1)[0] == stem), None)
         if other is not None:
-            raise ConfigError(f"row 1, column {other}", other, f"the column {name} ({unit}): this column is in other units", source)
-        raise ConfigError(f"row 1, column {name}", None, f"a column {name} ({unit}); the header needs {','.join(columns)}", source)
+            raise ConfigError(
+                f"row 1, column {other}", other, f"the column {name} ({unit}): this column is in other units", source
+            )
+        raise ConfigError(
+            f"row 1, column {name}", None, f"a column {name} ({unit}); the header needs {','.join(columns)}", source
+        )
     rows: list[int] = []
     values: dict[str, list[float]] = {name: [] for name in columns if name not in text_columns}
     text: dict[str, list[str]] = {name: [] for name in text_columns}
@@ -322,10 +364,12 @@ def _check_poses(source: str, rows: NDArray[np.int64], table: dict[str, _F64], r
         q = np.array([table[c][i] for c in _POSE])
         if abs(math.sin(q[1])) < _core.MIN_ABS_SIN_ELBOW:
             raise ConfigError(
-                f"row {row}, column q2_rad", float(q[1]),
+                f"row {row}, column q2_rad",
+                float(q[1]),
                 f"|sin(q2)| >= {_core.MIN_ABS_SIN_ELBOW:g}: at q2 = 0 or pi the arm is at the elbow "
-                "singularity (its Jacobian is singular) and the test does not see each joint", source,
-            )  # fmt: skip
+                "singularity (its Jacobian is singular) and the test does not see each joint",
+                source,
+            )
         if robot is not None:
             try:
                 robot.check_pose(q)

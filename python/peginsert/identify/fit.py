@@ -44,7 +44,15 @@ from peginsert.identify.settings import IdentifySettings
 from peginsert.response import simulate_response_batch
 from peginsert.robot import Scara
 
-__all__ = ["FIT_GROUPS", "MAX_CORRELATION", "RESIDUAL_KINDS", "identify", "predict_modal", "predict_static", "predict_step"]
+__all__ = [
+    "FIT_GROUPS",
+    "MAX_CORRELATION",
+    "RESIDUAL_KINDS",
+    "identify",
+    "predict_modal",
+    "predict_static",
+    "predict_step",
+]
 
 _F64 = NDArray[np.float64]
 
@@ -136,7 +144,9 @@ def identify(
     if m is not None or st is not None:
         fitted += [("servo_damping", j) for j in range(3)]
     if groups and m is None and st is None:
-        raise ConfigError("fit", groups[0], "a step response or a modal test as well: a static push does not see the payload")
+        raise ConfigError(
+            "fit", groups[0], "a step response or a modal test as well: a static push does not see the payload"
+        )
     for g in dict.fromkeys(groups):
         fitted += list(FIT_GROUPS[g])
     _check_counts(s, m, st, fitted)
@@ -178,12 +188,17 @@ def identify(
             h = np.where(x + h > upper, -h, h)
             return _columns(lambda y: raw(y)[0] / sigma, x, h, f0, workers)
 
-        result = least_squares(weighted, x0, jac=forward, method="trf", bounds=(lower, upper),
-                               xtol=tol, ftol=tol, gtol=tol)  # fmt: skip
+        result = least_squares(
+            weighted, x0, jac=forward, method="trf", bounds=(lower, upper), xtol=tol, ftol=tol, gtol=tol
+        )
         x0 = result.x
         r_units = result.fun * sigma  # the residuals at result.x, in the data's units
-        scale = np.array([max(_rms(r_units[kinds == k]), 1e-9 * _measured_scale(s, m, st, k)) if np.any(kinds == k) else 1.0
-                          for k in range(len(RESIDUAL_KINDS))])  # fmt: skip
+        scale = np.array(
+            [
+                max(_rms(r_units[kinds == k]), 1e-9 * _measured_scale(s, m, st, k)) if np.any(kinds == k) else 1.0
+                for k in range(len(RESIDUAL_KINDS))
+            ]
+        )
     assert result is not None
     x = result.x
     sigma = scale[kinds]
@@ -211,8 +226,18 @@ def identify(
         name = f"{field}[{j}]"
         prior_value = float(base[field][j])
         if key not in fitted:
-            estimates.append(ParameterEstimate(name, label, unit, prior_value, prior_value, math.nan, NOT_SEEN,
-                                               "no data of this kind sees it: left at its prior value"))  # fmt: skip
+            estimates.append(
+                ParameterEstimate(
+                    name,
+                    label,
+                    unit,
+                    prior_value,
+                    prior_value,
+                    math.nan,
+                    NOT_SEEN,
+                    "no data of this kind sees it: left at its prior value",
+                )
+            )
             continue
         i = fitted.index(key)
         names.append(label)
@@ -225,7 +250,11 @@ def identify(
             if k != i and np.isfinite(corr[i, k]) and abs(corr[i, k]) > MAX_CORRELATION:
                 reasons.append(f"correlation {corr[i, k]:+.3f} with {_PARAMETERS[fitted[k]][0]}")
         status = UNDETERMINED if reasons else DETERMINED
-        estimates.append(ParameterEstimate(name, label, unit, prior_value, float(values[i]), float(se[i]), status, "; ".join(reasons)))
+        estimates.append(
+            ParameterEstimate(
+                name, label, unit, prior_value, float(values[i]), float(se[i]), status, "; ".join(reasons)
+            )
+        )
 
     identified = robot_at(x)
     residual_rms = {kind: _rms(r_units[kinds == k]) for k, kind in enumerate(RESIDUAL_KINDS) if np.any(kinds == k)}
@@ -293,8 +322,15 @@ def predict_step(robot: _core.Scara, data: StepData, settings: IdentifySettings 
     spacing = _common_spacing(data.t_s)
     if spacing is not None:
         every = max(1, math.ceil(spacing / dt - 1e-9))
-        b = simulate_response_batch(robot, data.q, data.wrench_hand, duration=duration, dt=spacing / every,
-                                    sample_every=every, threads=cfg.threads)  # fmt: skip
+        b = simulate_response_batch(
+            robot,
+            data.q,
+            data.wrench_hand,
+            duration=duration,
+            dt=spacing / every,
+            sample_every=every,
+            threads=cfg.threads,
+        )
         j = np.rint(data.t_s / spacing).astype(np.int64)
         if int(j.max()) < b.t.size and np.all(np.abs(b.t[j] - data.t_s) <= 1e-9 * spacing):
             on_grid: _F64 = b.deflection[k, j]
@@ -323,9 +359,7 @@ def _common_spacing(t_s: _F64) -> float | None:
     return spacing if bool(np.all(np.abs(r - np.rint(r)) < 1e-6)) else None
 
 
-def _covariance(
-    jac: _F64, s2: float, inputs: tuple[_F64, _F64] | None = None
-) -> tuple[_F64, _F64, NDArray[np.bool_]]:
+def _covariance(jac: _F64, s2: float, inputs: tuple[_F64, _F64] | None = None) -> tuple[_F64, _F64, NDArray[np.bool_]]:
     """Standard errors and correlations of the log parameters from the weighted residuals'
     Jacobian ``jac`` (n, p): ``inv(J^T J) s^2`` over the directions the data sees (singular
     values above 1e-8 of the largest); a parameter with a share of a null direction gets an
@@ -373,8 +407,16 @@ def _wrench_sensitivity(robot: _core.Scara, st: StepData, settings: IdentifySett
                 ws.append(w)
     t_all = np.concatenate(times)
     zeros = np.zeros((t_all.size, 3))
-    cases = StepData(st.source, tuple(str(i) for i in range(len(qs))), np.array(qs), np.array(ws),
-                     np.concatenate(index), t_all, zeros, np.zeros(t_all.size, dtype=np.int64))  # fmt: skip
+    cases = StepData(
+        st.source,
+        tuple(str(i) for i in range(len(qs))),
+        np.array(qs),
+        np.array(ws),
+        np.concatenate(index),
+        t_all,
+        zeros,
+        np.zeros(t_all.size, dtype=np.int64),
+    )
     pred = predict_step(robot, cases, settings)
     out = np.zeros((st.t_s.size, 3, 3 * n_tests))
     case = 0
@@ -462,7 +504,9 @@ def _workers(settings: IdentifySettings) -> int:
     return max(1, settings.threads if settings.threads is not None else (os.cpu_count() or 1))
 
 
-def _check_counts(s: StaticData | None, m: ModalData | None, st: StepData | None, fitted: list[tuple[str, int]]) -> None:
+def _check_counts(
+    s: StaticData | None, m: ModalData | None, st: StepData | None, fitted: list[tuple[str, int]]
+) -> None:
     data = [d for d in (s, st, m) if d is not None]
     n_rows = sum(int(d.rows.size) for d in data)
     sources: Sequence[str] = [d.source for d in data]
@@ -470,9 +514,15 @@ def _check_counts(s: StaticData | None, m: ModalData | None, st: StepData | None
     if n_rows < n_params:
         labels = ", ".join(_PARAMETERS[k][0] for k in fitted)
         raise ConfigError(
-            "rows", n_rows,
+            "rows",
+            n_rows,
             f"at least {n_params} data rows in all, one per fitted parameter ({labels}); add rows at other poses",
             ", ".join(sources),
-        )  # fmt: skip
+        )
     if m is not None and st is None and m.q.shape[0] < 3:
-        raise ConfigError("rows", int(m.q.shape[0]), "at least 3 modal rows: the damping ratios alone determine Kd1, Kd2, Kd4", m.source)
+        raise ConfigError(
+            "rows",
+            int(m.q.shape[0]),
+            "at least 3 modal rows: the damping ratios alone determine Kd1, Kd2, Kd4",
+            m.source,
+        )

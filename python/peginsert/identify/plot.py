@@ -81,14 +81,22 @@ def identification_figure(report: IdentificationReport) -> Figure:
             i = st.samples(k)
             t = st.t_s[i]
             for c, name in enumerate(("dx", "dy")):
-                ax.plot(t, _UM * st.deflection_hand[i, c], color=_MEASURED[name], lw=0.6, alpha=0.5, label=f"measured {name}")
+                ax.plot(
+                    t,
+                    _UM * st.deflection_hand[i, c],
+                    color=_MEASURED[name],
+                    lw=0.6,
+                    alpha=0.5,
+                    label=f"measured {name}",
+                )
                 ax.plot(t, _UM * fitted[i, c], color=_MEASURED[name], lw=1.4, label=f"fitted {name}")
             w = st.wrench_hand[k]
             rms = float(np.sqrt(np.mean(np.square(fitted[i, :2] - st.deflection_hand[i, :2]))))
             ax.set_title(
                 f"step response {test}: q = ({', '.join(f'{np.degrees(v):.0f}' for v in st.q[k])}) deg, "
-                f"step ({w[0]:.3g} N, {w[1]:.3g} N, {w[2]:.3g} N m), residual RMS {rms * _UM:.3g} um", fontsize=9,
-            )  # fmt: skip
+                f"step ({w[0]:.3g} N, {w[1]:.3g} N, {w[2]:.3g} N m), residual RMS {rms * _UM:.3g} um",
+                fontsize=9,
+            )
             ax.set_xlabel("time since the step (s)")
             ax.set_ylabel("deflection, hand frame (um)")
             ax.grid(True, alpha=0.3)

@@ -48,9 +48,16 @@ class ParameterEstimate:
     def to_dict(self) -> dict[str, Any]:
         """The estimate as JSON-ready values (NaN as None)."""
         se = self.standard_error
-        return {"name": self.name, "label": self.label, "unit": self.unit, "prior": self.prior, "value": self.value,
-                "standard_error": se if math.isfinite(se) else (None if math.isnan(se) else "inf"),
-                "status": self.status, "reason": self.reason}  # fmt: skip
+        return {
+            "name": self.name,
+            "label": self.label,
+            "unit": self.unit,
+            "prior": self.prior,
+            "value": self.value,
+            "standard_error": se if math.isfinite(se) else (None if math.isnan(se) else "inf"),
+            "status": self.status,
+            "reason": self.reason,
+        }
 
 
 @dataclass(frozen=True)
@@ -225,5 +232,3 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, (tuple, list)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return tomli_w.dumps({"v": value}).split(" = ", 1)[1].strip()
-
-

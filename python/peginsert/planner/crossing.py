@@ -16,9 +16,7 @@ from peginsert.scenario import Scenario
 __all__ = ["crossing_profile"]
 
 
-def crossing_profile(
-    scenario: Scenario, response: Response
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+def crossing_profile(scenario: Scenario, response: Response) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """The chamfer-crossing depth ``z_plan(t)`` from a step response (docs/method.md, "Planning", step 3): the
     depth the chamfer allows, ``z*``, along the deflected misalignment, replaced by its
     non-decreasing lower envelope (an overshoot must not lift the peg), until the deflected peg

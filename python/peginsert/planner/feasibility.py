@@ -48,7 +48,10 @@ def required_correction(scenario: Scenario, k_hand: NDArray[np.float64] | None =
     x_t = c_t * u[None, :, None]
     y_t = c_t * u[None, None, :]
     shape = np.broadcast_shapes(psi_t.shape, x_t.shape, y_t.shape)
-    d = np.stack([np.broadcast_to(x_t - dx, shape), np.broadcast_to(y_t - dy, shape), np.broadcast_to(psi_t - psi, shape)], axis=-1)
+    d = np.stack(
+        [np.broadcast_to(x_t - dx, shape), np.broadcast_to(y_t - dy, shape), np.broadcast_to(psi_t - psi, shape)],
+        axis=-1,
+    )
     cost = _floor_cost(s, k_hand, d.reshape(-1, 3))
     best = d.reshape(-1, 3)[int(np.argmin(cost))]
     # The misalignment itself may already be inside the region.
@@ -97,7 +100,9 @@ def chamfer_forces(wrench_hole: NDArray[np.float64], alpha: float, mu: float, le
     return {k: float(v[0]) for k, v in forces.items()}
 
 
-def _chamfer_forces_array(w: NDArray[np.float64], alpha: float, mu: float, lever: float) -> dict[str, NDArray[np.float64]]:
+def _chamfer_forces_array(
+    w: NDArray[np.float64], alpha: float, mu: float, lever: float
+) -> dict[str, NDArray[np.float64]]:
     sa, ca = math.sin(alpha), math.cos(alpha)
     denom = sa - mu * ca
     fx, fy, tz = np.abs(w[:, 0]), np.abs(w[:, 1]), np.abs(w[:, 2])

@@ -25,7 +25,9 @@ PHASES = ("approach", "touch", "chamfer", "bore", "settle")
 
 def approach_profile(s: Scenario, depth_to: float) -> CommandProfile:
     """Full-speed approach from the start height to ``depth_to``, stopping there."""
-    return CommandProfile.move(-s.start_height, depth_to, s.robot.quill_full_speed, s.robot.quill_acceleration, name="approach")
+    return CommandProfile.move(
+        -s.start_height, depth_to, s.robot.quill_full_speed, s.robot.quill_acceleration, name="approach"
+    )
 
 
 def window_start(profile: CommandProfile, depth: float, lead: float = 0.01) -> float:

@@ -37,7 +37,12 @@ def _largest_crossing_scale(s: Scenario, floor_wrench: NDArray[np.float64], sett
 
     def crosses(scale: float) -> bool:
         batch = simulate_response_batch(
-            s.robot, s.q0[None, :], (floor_wrench * scale)[None, :], duration=settle, dt=s.dt, wrench_frame="hand",
+            s.robot,
+            s.q0[None, :],
+            (floor_wrench * scale)[None, :],
+            duration=settle,
+            dt=s.dt,
+            wrench_frame="hand",
             error_control=s.error_control,
         )
         return math.isfinite(crossing_profile(s, batch[0])[2])
@@ -94,7 +99,12 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
     scales = np.unique([*designs, *(1.0 + f * (top - 1.0) for f in SETTINGS.crossing_designs)])
     wrenches = feas.floor_wrench[None, :] * scales[:, None]
     responses = simulate_response_batch(
-        s.robot, np.tile(s.q0, (len(scales), 1)), wrenches, duration=settle, dt=s.dt, wrench_frame="hand",
+        s.robot,
+        np.tile(s.q0, (len(scales), 1)),
+        wrenches,
+        duration=settle,
+        dt=s.dt,
+        wrench_frame="hand",
         error_control=s.error_control,
     )
     candidates = []
@@ -212,7 +222,9 @@ def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = Tru
     window = GuardWindow.nominal(s)
     v_guard = s.guard_speed
     if v_guard is None:
-        v_guard = min(guard_speed_limit(s, sensor, SETTINGS.guard_force_fraction * s.force_limit), s.robot.quill_full_speed)
+        v_guard = min(
+            guard_speed_limit(s, sensor, SETTINGS.guard_force_fraction * s.force_limit), s.robot.quill_full_speed
+        )
     crossing_time = (window.descent - s.force_limit / s.robot.quill_stiffness) / v_guard
     if sensor.sample_period + sensor.latency >= crossing_time:
         raise ConfigError(
@@ -226,7 +238,19 @@ def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = Tru
     motions: dict[str, Motion | None] = {}
     for form in TOUCH_FORMS:
         design = design_touch_plan(s, rows, keys, 1.0, form=form, window=window, v_guard=v_guard)
-        motions[form] = None if design.command is None else verify_motion(s, design.command, design.window_start, design.cycle_time_s)
+        motions[form] = (
+            None
+            if design.command is None
+            else verify_motion(s, design.command, design.window_start, design.cycle_time_s)
+        )
     return _with_margins(
-        _diagnosed(Plan(s, feas, varying=motions["varying"], segments=motions["segments"], baseline=_baseline(s) if baseline else None))
+        _diagnosed(
+            Plan(
+                s,
+                feas,
+                varying=motions["varying"],
+                segments=motions["segments"],
+                baseline=_baseline(s) if baseline else None,
+            )
+        )
     )

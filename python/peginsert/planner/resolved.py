@@ -47,9 +47,12 @@ def resolved_force_scales(scenario: Scenario, rows: NDArray[np.float64], dt: flo
     c = scenario.contact
     return np.asarray(
         _core.resolved_force_scales(
-            scenario.robot, scenario.q0, np.ascontiguousarray(rows, dtype=np.float64),
-            friction_velocity=c.friction_velocity, dt=float(dt),
-        )  # fmt: skip
+            scenario.robot,
+            scenario.q0,
+            np.ascontiguousarray(rows, dtype=np.float64),
+            friction_velocity=c.friction_velocity,
+            dt=float(dt),
+        )
     )
 
 
@@ -85,10 +88,22 @@ def simulate_resolved(
         reach = f_dt[f_dt > -np.inf]
         scale = float(min(limit, reach.min())) if reach.size else limit
         batch = simulate_insertion_batch(
-            s.robot, s.q0, sub, list(commands), s.contact, command_ids=ids[todo], sensor=sensor,  # type: ignore[arg-type]
-            case_keys=keys[todo], duration=duration, dt=dt, sample_every=every, force_scale=max(scale, 0.0),
-            abort_above=abort_above, tolerances=s.step_tolerances, threads=threads,
-        )  # fmt: skip
+            s.robot,
+            s.q0,
+            sub,
+            list(commands),
+            s.contact,
+            command_ids=ids[todo],
+            sensor=sensor,  # type: ignore[arg-type]
+            case_keys=keys[todo],
+            duration=duration,
+            dt=dt,
+            sample_every=every,
+            force_scale=max(scale, 0.0),
+            abort_above=abort_above,
+            tolerances=s.step_tolerances,
+            threads=threads,
+        )
         peak = batch.peak("resultant")
         read = np.isin(batch.status, _READ)
         unresolved = (batch.status == Status.DT_TOO_COARSE) | (read & (f_dt < limit) & (peak > f_dt))
@@ -96,7 +111,11 @@ def simulate_resolved(
             result = batch
             if not unresolved.any():
                 return batch
-            merged = {f.name: np.array(getattr(batch, f.name)) for f in dataclasses.fields(batch) if f.name not in ("t", "phase_names")}
+            merged = {
+                f.name: np.array(getattr(batch, f.name))
+                for f in dataclasses.fields(batch)
+                if f.name not in ("t", "phase_names")
+            }
         else:
             assert merged is not None
             keep = ~unresolved if halving < SETTINGS.step_halvings else np.ones(todo.size, dtype=bool)

@@ -126,10 +126,19 @@ def contact_depths(rows: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDAr
     captured) and of the end of the crossing (m): the real ones less the row's ``dz``."""
     c = {name: rows[:, i] for i, name in enumerate(SCENARIO_COLUMNS)}
     z = chamfer_depth_arrays(
-        c["peg_width"], c["peg_chamfer_width"], c["peg_chamfer_angle"], c["hole_width"], c["hole_chamfer_width"],
-        c["hole_chamfer_angle"], c["dx"], c["dy"], c["dyaw"],
+        c["peg_width"],
+        c["peg_chamfer_width"],
+        c["peg_chamfer_angle"],
+        c["hole_width"],
+        c["hole_chamfer_width"],
+        c["hole_chamfer_angle"],
+        c["dx"],
+        c["dy"],
+        c["dyaw"],
     )
-    end = c["peg_chamfer_width"] * np.tan(c["peg_chamfer_angle"]) + c["hole_chamfer_width"] * np.tan(c["hole_chamfer_angle"])
+    end = c["peg_chamfer_width"] * np.tan(c["peg_chamfer_angle"]) + c["hole_chamfer_width"] * np.tan(
+        c["hole_chamfer_angle"]
+    )
     return z - c["dz"], end - c["dz"]
 
 
@@ -173,7 +182,9 @@ def guarded_command(
     return command, t_so
 
 
-def crossing_profile_of_speeds(s: Scenario, v_guard: float, r: NDArray[np.float64], v: NDArray[np.float64]) -> CommandProfile:
+def crossing_profile_of_speeds(
+    s: Scenario, v_guard: float, r: NDArray[np.float64], v: NDArray[np.float64]
+) -> CommandProfile:
     """The post-touch crossing that moves at speed ``v[i]`` (m/s) at descent ``r[i]`` (m, from
     0 to the window's descent), starting at ``v_guard``: each piece between grid points at a
     constant acceleration, within the quill's acceleration (it cannot brake or speed up faster
@@ -232,7 +243,13 @@ def measure_margin(
     assert s.sensor is not None
     latest = command.arm_until + s.sensor.latency + crossing.end_time
     batch = simulate_resolved(
-        s, rows, [command.window(start)], sensor=s.sensor, case_keys=keys, duration=latest - start + 1e-3, sample_every=10
+        s,
+        rows,
+        [command.window(start)],
+        sensor=s.sensor,
+        case_keys=keys,
+        duration=latest - start + 1e-3,
+        sample_every=10,
     )
     force = np.linalg.norm(batch.force_hand, axis=2) if s.force_limit_kind == "resultant" else _kind_force(batch, s)
     _, end = contact_depths(rows)
@@ -267,7 +284,9 @@ def _kind_force(batch: object, s: Scenario) -> NDArray[np.float64]:
     f = np.asarray(batch.force_hand, dtype=np.float64)  # type: ignore[attr-defined]
     if s.force_limit_kind == "axial":
         return np.asarray(np.abs(f[:, :, 2]), dtype=np.float64)
-    return np.asarray(np.hypot(f[:, :, 0], f[:, :, 1]), dtype=np.float64)  # lateral; "normal" is bounded by the resultant
+    return np.asarray(
+        np.hypot(f[:, :, 0], f[:, :, 1]), dtype=np.float64
+    )  # lateral; "normal" is bounded by the resultant
 
 
 @dataclass(frozen=True)
@@ -342,7 +361,9 @@ def design_touch_plan(
     gentle = SETTINGS.gentle_fraction * v_full
     r = np.linspace(0.0, window.descent, SETTINGS.margin_grid)
     tried: list[tuple[str, float, float]] = []
-    margin = measure_margin(s, rows, keys, window, v_guard, min(1.0, 0.5 * (1.0 + target))) if form == "varying" else None
+    margin = (
+        measure_margin(s, rows, keys, window, v_guard, min(1.0, 0.5 * (1.0 + target))) if form == "varying" else None
+    )
 
     def crossing_of(x: float) -> CommandProfile:
         if margin is None:
@@ -363,14 +384,20 @@ def design_touch_plan(
         tried.append((what, x if what != "bore" else v_bore, float(np.mean(ok)) if idx is None else math.nan))
         return ok
 
-    lo, hi = (SETTINGS.gain_bounds if margin is not None else (SETTINGS.slowest_crossing, v_full))
+    lo, hi = SETTINGS.gain_bounds if margin is not None else (SETTINGS.slowest_crossing, v_full)
     what = "gain" if margin is not None else "crossing speed"
-    crossing = fastest_meeting(lambda x, idx: success(x, gentle, idx, whole=False, what=what), len(rows), lo, hi, target)
-    failed = TouchDesign(form, None, math.nan, math.nan, v_guard, window, math.nan, math.nan, math.nan, 0.0, margin, tried)
+    crossing = fastest_meeting(
+        lambda x, idx: success(x, gentle, idx, whole=False, what=what), len(rows), lo, hi, target
+    )
+    failed = TouchDesign(
+        form, None, math.nan, math.nan, v_guard, window, math.nan, math.nan, math.nan, 0.0, margin, tried
+    )
     if crossing is None:
         return failed
     x = crossing[0]
-    bore = fastest_meeting(lambda v, idx: success(x, v, idx, whole=True, what="bore"), len(rows), gentle, v_full, target)
+    bore = fastest_meeting(
+        lambda v, idx: success(x, v, idx, whole=True, what="bore"), len(rows), gentle, v_full, target
+    )
     if bore is None:
         return failed
     v_bore, achieved = bore

@@ -82,7 +82,11 @@ def verify_motion(scenario: Scenario, command: Command, start: float, end: float
     safe, peak, moment = judge(scenario, batch, 0)
     run = batch[0]
     triggered = command if isinstance(command, TouchTriggered) else None
-    profile = command if isinstance(command, CommandProfile) else command.reacted(start + run.detect_time + _latency(scenario))
+    profile = (
+        command
+        if isinstance(command, CommandProfile)
+        else command.reacted(start + run.detect_time + _latency(scenario))
+    )
     if triggered is not None:
         end = profile.end_time
     by_phase = {name: math.nan for name in profile.phase_names}
@@ -96,7 +100,9 @@ def verify_motion(scenario: Scenario, command: Command, start: float, end: float
         speed = (z1 - z0) / (t1 - t0) if t1 > t0 else 0.0
         top = profile.max_speed(t0, t1)
         segments.append(
-            Segment(name, t0, t1, z0, z1, speed, 100 * speed / full, top, 100 * top / full, by_phase.get(name, math.nan))
+            Segment(
+                name, t0, t1, z0, z1, speed, 100 * speed / full, top, 100 * top / full, by_phase.get(name, math.nan)
+            )
         )
     return Motion(profile, run, start, end, peak, by_phase, moment, run.final_depth, safe, segments, triggered)
 
@@ -174,7 +180,9 @@ def verify_rows(
     )
     detect = batch.detect_time + window_start
     react_at = detect + _latency(s)
-    target = np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, stop + settle)
+    target = (
+        np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, stop + settle)
+    )
     cycle = np.full(len(rows), cycle_time_s)
     if isinstance(command, TouchTriggered):
         reacted = np.isfinite(react_at)

@@ -30,7 +30,15 @@ PLAN_FORMS: tuple[str, ...] = ("varying", "segments", "baseline")
 _KIND_NAMES = {int: "an integer", float: "a number", str: "a string"}
 
 _STUDY_KEYS = {
-    "scenario", "n", "sampler", "seed", "chunk_size", "plan", "robust_probability", "robust_samples", "robust_heldout",
+    "scenario",
+    "n",
+    "sampler",
+    "seed",
+    "chunk_size",
+    "plan",
+    "robust_probability",
+    "robust_samples",
+    "robust_heldout",
 }
 
 
@@ -120,13 +128,17 @@ class StudyConfig:
         return cls.from_mapping(data, source=source, base=Path(path).parent)
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None, base: Path | None = None) -> StudyConfig:
+    def from_mapping(
+        cls, data: Mapping[str, Any], *, source: str | None = None, base: Path | None = None
+    ) -> StudyConfig:
         """Build from a parsed TOML document."""
         if not isinstance(data, Mapping):
             raise ConfigError("<document>", data, "a TOML table", source)
         unknown = sorted(set(data) - {"study", "tolerances", "sensor", "simulation"})
         if unknown:
-            raise ConfigError(unknown[0], data[unknown[0]], "one of the sections study, tolerances, sensor, simulation", source)
+            raise ConfigError(
+                unknown[0], data[unknown[0]], "one of the sections study, tolerances, sensor, simulation", source
+            )
         study = data.get("study", {})
         if not isinstance(study, Mapping):
             raise ConfigError("study", study, "a table", source)
@@ -160,11 +172,23 @@ class StudyConfig:
             except ParameterError as e:
                 raise ConfigError(f"simulation.{e.field}", e.value, e.allowed, source) from None
         kwargs: dict[str, Any] = {}
-        for key, kind in (("n", int), ("sampler", str), ("seed", int), ("chunk_size", int), ("plan", str),
-                          ("robust_probability", float), ("robust_samples", int), ("robust_heldout", int)):
+        for key, kind in (
+            ("n", int),
+            ("sampler", str),
+            ("seed", int),
+            ("chunk_size", int),
+            ("plan", str),
+            ("robust_probability", float),
+            ("robust_samples", int),
+            ("robust_heldout", int),
+        ):
             if key in study:
                 v = study[key]
-                ok = isinstance(v, kind) and not isinstance(v, bool) or (kind is float and isinstance(v, int) and not isinstance(v, bool))
+                ok = (
+                    isinstance(v, kind)
+                    and not isinstance(v, bool)
+                    or (kind is float and isinstance(v, int) and not isinstance(v, bool))
+                )
                 if not ok:
                     raise ConfigError(f"study.{key}", v, _KIND_NAMES[kind], source)
                 kwargs[key] = float(v) if kind is float else v

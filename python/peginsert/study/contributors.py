@@ -115,7 +115,9 @@ class ContributorSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v < 1.0:
                 raise ParameterError(name, v, "a number in (0, 1)")
-        if not (isinstance(self.spread_scale, (int, float)) and 0.0 < self.spread_scale and math.isfinite(self.spread_scale)):
+        if not (
+            isinstance(self.spread_scale, (int, float)) and 0.0 < self.spread_scale and math.isfinite(self.spread_scale)
+        ):
             raise ParameterError("spread_scale", self.spread_scale, "finite and > 0")
         if not (isinstance(self.min_ess, (int, float)) and self.min_ess >= 1.0):
             raise ParameterError("min_ess", self.min_ess, "a number >= 1 (rows)")
@@ -245,19 +247,21 @@ class ContributorsResult:
         rows = []
         for i, name in enumerate(self.names):
             w = what.get(name)
-            rows.append({
-                "name": name,
-                "unit": QUANTITIES[name].unit,
-                "force_share": _num(self.force_share[i]),
-                "force_ci": [_num(x) for x in self.force_ci[i]],
-                "force_rho": _num(self.force_rho[i]),
-                "force_sign": self.force_sign[i],
-                "failure_share": _num(self.failure_share[i]),
-                "failure_ci": [_num(x) for x in self.failure_ci[i]],
-                "failure_rho": _num(self.failure_rho[i]),
-                "failure_sign": self.failure_sign[i],
-                "what_if": None if w is None else w.to_dict(),
-            })
+            rows.append(
+                {
+                    "name": name,
+                    "unit": QUANTITIES[name].unit,
+                    "force_share": _num(self.force_share[i]),
+                    "force_ci": [_num(x) for x in self.force_ci[i]],
+                    "force_rho": _num(self.force_rho[i]),
+                    "force_sign": self.force_sign[i],
+                    "failure_share": _num(self.failure_share[i]),
+                    "failure_ci": [_num(x) for x in self.failure_ci[i]],
+                    "failure_rho": _num(self.failure_rho[i]),
+                    "failure_sign": self.failure_sign[i],
+                    "what_if": None if w is None else w.to_dict(),
+                }
+            )
         return {
             "method": self.method,
             "note": self.note,
@@ -340,8 +344,14 @@ def min_rows(settings: ContributorSettings) -> int:
 
 
 def _shares(
-    x: NDArray[np.float64], rx: NDArray[np.float64], y: NDArray[np.float64], names: tuple[str, ...], method: str,
-    settings: ContributorSettings, seed: int, purpose: str,
+    x: NDArray[np.float64],
+    rx: NDArray[np.float64],
+    y: NDArray[np.float64],
+    names: tuple[str, ...],
+    method: str,
+    settings: ContributorSettings,
+    seed: int,
+    purpose: str,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
     """Shares (d,), their intervals (d, 2), Spearman rhos (d,) over every row (``rx``: the
     centred ranks of ``x``), and the rows the shares used."""
@@ -364,15 +374,23 @@ def _shares(
     from SALib.analyze import rbd_fast  # type: ignore[import-untyped, unused-ignore]
 
     problem = {"num_vars": d, "names": list(names), "bounds": [[0.0, 1.0]] * d}
-    res = rbd_fast.analyze(problem, xs, ys, M=settings.harmonics, num_resamples=settings.resamples,
-                           conf_level=settings.confidence, seed=derived_generator(seed, "contributors", purpose))
+    res = rbd_fast.analyze(
+        problem,
+        xs,
+        ys,
+        M=settings.harmonics,
+        num_resamples=settings.resamples,
+        conf_level=settings.confidence,
+        seed=derived_generator(seed, "contributors", purpose),
+    )
     s1 = np.asarray(res["S1"], dtype=np.float64)
     conf = np.asarray(res["S1_conf"], dtype=np.float64)
     return s1, np.column_stack([s1 - conf, s1 + conf]), rho, m
 
 
-def _region(name: str, x: NDArray[np.float64], ok: NDArray[np.bool_], settings: ContributorSettings,
-            probability: float) -> FailureRegion:
+def _region(
+    name: str, x: NDArray[np.float64], ok: NDArray[np.bool_], settings: ContributorSettings, probability: float
+) -> FailureRegion:
     b = settings.bins
     edges = np.asarray(np.quantile(x, np.linspace(0.0, 1.0, b + 1)), dtype=np.float64)
     which = np.clip(np.searchsorted(edges[1:-1], x, side="right"), 0, b - 1)
@@ -395,8 +413,18 @@ def _region(name: str, x: NDArray[np.float64], ok: NDArray[np.bool_], settings: 
         return FailureRegion(name, edges, n, k, success, ci, probability, None, None, None)
     nn, p, i, j = best
     kk = int(ck[j + 1] - ck[i])
-    return FailureRegion(name, edges, n, k, success, ci, probability, (float(edges[i]), float(edges[j + 1])), p,
-                         clopper_pearson(kk, nn, c))
+    return FailureRegion(
+        name,
+        edges,
+        n,
+        k,
+        success,
+        ci,
+        probability,
+        (float(edges[i]), float(edges[j + 1])),
+        p,
+        clopper_pearson(kk, nn, c),
+    )
 
 
 def find_contributors(
@@ -446,8 +474,14 @@ def find_contributors(
     if n < 1:
         raise ParameterError("success", "empty", "at least one row")
     force = np.asarray(peak_force_n, dtype=np.float64).ravel()
-    frows = np.isfinite(force) if force_rows is None else np.asarray(force_rows, dtype=bool).ravel() & np.isfinite(force)
-    for label, a in (("peak_force_n", force), ("force_rows", frows), *((q, np.asarray(columns[q]).ravel()) for q in names)):
+    frows = (
+        np.isfinite(force) if force_rows is None else np.asarray(force_rows, dtype=bool).ravel() & np.isfinite(force)
+    )
+    for label, a in (
+        ("peak_force_n", force),
+        ("force_rows", frows),
+        *((q, np.asarray(columns[q]).ravel()) for q in names),
+    ):
         if a.size != n:
             raise ParameterError(label, f"{a.size} rows", f"{n} rows, as success")
     p_req = settings.probability if probability is None else probability
@@ -459,41 +493,66 @@ def find_contributors(
         raise ImportError("the rbd_fast contributors need SALib: pip install 'peginsert[analysis]'")
     if method == "auto":
         method = "rbd_fast" if have_salib else "spearman"
-    x = np.column_stack([np.asarray(columns[q], dtype=np.float64).ravel() for q in names]) if names else np.empty((n, 0))
+    x = (
+        np.column_stack([np.asarray(columns[q], dtype=np.float64).ravel() for q in names])
+        if names
+        else np.empty((n, 0))
+    )
     fail = (~ok).astype(np.float64)
     rx = _column_ranks(x)
     every = bool(frows.all())
     xf = x if every else x[frows]
     rx_force = rx if every else _column_ranks(xf)
-    f_share, f_ci, f_rho, m_force = _shares(xf, rx_force, force if every else force[frows], names, method, settings,
-                                            seed, "force")
+    f_share, f_ci, f_rho, m_force = _shares(
+        xf, rx_force, force if every else force[frows], names, method, settings, seed, "force"
+    )
     del xf, rx_force
     s_share, s_ci, s_rho, m_fail = _shares(x, rx, fail, names, method, settings, seed, "failure")
     del rx
-    key = np.where(np.isfinite(s_share), s_share, -np.inf) if np.isfinite(s_share).any() else np.nan_to_num(f_share, nan=-np.inf)
+    key = (
+        np.where(np.isfinite(s_share), s_share, -np.inf)
+        if np.isfinite(s_share).any()
+        else np.nan_to_num(f_share, nan=-np.inf)
+    )
     order = np.argsort(-key, kind="stable")
     ranked = tuple(names[i] for i in order)
     c = settings.confidence
     n_force = int(frows.sum())
-    if method == "rbd_fast" and min(m_force, m_fail) < min_rows(settings) and not (
-        np.isfinite(f_share).any() and np.isfinite(s_share).any()
+    if (
+        method == "rbd_fast"
+        and min(m_force, m_fail) < min_rows(settings)
+        and not (np.isfinite(f_share).any() and np.isfinite(s_share).any())
     ):
-        note = (f"too few rows for RBD-FAST shares (fewer than {min_rows(settings)} of an output): "
-                "only the signs, bins and what-ifs are given")
+        note = (
+            f"too few rows for RBD-FAST shares (fewer than {min_rows(settings)} of an output): "
+            "only the signs, bins and what-ifs are given"
+        )
     elif method == "rbd_fast":
-        note = (f"first-order Sobol' shares by RBD-FAST (SALib) on the study's first {max(m_force, m_fail)} rows, "
-                f"{100 * c:g} % bootstrap intervals; signs: Spearman rank correlations over every row")
+        note = (
+            f"first-order Sobol' shares by RBD-FAST (SALib) on the study's first {max(m_force, m_fail)} rows, "
+            f"{100 * c:g} % bootstrap intervals; signs: Spearman rank correlations over every row"
+        )
     else:
-        note = ("SALib is not installed (pip install 'peginsert[analysis]'): shares are squared Spearman rank "
-                "correlations alone (monotone effects only), Fisher-z intervals")
+        note = (
+            "SALib is not installed (pip install 'peginsert[analysis]'): shares are squared Spearman rank "
+            "correlations alone (monotone effects only), Fisher-z intervals"
+        )
     leading = ranked[: settings.leading]
     regions = tuple(_region(q, np.asarray(columns[q], dtype=np.float64).ravel(), ok, settings, p_req) for q in leading)
     what = []
     for q in leading:
         new = ToleranceSpec(tuple(scaled_spread(t, settings.spread_scale) if t.name == q else t for t in spec))
-        what.append(reweighted_success(spec, new, {q: np.asarray(columns[q], dtype=np.float64).ravel()}, ok,
-                                       change=f"{q}.sigma*={settings.spread_scale:g}", min_ess=settings.min_ess,
-                                       confidence=c))
+        what.append(
+            reweighted_success(
+                spec,
+                new,
+                {q: np.asarray(columns[q], dtype=np.float64).ravel()},
+                ok,
+                change=f"{q}.sigma*={settings.spread_scale:g}",
+                min_ess=settings.min_ess,
+                confidence=c,
+            )
+        )
     return ContributorsResult(
         method=method,
         note=note,
@@ -546,6 +605,13 @@ def contributors_of(
     codes = cols.pop("status")
     captured = cols.pop("captured")
     force = cols.pop("peak_force_n")
-    return find_contributors(spec, cols, codes == inserted, force, captured & (codes != diverged),
-                             seed=int(manifest["seed"]), settings=settings, probability=probability)
-
+    return find_contributors(
+        spec,
+        cols,
+        codes == inserted,
+        force,
+        captured & (codes != diverged),
+        seed=int(manifest["seed"]),
+        settings=settings,
+        probability=probability,
+    )

@@ -48,6 +48,7 @@ from peginsert.trigger import Command, TouchTriggered
 
 __all__ = ["PlanEvaluator", "scenario_rows_of"]
 
+
 @dataclass(frozen=True)
 class PlanEvaluator:
     """Evaluates sampled scenarios under a fixed command profile (see the module docstring).
@@ -188,7 +189,13 @@ class PlanEvaluator:
     def command(self) -> Command:
         """The plan's command (built once per process)."""
         return _command(
-            self.knots, self.phase_names, self.phase_ends, self.crossing_knots, self.crossing_phase_ends, self.arm, self.finish
+            self.knots,
+            self.phase_names,
+            self.phase_ends,
+            self.crossing_knots,
+            self.crossing_phase_ends,
+            self.arm,
+            self.finish,
         )
 
     @property
@@ -230,7 +237,13 @@ class PlanEvaluator:
             code = {name: np.int8(i) for i, name in enumerate(STUDY_STATUSES)}
             status = np.select(
                 [~captured, np.isin(v.status, _UNRESOLVED), v.failed_to_run, v.over_limit, v.stalled],
-                [code["not_captured"], code["dt_too_coarse"], code["diverged"], code["over_force_limit"], code["stalled"]],
+                [
+                    code["not_captured"],
+                    code["dt_too_coarse"],
+                    code["diverged"],
+                    code["over_force_limit"],
+                    code["stalled"],
+                ],
                 default=code["inserted"],
             ).astype(np.int8)
             peak, cycle = v.peak_force_n, v.cycle_time_s

@@ -29,7 +29,12 @@ if TYPE_CHECKING:
 #: Held-out parts whose force histories the figure draws, per robust form.
 HISTORY_PARTS = 4
 #: The colour of each robust form, in both panels.
-_FORM_COLOURS = {"touch_varying": "tab:green", "touch_segments": "tab:blue", "segments": "tab:orange", "constant": "tab:gray"}
+_FORM_COLOURS = {
+    "touch_varying": "tab:green",
+    "touch_segments": "tab:blue",
+    "segments": "tab:orange",
+    "constant": "tab:gray",
+}
 
 __all__ = ["plot_study"]
 
@@ -113,14 +118,23 @@ def _plot_tornado(ax: Any, c: dict[str, Any]) -> None:
     of failure and of the peak force's variance, with their intervals."""
     qs = c["quantities"]
     y = np.arange(len(qs))[::-1]
-    for offset, key, colour, label in ((0.2, "failure", "tab:red", "share of failure"),
-                                       (-0.2, "force", "tab:blue", "share of peak-force variance")):
+    for offset, key, colour, label in (
+        (0.2, "failure", "tab:red", "share of failure"),
+        (-0.2, "force", "tab:blue", "share of peak-force variance"),
+    ):
         v = np.array([np.nan if q[f"{key}_share"] is None else q[f"{key}_share"] for q in qs], dtype=float)
         lo = np.array([np.nan if q[f"{key}_ci"][0] is None else q[f"{key}_ci"][0] for q in qs], dtype=float)
         hi = np.array([np.nan if q[f"{key}_ci"][1] is None else q[f"{key}_ci"][1] for q in qs], dtype=float)
         ax.barh(y + offset, np.nan_to_num(v), height=0.38, color=colour, alpha=0.8, label=label)
-        ax.errorbar(np.nan_to_num(v), y + offset, xerr=[np.nan_to_num(v - lo), np.nan_to_num(hi - v)], fmt="none",
-                    ecolor="0.2", capsize=2, lw=0.8)
+        ax.errorbar(
+            np.nan_to_num(v),
+            y + offset,
+            xerr=[np.nan_to_num(v - lo), np.nan_to_num(hi - v)],
+            fmt="none",
+            ecolor="0.2",
+            capsize=2,
+            lw=0.8,
+        )
     ax.set_yticks(y)
     ax.set_yticklabels([f"{q['name']} (more: {trend_word(q)})" for q in qs], fontsize=7)
     ax.axvline(0.0, color="0.3", lw=0.8)
@@ -140,8 +154,13 @@ def _plot_bins(ax: Any, r: dict[str, Any], confidence: float) -> None:
     ax.errorbar(mid, s, yerr=[s - ci[:, 0], ci[:, 1] - s], fmt="o-", ms=3, capsize=2, color="tab:green")
     ax.axhline(100 * r["probability"], color="tab:red", ls="--", lw=1, label=f"requested {100 * r['probability']:g} %")
     if r["success_range"] is not None:
-        ax.axvspan(r["success_range"][0] * scale, r["success_range"][1] * scale, color="tab:green", alpha=0.15,
-                   label="range meeting it")
+        ax.axvspan(
+            r["success_range"][0] * scale,
+            r["success_range"][1] * scale,
+            color="tab:green",
+            alpha=0.15,
+            label="range meeting it",
+        )
     ax.ticklabel_format(axis="x", useOffset=False)
     ax.locator_params(axis="x", nbins=3)
     ax.set_xlabel(f"{r['name']} ({unit})" if unit else r["name"])
@@ -156,8 +175,14 @@ def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: fl
     from peginsert.study.robust import FORM_NAMES
 
     s = config.scenario
-    inputs = sample_inputs(config.tolerances, sampler=config.sampler, seed=config.seed, n=config.n, start=0,  # type: ignore[arg-type]
-                           stop=min(HISTORY_PARTS, config.n))
+    inputs = sample_inputs(
+        config.tolerances,
+        sampler=config.sampler,
+        seed=config.seed,
+        n=config.n,
+        start=0,  # type: ignore[arg-type]
+        stop=min(HISTORY_PARTS, config.n),
+    )
     rows = scenario_rows_of(s, inputs)
     keys = case_keys(config.seed, 0, len(rows))
     sensor = config.sensor if config.sensor is not None else s.sensor
@@ -171,9 +196,17 @@ def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: fl
             # The unguarded forms: from 5 ms before the earliest contact to 0.1 s after the latest.
             end = min(end, command.time_to_reach(plan.parameters["standoff_depth_m"] + 1.5e-3) + 0.1)
         batch = simulate_insertion_batch(
-            s.robot, s.q0, rows, [command.window(plan.window_start)], s.contact,
-            sensor=sensor if isinstance(command, TouchTriggered) else None, case_keys=keys,
-            duration=end - plan.window_start + 0.01, dt=s.dt, sample_every=10, force_scale=s.force_limit,
+            s.robot,
+            s.q0,
+            rows,
+            [command.window(plan.window_start)],
+            s.contact,
+            sensor=sensor if isinstance(command, TouchTriggered) else None,
+            case_keys=keys,
+            duration=end - plan.window_start + 0.01,
+            dt=s.dt,
+            sample_every=10,
+            force_scale=s.force_limit,
             tolerances=s.step_tolerances,
         )
         force = np.linalg.norm(batch.force_hand, axis=2)
@@ -201,9 +234,18 @@ def _plot_tradeoff(ax: Any, robust: RobustForms) -> None:
             continue
         lo, hi = plan.heldout_ci
         y = 100 * plan.heldout_success
-        ax.errorbar([plan.cycle_time_s], [y], yerr=[[y - 100 * lo], [100 * hi - y]], fmt="o", capsize=3,
-                    color=_FORM_COLOURS[plan.form], label=FORM_NAMES[plan.form])
-    ax.axhline(100 * robust.probability, color="tab:red", ls="--", lw=1, label=f"requested {100 * robust.probability:g} %")
+        ax.errorbar(
+            [plan.cycle_time_s],
+            [y],
+            yerr=[[y - 100 * lo], [100 * hi - y]],
+            fmt="o",
+            capsize=3,
+            color=_FORM_COLOURS[plan.form],
+            label=FORM_NAMES[plan.form],
+        )
+    ax.axhline(
+        100 * robust.probability, color="tab:red", ls="--", lw=1, label=f"requested {100 * robust.probability:g} %"
+    )
     ax.set_xscale("log")
     ax.set_xlabel("cycle time (s)")
     ax.set_ylabel("held-out success (%)")

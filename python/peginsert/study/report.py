@@ -10,7 +10,15 @@ from peginsert.study.robust import FORM_NAMES, RobustForms
 from peginsert.study.runner import StudyResult
 from peginsert.study.worst_case import WorstCaseResult
 
-__all__ = ["DISPLAY_UNITS", "contributors_lines", "study_dict", "study_report", "trend_word", "what_if_dict", "what_if_lines"]
+__all__ = [
+    "DISPLAY_UNITS",
+    "contributors_lines",
+    "study_dict",
+    "study_report",
+    "trend_word",
+    "what_if_dict",
+    "what_if_lines",
+]
 
 #: How the summary shows each length and angle quantity: (unit, factor from SI), from the
 #: core's column units (m in mm, rad in degrees); the others are shown in their own unit.
@@ -57,14 +65,18 @@ def study_dict(
     out["plan_touch_triggered"] = touch_triggered
     out["plan_cycle_time_s"] = plan_cycle_time_s
     out["force_limit_n"] = force_limit_n
-    out["worst_case"] = None if worst is None else {
-        "inputs": dict(worst.worst.inputs),
-        "outcome": worst.worst.outcome.to_dict(),
-        "source": worst.worst.source,
-        "n_evaluations": worst.n_evaluations,
-        "n_corners": worst.n_corners,
-        "by_misalignment_type": {k: c.to_dict() for k, c in worst.worst_by_type.items()},
-    }
+    out["worst_case"] = (
+        None
+        if worst is None
+        else {
+            "inputs": dict(worst.worst.inputs),
+            "outcome": worst.worst.outcome.to_dict(),
+            "source": worst.worst.source,
+            "n_evaluations": worst.n_evaluations,
+            "n_corners": worst.n_corners,
+            "by_misalignment_type": {k: c.to_dict() for k, c in worst.worst_by_type.items()},
+        }
+    )
     if robust is None:
         out["robust"], out["robust_plan"] = None, None
     else:
@@ -160,20 +172,32 @@ def contributors_lines(c: dict[str, Any] | None) -> list[str]:
             what = f"refused: {w['refused']}"
         else:
             what = f"{_pct(w['success_probability'], w['success_ci'])} ({w['ess']:.0f})"
-        lines.append(f"    {q['name']:<22}{_share(q['force_share'], q['force_ci']):<27}{force_sign:<6}"
-                     f"{_share(q['failure_share'], q['failure_ci']):<26}{sign:<12}{what}")
-    lines.append(f"    (studied success {_pct(c['success_probability'])}; sign: more of it raises (+) or lowers (-) the "
-                 "peak force, ~ no monotone trend; what-if by re-weighting the rows, same mean)")
+        lines.append(
+            f"    {q['name']:<22}{_share(q['force_share'], q['force_ci']):<27}{force_sign:<6}"
+            f"{_share(q['failure_share'], q['failure_ci']):<26}{sign:<12}{what}"
+        )
+    lines.append(
+        f"    (studied success {_pct(c['success_probability'])}; sign: more of it raises (+) or lowers (-) the "
+        "peak force, ~ no monotone trend; what-if by re-weighting the rows, same mean)"
+    )
     for r in c["regions"]:
         bins = " ".join(f"{100 * s:.0f}" if s is not None else "-" for s in r["success"])
-        rng = ("none" if r["success_range"] is None else
-               f"{_span(r['name'], *r['success_range'])} ({_pct(r['range_success'], r['range_ci'])})")
+        rng = (
+            "none"
+            if r["success_range"] is None
+            else f"{_span(r['name'], *r['success_range'])} ({_pct(r['range_success'], r['range_ci'])})"
+        )
         lines.append(f"    {r['name']:<22}success by decile (%) {bins}; >= {100 * r['probability']:g} % in: {rng}")
     return [line.rstrip() for line in lines]
 
 
-def what_if_dict(change: str, quantities: tuple[str, ...], studied: dict[str, Any], changed: dict[str, Any],
-                 reweighted: dict[str, Any] | None) -> dict[str, Any]:
+def what_if_dict(
+    change: str,
+    quantities: tuple[str, ...],
+    studied: dict[str, Any],
+    changed: dict[str, Any],
+    reweighted: dict[str, Any] | None,
+) -> dict[str, Any]:
     """The what-if of ``peginsert study --what-if``: the change, the studied and the changed
     study side by side (``success_probability``, ``success_ci``, ``peak_force_n``, the robust
     plan's ``robust_cycle_time_s`` and ``robust_form``), and the re-weighted estimate from the
@@ -191,8 +215,13 @@ def what_if_dict(change: str, quantities: tuple[str, ...], studied: dict[str, An
             "config_hash": d["config_hash"],
         }
 
-    return {"change": change, "quantities": list(quantities), "studied": side(studied), "changed": side(changed),
-            "reweighted": reweighted}
+    return {
+        "change": change,
+        "quantities": list(quantities),
+        "studied": side(studied),
+        "changed": side(changed),
+        "reweighted": reweighted,
+    }
 
 
 def what_if_lines(w: dict[str, Any]) -> list[str]:
@@ -218,8 +247,11 @@ def what_if_lines(w: dict[str, Any]) -> list[str]:
     ]
     r = w.get("reweighted")
     if r:
-        est = f"refused: {r['refused']}" if r["refused"] else (
-            f"{_pct(r['success_probability'], r['success_ci'])}, ESS {r['ess']:.0f} of {r['n']} rows")
+        est = (
+            f"refused: {r['refused']}"
+            if r["refused"]
+            else (f"{_pct(r['success_probability'], r['success_ci'])}, ESS {r['ess']:.0f} of {r['n']} rows")
+        )
         lines.append(f"    {'re-weighted from the rows':<30}{est}")
     return [line.rstrip() for line in lines]
 
@@ -255,7 +287,11 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
     if r["recommended"] is None:
         lines.append(
             f"  robust plan      none inserts {p:g} % of the held-out parts"
-            + (f" (capture alone allows {100 * r['capture_probability']:.2f} %)" if r["capture_probability"] < r["probability"] else "")
+            + (
+                f" (capture alone allows {100 * r['capture_probability']:.2f} %)"
+                if r["capture_probability"] < r["probability"]
+                else ""
+            )
         )
     elif r.get("speedup") is not None:
         best = forms[r["recommended"]]
@@ -270,8 +306,10 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
 def _simulation(sim: dict[str, Any]) -> str:
     if sim["integrator"] == "rk4":
         return f"rk4 at a fixed step of {sim['dt']:g} s"
-    return (f"{sim['integrator']}: rtol {sim['rtol']:g}, atol {sim['atol']:g} m, force_tol {sim['force_tol']:g} N "
-            f"(first step {sim['dt']:g} s)")
+    return (
+        f"{sim['integrator']}: rtol {sim['rtol']:g}, atol {sim['atol']:g} m, force_tol {sim['force_tol']:g} N "
+        f"(first step {sim['dt']:g} s)"
+    )
 
 
 def _f(x: float | None, digits: int = 1) -> str:

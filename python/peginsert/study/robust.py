@@ -143,7 +143,9 @@ class RobustPlan:
             "heldout_samples": self.heldout_samples,
             "judged": self.judged,
             "parameters": {k: _finite(v) for k, v in self.parameters.items()},
-            "candidates": [{"searched": w, "value": _finite(v), "design_success": _finite(f)} for w, v, f in self.tried],
+            "candidates": [
+                {"searched": w, "value": _finite(v), "design_success": _finite(f)} for w, v, f in self.tried
+            ],
         }
 
 
@@ -227,7 +229,9 @@ def find_robust_plans(
     s = config.scenario
     m = config.robust_samples
     sampler = check_sampler(config.sampler)
-    inputs = sample_inputs(config.tolerances, sampler=sampler, seed=config.seed, n=config.n + m, start=config.n, stop=config.n + m)
+    inputs = sample_inputs(
+        config.tolerances, sampler=sampler, seed=config.seed, n=config.n + m, start=config.n, stop=config.n + m
+    )
     rows = scenario_rows_of(s, inputs)
     keys = case_keys(config.seed, config.n, config.n + m)
     captured = _captured(rows)
@@ -255,7 +259,13 @@ def find_robust_plans(
 
 
 def _design(
-    form: str, config: StudyConfig, rows: NDArray[np.float64], keys: NDArray[np.uint64], target: float, m: int, threads: int | None
+    form: str,
+    config: StudyConfig,
+    rows: NDArray[np.float64],
+    keys: NDArray[np.uint64],
+    target: float,
+    m: int,
+    threads: int | None,
 ) -> RobustPlan:
     s = config.scenario
     if form.startswith("touch_"):
@@ -275,7 +285,18 @@ def _design(
         }
         if d.command is None:
             return _failed(form, m, "no candidate met the design target", params, d.tried)
-        return RobustPlan(form, True, None, d.command, d.window_start, d.cycle_time_s, params, m, _design_fraction(d.success, rows, m), tried=d.tried)
+        return RobustPlan(
+            form,
+            True,
+            None,
+            d.command,
+            d.window_start,
+            d.cycle_time_s,
+            params,
+            m,
+            _design_fraction(d.success, rows, m),
+            tried=d.tried,
+        )
     return _design_unguarded(form, s, rows, keys, target, m, threads)
 
 
@@ -284,7 +305,13 @@ def _design_fraction(success_of_captured: float, rows: NDArray[np.float64], m: i
 
 
 def _design_unguarded(
-    form: str, s: Scenario, rows: NDArray[np.float64], keys: NDArray[np.uint64], target: float, m: int, threads: int | None
+    form: str,
+    s: Scenario,
+    rows: NDArray[np.float64],
+    keys: NDArray[np.uint64],
+    target: float,
+    m: int,
+    threads: int | None,
 ) -> RobustPlan:
     """The unguarded forms: the stand-off from the population's earliest contact; the segments'
     crossing speed held through its deepest crossing end, then the bore speed; or one constant
@@ -296,11 +323,15 @@ def _design_unguarded(
     margin = max(window.no_touch_depth - SETTINGS.touch_margin - s.crossing_end, 0.0)
     tried: list[tuple[str, float, float]] = []
 
-    def run(what: str, value: float, built: tuple[Command, float, float], idx: NDArray[np.intp] | None, whole: bool) -> NDArray[np.bool_]:
+    def run(
+        what: str, value: float, built: tuple[Command, float, float], idx: NDArray[np.intp] | None, whole: bool
+    ) -> NDArray[np.bool_]:
         profile, start, end = built
         stop = None if whole else _judged_until(s, profile, window.no_touch_depth, what)
         sel = slice(None) if idx is None else idx
-        ok = verify_rows(s, rows[sel], keys[sel], profile, start, end, stop_time=stop, abort=True, threads=threads).inserted
+        ok = verify_rows(
+            s, rows[sel], keys[sel], profile, start, end, stop_time=stop, abort=True, threads=threads
+        ).inserted
         tried.append((what, value, float(np.mean(ok)) if idx is None else math.nan))
         return ok
 
@@ -310,7 +341,9 @@ def _design_unguarded(
         def seg(vc: float, vb: float) -> tuple[Command, float, float]:
             return segments_profile(s, vc, vb, margin, standoff_depth=window.standoff_depth)
 
-        cross = fastest_meeting(lambda v, idx: run("crossing speed", v, seg(v, gentle), idx, False), len(rows), slowest, v_full, target)
+        cross = fastest_meeting(
+            lambda v, idx: run("crossing speed", v, seg(v, gentle), idx, False), len(rows), slowest, v_full, target
+        )
         if cross is None:
             return _failed(form, m, "no crossing speed met the design target", params, tried)
         vc = cross[0]
@@ -319,12 +352,16 @@ def _design_unguarded(
             return _failed(form, m, "no bore speed met the design target", params, tried)
         params |= {"crossing_speed_mps": vc, "bore_speed_mps": bore[0]}
         command, start, end = seg(vc, bore[0])
-        return RobustPlan(form, True, None, command, start, end, params, m, _design_fraction(bore[1], rows, m), tried=tried)
+        return RobustPlan(
+            form, True, None, command, start, end, params, m, _design_fraction(bore[1], rows, m), tried=tried
+        )
 
     params = {"standoff_depth_m": window.standoff_depth, "crossing_end_m": window.no_touch_depth}
 
     def base(v: float) -> tuple[Command, float, float]:
-        profile, _, end = baseline_profile(s, v, standoff_depth=window.standoff_depth, crossing_end=window.no_touch_depth)
+        profile, _, end = baseline_profile(
+            s, v, standoff_depth=window.standoff_depth, crossing_end=window.no_touch_depth
+        )
         # At a constant speed the quill tracks its command exactly: the parts are simulated from
         # the stand-off, above every contact, not through the air before it.
         return profile, profile.time_to_reach(window.standoff_depth), end
@@ -335,12 +372,26 @@ def _design_unguarded(
     params["speed_mps"] = found[0]
     command, start, end = base(found[0])
     return RobustPlan(
-        form, True, None, command, start, end, params, m, _design_fraction(found[1], rows, m), judged=_CONSTANT_JUDGED, tried=tried
+        form,
+        True,
+        None,
+        command,
+        start,
+        end,
+        params,
+        m,
+        _design_fraction(found[1], rows, m),
+        judged=_CONSTANT_JUDGED,
+        tried=tried,
     )
 
 
 def _judge(
-    plan: RobustPlan, config: StudyConfig, inputs: dict[str, NDArray[np.float64]], keys: NDArray[np.uint64], threads: int | None
+    plan: RobustPlan,
+    config: StudyConfig,
+    inputs: dict[str, NDArray[np.float64]],
+    keys: NDArray[np.uint64],
+    threads: int | None,
 ) -> RobustPlan:
     """The plan judged on the held-out rows by the study's own evaluator."""
     s = config.scenario
@@ -401,12 +452,18 @@ def _failed(
     tried: list[tuple[str, float, float]] | None = None,
     judged: str = "the whole motion",
 ) -> RobustPlan:
-    return RobustPlan(form, False, reason, None, math.nan, math.nan, params or {}, m, math.nan, judged=judged, tried=tried or [])
+    return RobustPlan(
+        form, False, reason, None, math.nan, math.nan, params or {}, m, math.nan, judged=judged, tried=tried or []
+    )
 
 
 def _captured(rows: NDArray[np.float64]) -> NDArray[np.bool_]:
     c = {name: rows[:, i] for i, name in enumerate(SCENARIO_COLUMNS)}
     captured, _ = capture_arrays(
-        c["peg_width"] - 2 * c["peg_chamfer_width"], c["hole_width"] + 2 * c["hole_chamfer_width"], c["dx"], c["dy"], c["dyaw"]
+        c["peg_width"] - 2 * c["peg_chamfer_width"],
+        c["hole_width"] + 2 * c["hole_chamfer_width"],
+        c["dx"],
+        c["dy"],
+        c["dyaw"],
     )
     return captured

@@ -53,7 +53,15 @@ from peginsert.study.storage import (
 )
 from peginsert.study.tolerances import ToleranceSpec, check_spec_not_empty
 
-__all__ = ["DEFAULT_CHUNK_SIZE", "DEFAULT_SCHEDULER_TIMEOUT_S", "StudyInterrupted", "StudyResult", "evaluate_chunk", "run_study", "study_config"]
+__all__ = [
+    "DEFAULT_CHUNK_SIZE",
+    "DEFAULT_SCHEDULER_TIMEOUT_S",
+    "StudyInterrupted",
+    "StudyResult",
+    "evaluate_chunk",
+    "run_study",
+    "study_config",
+]
 
 #: Rows per chunk when none is given (and none is recorded in a directory being resumed).
 DEFAULT_CHUNK_SIZE = 10_000
@@ -282,7 +290,9 @@ def run_study(
     chunk_size = _check_count("chunk_size", chunk_size, allow_none=True)
     workers = _check_count("workers", workers, allow_none=True)
     if not callable(getattr(evaluator, "evaluate", None)):
-        raise ParameterError("evaluator", type(evaluator).__name__, "an object with an evaluate(inputs, case_keys) method")
+        raise ParameterError(
+            "evaluator", type(evaluator).__name__, "an object with an evaluate(inputs, case_keys) method"
+        )
     if resume and out_dir is None:
         raise ParameterError("resume", resume, "False when no out_dir is given (there is nothing to resume)")
     check_spec_not_empty(spec)
@@ -475,7 +485,9 @@ def _results(
     return _dask(client, todo, ranges, spec, evaluator, sampler, seed, n)
 
 
-def _threaded(task: Callable[[int], ChunkResult], todo: Iterable[int], workers: int) -> Generator[ChunkResult, None, None]:
+def _threaded(
+    task: Callable[[int], ChunkResult], todo: Iterable[int], workers: int
+) -> Generator[ChunkResult, None, None]:
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="peginsert-study")
     pending: set[Future[ChunkResult]] = set()
     queue = iter(todo)

@@ -229,11 +229,15 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     except FileNotFoundError:
         raise StudyDirectoryError(out_dir, f"no {MANIFEST_NAME}: not a peginsert study directory") from None
     except IsADirectoryError:
-        raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME} is a directory, not a manifest; delete the directory") from None
+        raise StudyDirectoryError(
+            out_dir, f"{MANIFEST_NAME} is a directory, not a manifest; delete the directory"
+        ) from None
     except NotADirectoryError:
         raise StudyDirectoryError(out_dir, "not a directory: not a peginsert study directory") from None
     except UnicodeDecodeError as e:
-        raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME} is not UTF-8 text ({e.reason} at byte {e.start}); delete the directory") from None
+        raise StudyDirectoryError(
+            out_dir, f"{MANIFEST_NAME} is not UTF-8 text ({e.reason} at byte {e.start}); delete the directory"
+        ) from None
     try:
         manifest = json.loads(text)
     except json.JSONDecodeError as e:
@@ -244,7 +248,9 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     for key, ok, expected in _MANIFEST_FIELDS:
         if key not in manifest or not ok(manifest[key]):
             got = f"= {manifest[key]!r}" if key in manifest else "missing"
-            raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME}: {key} {got}, expected {expected}; delete the directory")
+            raise StudyDirectoryError(
+                out_dir, f"{MANIFEST_NAME}: {key} {got}, expected {expected}; delete the directory"
+            )
     return manifest
 
 
@@ -627,7 +633,9 @@ def _chunk_files(out_dir: Path, manifest: Mapping[str, Any]) -> Iterable[tuple[d
         try:
             data = (out_dir / entry["file"]).read_bytes()
         except FileNotFoundError:
-            raise StudyDirectoryError(out_dir, f"chunk {entry['chunk']} ({entry['file']}) is missing; {_REDO}") from None
+            raise StudyDirectoryError(
+                out_dir, f"chunk {entry['chunk']} ({entry['file']}) is missing; {_REDO}"
+            ) from None
         if sha256_hex(data) != entry["sha256"]:
             raise StudyDirectoryError(out_dir, f"chunk {entry['chunk']} is corrupt (sha256 mismatch); {_REDO}")
         yield entry, data

@@ -131,8 +131,10 @@ def parse_changes(text: str) -> tuple[Change, ...]:
             if op != "=" or pair is None:
                 raise ConfigError(f"what_if.{name}.bounds", f"{op}{raw}", "= [LO, HI] (bounds are set, not scaled)")
             where = part.strip()
-            value = (_float(pair.group(1), where, f"what_if.{name}.bounds[0]"),
-                     _float(pair.group(2), where, f"what_if.{name}.bounds[1]"))  # fmt: skip
+            value = (
+                _float(pair.group(1), where, f"what_if.{name}.bounds[0]"),
+                _float(pair.group(2), where, f"what_if.{name}.bounds[1]"),
+            )
         else:
             value = _float(raw, part.strip(), f"what_if.{name}.{field}")
         out.append(Change(name, field, op, value))
@@ -174,14 +176,18 @@ def _apply(t: Tolerance, c: Change) -> Tolerance:
         lo, hi = cast(tuple[float, float], t.bounds)
         if t.distribution == "loguniform":
             if c.field != "sigma" or c.op != "*=":
-                raise ParameterError(field, v, "a log-uniform tolerance changes by its bounds or by sigma*=FACTOR (its log-width)")
+                raise ParameterError(
+                    field, v, "a log-uniform tolerance changes by its bounds or by sigma*=FACTOR (its log-width)"
+                )
             centre, half_log = math.sqrt(lo) * math.sqrt(hi), 0.5 * math.log(hi / lo) * v
             return Tolerance.loguniform(t.name, centre * math.exp(-half_log), centre * math.exp(half_log))
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         if c.field == "sigma":
             new_sigma = _op((hi - lo) / _SQRT12, c.op, v)
             if not new_sigma > 0:
-                raise ParameterError(field, new_sigma, f"finite and > 0 (the uniform's sigma {(hi - lo) / _SQRT12:g} {c.op} {v:g})")
+                raise ParameterError(
+                    field, new_sigma, f"finite and > 0 (the uniform's sigma {(hi - lo) / _SQRT12:g} {c.op} {v:g})"
+                )
             half = 0.5 * new_sigma * _SQRT12
         else:
             mid = _op(mid, c.op, v)
@@ -374,28 +380,48 @@ def reweighted_success(
     names = tuple(t.name for t in new if t.name in old and t != old[t.name])
     for name in names:
         if name not in columns or np.asarray(columns[name]).size != n:
-            raise ParameterError(f"columns[{name!r}]", "missing" if name not in columns else np.asarray(columns[name]).size,
-                                 f"the {n} studied values of every changed quantity")
+            raise ParameterError(
+                f"columns[{name!r}]",
+                "missing" if name not in columns else np.asarray(columns[name]).size,
+                f"the {n} studied values of every changed quantity",
+            )
     logw = np.zeros(n)
     for name in names:
         o, q = old[name], new[name]
         outside = _mass_outside(q, o)
         if outside > 1e-9:
             lo, hi = cast(tuple[float, float], o.bounds)
-            return ReweightedEstimate(change, names, n, 0.0, None, None,
-                                      f"the changed {name} puts {100 * outside:.2g} % of parts outside the studied range "
-                                      f"[{lo:g}, {hi:g}], where the study has no rows")
+            return ReweightedEstimate(
+                change,
+                names,
+                n,
+                0.0,
+                None,
+                None,
+                f"the changed {name} puts {100 * outside:.2g} % of parts outside the studied range "
+                f"[{lo:g}, {hi:g}], where the study has no rows",
+            )
         if not q.varied:
-            return ReweightedEstimate(change, names, n, 0.0, None, None,
-                                      f"{name} fixed has no density to re-weight by: simulate it instead")
-        logw += _logpdf(q, np.asarray(columns[name], dtype=np.float64)) - _logpdf(o, np.asarray(columns[name], dtype=np.float64))
+            return ReweightedEstimate(
+                change, names, n, 0.0, None, None, f"{name} fixed has no density to re-weight by: simulate it instead"
+            )
+        logw += _logpdf(q, np.asarray(columns[name], dtype=np.float64)) - _logpdf(
+            o, np.asarray(columns[name], dtype=np.float64)
+        )
     w = np.exp(logw - (np.max(logw) if n and np.isfinite(np.max(logw)) else 0.0))
     sw, sw2 = float(w.sum()), float(np.dot(w, w))
     ess = sw * sw / sw2 if sw2 > 0 else 0.0
     if ess < min_ess:
-        return ReweightedEstimate(change, names, n, ess, None, None,
-                                  f"effective sample size {ess:.0f} rows < {min_ess:g}: the changed distribution "
-                                  "weighs too few of the study's rows; simulate it (peginsert study --what-if)")
+        return ReweightedEstimate(
+            change,
+            names,
+            n,
+            ess,
+            None,
+            None,
+            f"effective sample size {ess:.0f} rows < {min_ess:g}: the changed distribution "
+            "weighs too few of the study's rows; simulate it (peginsert study --what-if)",
+        )
     p = float(np.dot(w, s) / sw)
     var = float(np.dot(w * w, (s - p) ** 2)) / (sw * sw)
     n_eff = ess if var <= 0 else min(ess, p * (1 - p) / var)
@@ -409,4 +435,3 @@ def describe(changes: str | PathLike[str] | Sequence[Change] | ToleranceSpec) ->
     if isinstance(changes, (str, PathLike)):
         return str(changes)
     return ", ".join(str(c) for c in changes)
-

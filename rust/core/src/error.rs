@@ -140,7 +140,11 @@ pub(crate) mod check {
         if value.is_finite() {
             Ok(())
         } else {
-            Err(Error::parameter(field.name(), value, format!("finite ({unit})")))
+            Err(Error::parameter(
+                field.name(),
+                value,
+                format!("finite ({unit})"),
+            ))
         }
     }
 

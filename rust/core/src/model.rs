@@ -134,7 +134,13 @@ impl Scara {
     /// (`format_args!("q0s[{i}]")`: formatted only if the check fails).
     pub fn check_pose(&self, field: std::fmt::Arguments<'_>, q: [f64; 3]) -> Result<()> {
         for (j, (&qj, [lo, hi])) in q.iter().zip(self.params.joint_limits).enumerate() {
-            check::within(|| format!("{field}[{j}] ({})", JOINTS[j]), qj, lo, hi, "rad")?;
+            check::within(
+                || format!("{field}[{j}] ({})", JOINTS[j]),
+                qj,
+                lo,
+                hi,
+                "rad",
+            )?;
         }
         Ok(())
     }
@@ -290,8 +296,14 @@ mod tests {
     #[test]
     fn pose_outside_limits_is_named() {
         let robot = fixtures::robot();
-        let err = robot.check_pose(format_args!("q0"), [0.0, 3.0, 0.0]).unwrap_err();
+        let err = robot
+            .check_pose(format_args!("q0"), [0.0, 3.0, 0.0])
+            .unwrap_err();
         assert!(err.to_string().starts_with("q0[1] (theta2) = 3"), "{err}");
-        assert!(robot.check_pose(format_args!("q0"), [0.1, 1.0, -1.0]).is_ok());
+        assert!(
+            robot
+                .check_pose(format_args!("q0"), [0.1, 1.0, -1.0])
+                .is_ok()
+        );
     }
 }

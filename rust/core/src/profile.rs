@@ -39,7 +39,11 @@ impl Profile {
         }
         for (k, knot) in knots.iter().enumerate() {
             for (j, name) in ["t", "z", "v", "a"].iter().enumerate() {
-                check::finite(|| format!("{field}.knots[{k}][{j}] ({name})"), knot[j], "SI")?;
+                check::finite(
+                    || format!("{field}.knots[{k}][{j}] ({name})"),
+                    knot[j],
+                    "SI",
+                )?;
             }
             if k > 0 {
                 let prev = knots[k - 1];

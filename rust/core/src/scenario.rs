@@ -448,7 +448,11 @@ mod tests {
     #[test]
     fn names_are_unique_and_ranges_not_empty() {
         for (j, c) in SCENARIO_COLUMNS.iter().enumerate() {
-            assert!(SCENARIO_COLUMNS[..j].iter().all(|o| o.name != c.name), "{}", c.name);
+            assert!(
+                SCENARIO_COLUMNS[..j].iter().all(|o| o.name != c.name),
+                "{}",
+                c.name
+            );
             assert!(c.lower < c.upper, "{}", c.name);
             assert!(!c.doc.is_empty() && !c.unit.is_empty());
             // An infinite side is open: no column admits an infinity.

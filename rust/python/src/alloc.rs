@@ -8,7 +8,10 @@ use pyo3::prelude::*;
 pub fn elements(what: &str, dims: &[usize], size: usize) -> PyResult<usize> {
     dims.iter()
         .try_fold(1usize, |a, &d| a.checked_mul(d))
-        .filter(|&k| k.checked_mul(size).is_some_and(|b| b <= isize::MAX as usize))
+        .filter(|&k| {
+            k.checked_mul(size)
+                .is_some_and(|b| b <= isize::MAX as usize)
+        })
         .ok_or_else(|| too_big(what, dims, size))
 }
 

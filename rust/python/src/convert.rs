@@ -40,14 +40,9 @@ pub fn rows<const K: usize>(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vec
             &expected,
         ));
     }
-    let flat = array.as_slice().map_err(|_| {
-        shape_error(
-            py,
-            field,
-            "a non-contiguous array",
-            "a C-contiguous array",
-        )
-    })?;
+    let flat = array
+        .as_slice()
+        .map_err(|_| shape_error(py, field, "a non-contiguous array", "a C-contiguous array"))?;
     Ok(flat
         .chunks_exact(K)
         .map(|r| r.try_into().expect("chunks of K"))

@@ -147,9 +147,8 @@ pub fn simulate_insertion<'py>(
     let rows = rows::<N_COLUMNS>(scenarios, "scenarios")?;
     let sensor = sensor(py, sensor_)?;
     let commands = commands(py, commands_, sensor.as_ref())?;
-    let contiguous = |name: &str| {
-        shape_error(py, name, "non-contiguous", "a C-contiguous 1-D array")
-    };
+    let contiguous =
+        |name: &str| shape_error(py, name, "non-contiguous", "a C-contiguous 1-D array");
     let ids_raw = command_ids
         .as_slice()
         .map_err(|_| contiguous("command_ids"))?;
@@ -179,7 +178,8 @@ pub fn simulate_insertion<'py>(
     };
     let mut total: usize = 0;
     for f in &OUTPUT_FIELDS {
-        let bytes = alloc::elements("simulate_insertion", &dims(f), f.dtype.size())? * f.dtype.size();
+        let bytes =
+            alloc::elements("simulate_insertion", &dims(f), f.dtype.size())? * f.dtype.size();
         total = total
             .checked_add(bytes)
             .filter(|&t| t <= isize::MAX as usize)

@@ -107,10 +107,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "SCENARIO_COLUMNS",
         SCENARIO_COLUMNS.map(|c| c.name).to_vec(),
     )?;
-    m.add(
-        "SCENARIO_UNITS",
-        SCENARIO_COLUMNS.map(|c| c.unit).to_vec(),
-    )?;
+    m.add("SCENARIO_UNITS", SCENARIO_COLUMNS.map(|c| c.unit).to_vec())?;
     m.add("PEAK_KINDS", peginsert_core::PEAK_KINDS.to_vec())?;
     m.add("OUTPUT_FIELDS", insertion::output_fields(m.py())?)?;
     m.add(

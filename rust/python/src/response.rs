@@ -4,8 +4,8 @@ use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use peginsert_core::{ResponseBuffers, TimeGrid, WrenchFrame, batch, simulate_response_batch};
 use pyo3::prelude::*;
 
-use crate::convert::rows;
 use crate::alloc;
+use crate::convert::rows;
 use crate::errors::{IntoPyResult, parameter_error};
 use crate::robot::PyScara;
 

@@ -413,11 +413,13 @@ fn split<'a, T, const K: usize>(
     let lens = fields.map(|f| f.per_case.len(samples, phases).unwrap_or(0));
     let mut chunks: [std::vec::IntoIter<&'a mut [T]>; K] = {
         let mut pairs = buffers.into_iter().zip(lens);
-        std::array::from_fn(|_| match pairs.next() {
-            Some((buf, len)) if len > 0 => buf.chunks_mut(LANES * len).collect::<Vec<_>>(),
-            _ => Vec::new(),
-        }
-        .into_iter())
+        std::array::from_fn(|_| {
+            match pairs.next() {
+                Some((buf, len)) if len > 0 => buf.chunks_mut(LANES * len).collect::<Vec<_>>(),
+                _ => Vec::new(),
+            }
+            .into_iter()
+        })
     };
     (0..blocks)
         .map(|_| chunks.each_mut().map(|c| c.next().unwrap_or_default()))
@@ -697,7 +699,13 @@ mod tests {
             field("a", PerCase::SampleVector, Dtype::F64),
             field("b", PerCase::Sample, Dtype::F64),
         ];
-        let blocks = split([&mut a[..], &mut none[..]], fields.into_iter(), samples, 1, 3);
+        let blocks = split(
+            [&mut a[..], &mut none[..]],
+            fields.into_iter(),
+            samples,
+            1,
+            3,
+        );
         assert_eq!(blocks.len(), 3);
         let lens: Vec<[usize; 2]> = blocks.iter().map(|b| [b[0].len(), b[1].len()]).collect();
         assert_eq!(lens, vec![[LANES * 6, 0], [6, 0], [0, 0]]);

@@ -36,7 +36,12 @@ impl RateBound {
     /// The bounds at the pose `q0` with the friction regularisation speed `friction_velocity`
     /// (m/s) and the normal force `force_scale` (N); each case's contact stiffness and damping
     /// come from its row.
-    pub(super) fn of(robot: &Scara, q0: [f64; 3], friction_velocity: f64, force_scale: f64) -> Self {
+    pub(super) fn of(
+        robot: &Scara,
+        q0: [f64; 3],
+        friction_velocity: f64,
+        force_scale: f64,
+    ) -> Self {
         use nalgebra::{Matrix3, SymmetricEigen};
         let c = robot.consts();
         let m = Matrix3::from_fn(|r, s| robot.mass_matrix(q0)[r][s]);
