@@ -177,10 +177,10 @@ def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: fl
     s = config.scenario
     inputs = sample_inputs(
         config.tolerances,
-        sampler=config.sampler,
+        sampler=config.sampler,  # type: ignore[arg-type]
         seed=config.seed,
         n=config.n,
-        start=0,  # type: ignore[arg-type]
+        start=0,
         stop=min(HISTORY_PARTS, config.n),
     )
     rows = scenario_rows_of(s, inputs)
