@@ -1,22 +1,32 @@
-"""Shared fixtures and the hypothesis profile of the test suite."""
+"""Shared fixtures and the hypothesis profiles of the test suite."""
 
 from __future__ import annotations
+
+import os
 
 import pytest
 from hypothesis import HealthCheck, settings
 
 import peginsert as pg
 
-# No example database (the tests leave nothing behind) and no deadline (the numerics run in
-# Rust and a first call may include thread-pool start-up). Example counts are set per test,
-# modest, to keep the suite within its time budget.
+# The suite's profile, what the README's test command and CI run: derandomized, so a run draws
+# the same examples on every machine and a failure in CI replays locally as it happened, and
+# print_blob, so the failure prints the @reproduce_failure line of its falsifying example. No
+# example database (the tests leave nothing behind) and no deadline (the numerics run in Rust
+# and a first call may include thread-pool start-up). Example counts are set per test, modest,
+# to keep the suite within its time budget.
 settings.register_profile(
     "peginsert",
     deadline=None,
     database=None,
+    derandomize=True,
+    print_blob=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
-settings.load_profile("peginsert")
+# HYPOTHESIS_PROFILE=explore: fresh random examples on every run (hypothesis prints the seed of a
+# failure: replay it with pytest --hypothesis-seed=SEED), to look for what the fixed ones miss.
+settings.register_profile("explore", parent=settings.get_profile("peginsert"), derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "peginsert"))
 
 
 @pytest.fixture(scope="session")

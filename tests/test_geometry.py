@@ -510,8 +510,23 @@ def test_eq7_uses_the_change_of_the_dominant_offset() -> None:
     assert moved == pytest.approx(peg_case, rel=1e-9)
 
 
+@st.composite
+def chamfer_cases(draw: st.DrawFn, arrangement: str) -> tuple[Peg, Hole, float, float, float]:
+    """Cases that mostly rest on the chamfer: offsets within the capture span at small yaw, the
+    yaw near any multiple of 90 deg (the depth's period). :func:`cases` also draws far beyond
+    capture and at any yaw, so about two in three of its cases are off the chamfer, and with a
+    random seed hypothesis's filter health check then failed about one run in ten (seed 1 of
+    ``hypothesis.seed``; with these, none of 400 seeds)."""
+    peg, hole = draw(parts(arrangement))
+    span = 0.5 * (hole.mouth_width - peg.tip_width)
+    dx = draw(st.floats(-span, span))
+    dy = draw(st.floats(-span, span))
+    psi = draw(st.floats(-0.3, 0.3)) + (math.pi / 2) * draw(st.integers(-4, 4))
+    return peg, hole, dx, dy, psi
+
+
 @FAST
-@given(st.sampled_from(["peg", "hole"]).flatmap(cases), st.floats(-0.3, 0.3), st.floats(0.0, 1.0))
+@given(st.sampled_from(["peg", "hole"]).flatmap(chamfer_cases), st.floats(-0.3, 0.3), st.floats(0.0, 1.0))
 def test_eq7_corrected_equals_the_change_of_the_exact_depth(
     case: tuple[Peg, Hole, float, float, float], dpsi: float, shrink: float
 ) -> None:

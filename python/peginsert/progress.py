@@ -15,13 +15,14 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["PLAN_CASE_SECONDS", "estimate_plan_seconds", "plan_progress", "record"]
+__all__ = ["PLAN_CASE_SECONDS", "estimate_plan_seconds", "phase_progress", "plan_progress", "record"]
 
 #: Simulated seconds of motion, summed over the cases, of one plan (measured on the default
 #: scenario with and without the baseline: 585 s; scenarios with slow constant speeds simulate more).
@@ -107,3 +108,35 @@ def plan_progress(
             yield
         finally:
             _METER.reset(token)
+
+
+#: Seconds between refreshes of :func:`phase_progress`'s line.
+_PHASE_REFRESH_S = 0.5
+
+
+@contextlib.contextmanager
+def phase_progress(name: str, *, enabled: bool = True, stream: TextIO | None = None) -> Iterator[None]:
+    """Within this block, a line on ``stream`` (default stderr, a terminal only) with the phase's
+    ``name`` and its elapsed time, refreshed every :data:`_PHASE_REFRESH_S` s: for the phases whose
+    work is not counted in steps (the worst-case search, the robust designs). ``enabled=False``,
+    or a stream that is not a terminal, shows nothing."""
+    out = sys.stderr if stream is None else stream
+    if not enabled or not (hasattr(out, "isatty") and out.isatty()):
+        yield
+        return
+    from tqdm import tqdm  # type: ignore[import-untyped, unused-ignore]
+
+    done = threading.Event()
+    with tqdm(total=None, desc=name, file=out, leave=False, bar_format="{desc}: {elapsed}") as bar:
+
+        def tick() -> None:
+            while not done.wait(_PHASE_REFRESH_S):
+                bar.refresh()
+
+        ticker = threading.Thread(target=tick, name="peginsert-phase-progress", daemon=True)
+        ticker.start()
+        try:
+            yield
+        finally:
+            done.set()
+            ticker.join()

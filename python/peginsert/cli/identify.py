@@ -1,5 +1,4 @@
-"""The ``peginsert identify`` and ``peginsert robots`` commands (their parsers and runs; the
-command line itself is :mod:`peginsert.cli`)."""
+"""``peginsert identify``: fit the servo gains of a robot to push tests, step responses and modal tests."""
 
 from __future__ import annotations
 
@@ -8,12 +7,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+from peginsert.cli.common import exit_codes_text
 from peginsert.files import check_input_file, check_output_file
 
-__all__ = ["add_identify_parser", "add_robots_parser"]
+__all__ = ["add_parser", "run"]
 
 
-def add_identify_parser(commands: Any) -> None:
+def add_parser(commands: Any) -> None:
     """Add ``identify`` to the command line's subparsers."""
     p = commands.add_parser(
         "identify",
@@ -23,8 +23,7 @@ def add_identify_parser(commands: Any) -> None:
         "inertia too) by least squares over the robot model (the Rust response model for a step), report "
         "each value with its standard error, the correlations and the residuals, say which parameters the "
         "data does not determine, write the identified robot TOML and plot the measured and fitted "
-        "responses. CSV formats: docs/method.md, 'Identification'. "
-        "Exit code 0: fitted; 2: bad input (named file, row and column).",
+        "responses. CSV formats: docs/method.md, 'Identification'. " + exit_codes_text(),
     )
     p.add_argument(
         "--static", metavar="FILE.csv", help="static push test: q1_rad,q2_rad,q4_rad,fx_n,fy_n,tz_nm,dx_m,dy_m,dpsi_rad"
@@ -54,22 +53,11 @@ def add_identify_parser(commands: Any) -> None:
     p.add_argument("--write", metavar="FILE.toml", help="write the identified robot")
     p.add_argument("--plot", metavar="FILE.png", help="draw the measured and fitted responses (needs peginsert[plot])")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
-    p.set_defaults(run=_run_identify)
+    p.set_defaults(run=run)
 
 
-def add_robots_parser(commands: Any) -> None:
-    """Add ``robots`` to the command line's subparsers."""
-    p = commands.add_parser(
-        "robots",
-        help="list the embedded robots, their reach and what their makers publish",
-        description="List the robot library: the names a scenario's robot = \"NAME\" selects, each robot's "
-        "reach (a1 + a2), the values taken from the maker's datasheet and the datasheet.",
-    )
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
-    p.set_defaults(run=_run_robots)
-
-
-def _run_identify(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run ``peginsert identify``; returns the exit code."""
     from peginsert.errors import ConfigError
     from peginsert.identify import identify
     from peginsert.robot import Scara
@@ -113,19 +101,4 @@ def _run_identify(args: argparse.Namespace) -> int:
             print(f"  wrote         {args.write}")
         if args.plot is not None:
             print(f"  plotted       {args.plot}")
-    return 0
-
-
-def _run_robots(args: argparse.Namespace) -> int:
-    from peginsert.robots import library
-
-    entries = library()
-    if args.json:
-        print(json.dumps({"robots": [e.to_dict() for e in entries]}, indent=2))
-        return 0
-    print('peginsert robots: the library (a scenario selects one with robot = "NAME")')
-    print(f"  {'name':<18}{'reach':>9}  published (the rest is illustrative)")
-    for e in entries:
-        print(f"  {e.name:<18}{e.reach_m * 1e3:6.0f} mm  {', '.join(e.published) or 'nothing'}")
-        print(f"  {'':<18}{'':>9}  {e.title}; source: {e.source or 'see the file header'}")
     return 0

@@ -1,0 +1,91 @@
+"""What the commands share: the exit codes, option types, and the checks of file arguments made
+before any work."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from collections.abc import Sequence
+
+from peginsert.errors import ParameterError
+from peginsert.files import check_input_file, check_output_file
+
+__all__ = ["EXIT_CODES", "check_paths", "count", "exit_codes_text", "timeout"]
+
+#: Every exit code of the ``peginsert`` commands and what it means (each command's --help, the
+#: module docstring of :mod:`peginsert.cli` and the README list these).
+EXIT_CODES: tuple[tuple[int, str], ...] = (
+    (0, "success"),
+    (1, "no safe outcome: infeasible, or no verified plan is safe (the reason is printed)"),
+    (
+        2,
+        "bad input: a config value or argument (named), an input that is not a regular file, an output that "
+        "cannot be written; all checked before any work",
+    ),
+    (3, "a file could not be read or written (the system's reason, in one line)"),
+    (130, "interrupted (Ctrl-C); a study's rows so far are kept in --out DIR"),
+    (141, "the reader of the output went away (peginsert study | head)"),
+)
+
+
+def exit_codes_text() -> str:
+    """The exit codes as one sentence, for a command's ``--help``."""
+    return "Exit codes: " + "; ".join(f"{code} {meaning}" for code, meaning in EXIT_CODES) + "."
+
+
+def timeout(text: str) -> float:
+    """Seconds in (0, 3600]."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value <= 3600:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds in (0, 3600]")
+    return value
+
+
+def count(text: str) -> int:
+    """A whole number, written as digits or in scientific notation (``1e6``)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (e.g. 100000 or 1e5)") from None
+    if not value.is_integer() or abs(value) > 2**62:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (e.g. 100000 or 1e5)")
+    return int(value)
+
+
+#: The file arguments the commands read, and those they write (with their flags).
+INPUTS: tuple[tuple[str, str], ...] = (("config", "--config"), ("robot", "--robot"))
+OUTPUTS: tuple[tuple[str, str], ...] = (
+    ("csv", "--csv"),
+    ("vplus", "--vplus"),
+    ("plan_out", "--plan-out"),
+    ("plot", "--plot"),
+    ("write_config", "--write-config"),
+)
+
+
+def check_paths(args: argparse.Namespace, inputs: Sequence[tuple[str, str]] = INPUTS) -> None:
+    """Inputs are regular files; outputs can be written, are not an input nor another output
+    of the same command, and (for ``--write-config`` without ``--force``) do not exist yet:
+    refused before any work."""
+    given = [getattr(args, name, None) for name, _ in inputs]
+    for (_, flag), value in zip(inputs, given):
+        if value is not None:
+            check_input_file(flag, value)
+    written: list[tuple[str, str]] = []
+    for name, flag in OUTPUTS:
+        value = getattr(args, name, None)
+        if value is not None:
+            overwrite = name != "write_config" or bool(getattr(args, "force", False))
+            check_output_file(flag, value, overwrite=overwrite, inputs=given)
+            for other_flag, other in written:
+                if os.path.realpath(value) == os.path.realpath(other):
+                    raise ParameterError(flag, value, f"another file than {other_flag} {other} (both would be written)")
+            written.append((flag, value))
