@@ -23,18 +23,19 @@ from scipy import stats
 from study_double import assert_tables_identical
 
 from peginsert.cli import main
-from peginsert.planner import plan_insertion
-from peginsert.study import StudyDirectoryError, load_results, read_manifest, replay, study_config
+from peginsert.errors import ParameterError
+from peginsert.planner import Plan, plan_insertion
+from peginsert.study import StudyDirectoryError, ToleranceSpec, load_results, read_manifest, replay, run, study_config
 from peginsert.study.config import StudyConfig
 from peginsert.study.plan_evaluator import PlanEvaluator
 
 HERE = Path(__file__).parent
 
-#: The crash and Ctrl-C runs: the default study, 100 chunks of 40 rows (about 15 ms each).
-N_RESUME, CHUNK_RESUME = 4000, 40
+#: The crash and Ctrl-C runs: the default study, 50 chunks of 40 rows (about 100 ms each).
+N_RESUME, CHUNK_RESUME = 2000, 40
 N_CHUNKS = N_RESUME // CHUNK_RESUME
 #: Differs between runs of the same study.
-RUN_FIELDS = ("elapsed_s", "out_dir", "chunks_evaluated", "chunks_redone")
+RUN_FIELDS = ("elapsed_s", "study_elapsed_s", "timings_s", "out_dir", "chunks_evaluated", "chunks_redone")
 
 
 def _main(*args: str | Path) -> tuple[int, str, str]:
@@ -43,6 +44,12 @@ def _main(*args: str | Path) -> tuple[int, str, str]:
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         rc = main([str(a) for a in args])
     return rc, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def default_plan() -> Plan:
+    """The default study's nominal plan (no baseline), made once for the library calls."""
+    return plan_insertion(StudyConfig.default().scenario, baseline=False)
 
 
 def _study_args(out: Path, *extra: str) -> list[str]:
@@ -155,11 +162,25 @@ def _assert_exact_intervals(d: dict[str, Any]) -> None:
         assert ci == pytest.approx([ref.low, ref.high], rel=1e-9, abs=1e-12)
 
 
-def test_json_summary_and_the_worst_case_replays(tmp_path: Path) -> None:
-    cfg = _write_config(tmp_path / "study.toml", n="n = 512", robust_probability="robust_probability = 0.0")
-    rc, stdout, stderr = _main("study", "--config", cfg, "--json", "--no-progress", "--out", tmp_path / "rows")
+def test_the_command_prints_the_library_call(tmp_path: Path) -> None:
+    """``peginsert study --json`` is ``peginsert.study.run(config).to_dict()`` (but for the run's
+    timings), and its text summary is the report's."""
+    cfg = _write_config(tmp_path / "study.toml", n="n = 256", robust_probability="robust_probability = 0.0")
+    rc, stdout, stderr = _main("study", "--config", cfg, "--json", "--no-progress", "--no-worst-case")
     assert rc == 0, stderr
-    d = json.loads(stdout)  # one object, nothing else on stdout
+    report = run(StudyConfig.from_toml(cfg), worst_case=False, progress=False)
+    _same_study(json.loads(stdout), report.to_dict())
+    assert set(json.loads(stdout)["timings_s"]) == {"plan", "study", "contributors", "total"}
+    rc, text, _ = _main("study", "--config", cfg, "--no-progress", "--no-worst-case")
+    assert rc == 0
+    # The first line's time is the whole run's; the rest is the report's own text.
+    assert text.splitlines()[1:] == report.summary().splitlines()[1:]
+
+
+def test_json_summary_and_the_worst_case_replays(tmp_path: Path, default_plan: Plan) -> None:
+    config = StudyConfig.default().replace(n=512, robust_probability=0.0)
+    report = run(config, out_dir=tmp_path / "rows", progress=False, plan=default_plan)
+    d = json.loads(json.dumps(report.to_dict()))  # plain JSON data
     assert d["n"] == 512 and d["robust_plan"] is None
     assert len(d["capture_ci"]) == 2 and d["capture_ci"][0] <= d["capture_probability"] <= d["capture_ci"][1]
     assert len(d["success_ci"]) == 2 and d["success_ci"][0] <= d["success_probability"] <= d["success_ci"][1]
@@ -167,9 +188,8 @@ def test_json_summary_and_the_worst_case_replays(tmp_path: Path) -> None:
     assert pk["p50"] <= pk["p99"] <= pk["max"]
     _assert_exact_intervals(d)
 
-    config = StudyConfig.from_toml(cfg)
     evaluator = PlanEvaluator.from_plan(plan_insertion(config.scenario, baseline=False))
-    # This is the CLI's evaluator: the study's configuration hash says so.
+    # This is the evaluator of a plan made afresh: the study's configuration hash says so.
     _, config_hash = study_config(config.tolerances, evaluator, sampler=config.sampler, seed=config.seed, n=512)
     assert d["config_hash"] == config_hash
 
@@ -185,18 +205,23 @@ def test_json_summary_and_the_worst_case_replays(tmp_path: Path) -> None:
     assert w["outcome"]["peak_force_n"] >= np.max(force[np.isfinite(force)]) == pk["max"]
 
 
-def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path) -> None:
-    cfg = _write_config(
-        tmp_path / "wide.toml",
-        n="n = 512",
-        robust_samples="robust_samples = 256",
-        dx='dx = { distribution = "uniform", bounds = [-0.0013, 0.0013] }',
+def test_a_plan_of_another_scenario_is_refused(default_plan: Plan) -> None:
+    config = StudyConfig.default().replace(n=64)
+    other = config.replace(scenario=config.scenario.replace(force_limit=90.0))
+    with pytest.raises(ParameterError, match="plan"):
+        run(other, plan=default_plan, progress=False)
+
+
+def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path, default_plan: Plan) -> None:
+    wide = {
+        **StudyConfig.default().tolerances.to_mapping(),
+        "dx": {"distribution": "uniform", "bounds": [-0.0013, 0.0013]},
+    }
+    config = StudyConfig.default().replace(
+        n=512, robust_samples=256, robust_probability=0.9, tolerances=ToleranceSpec.from_mapping(wide)
     )
-    rc, stdout, stderr = _main(
-        "study", "--config", cfg, "--json", "--no-progress", "--no-worst-case", "--robust", "0.9"
-    )
-    assert rc == 0, stderr
-    d = json.loads(stdout)
+    report = run(config, worst_case=False, progress=False, plan=default_plan)
+    d = report.to_dict()
     assert 0 < d["n_captured"] < d["n"]
     _assert_exact_intervals(d)
     r = d["robust_plan"]
@@ -205,9 +230,7 @@ def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path) -> Non
     for form in d["robust"].values():
         assert form["achieved"] is False and form["cycle_time_s"] is None and form["candidates"] == []
         assert form["reason"] == f"capture alone allows {100 * r['capture_probability']:.2f} % of the design sample"
-    rc, stdout, _ = _main("study", "--config", cfg, "--no-progress", "--no-worst-case", "--robust", "0.9")
-    assert rc == 0
-    line = next(x for x in stdout.splitlines() if x.strip().startswith("robust plan "))
+    line = next(x for x in report.summary().splitlines() if x.strip().startswith("robust plan "))
     assert (
         f"none inserts 90 % of the held-out parts (capture alone allows {100 * r['capture_probability']:.2f} %)" in line
     )
@@ -282,7 +305,7 @@ def test_scheduler_gives_the_local_summary_and_rows(cluster: Any, tmp_path: Path
     common = [
         "study",
         "--n",
-        "1024",
+        "512",
         "--chunk-size",
         "100",
         "--no-worst-case",
@@ -346,36 +369,36 @@ def test_resume_without_out_exits_2() -> None:
     assert rc == 2 and stdout == "" and "--resume needs --out" in stderr
 
 
-def test_resuming_another_study_exits_2_naming_the_directory(tmp_path: Path) -> None:
+def test_resuming_another_study_is_refused_naming_the_directory(tmp_path: Path, default_plan: Plan) -> None:
     out = tmp_path / "s"
-    small = [
-        "study",
-        "--n",
-        "64",
-        "--chunk-size",
-        "32",
-        "--out",
-        str(out),
-        "--no-worst-case",
-        "--robust",
-        "0",
-        "--no-progress",
-    ]
-    assert _main(*small)[0] == 0
+    config = StudyConfig.default().replace(n=64, chunk_size=32, robust_probability=0.0)
+    run(config, worst_case=False, out_dir=out, progress=False, plan=default_plan)
     before = {p.name: _sha(p) for p in out.iterdir() if p.is_file()}
-    for extra, why in (
-        (["--resume", "--seed", "1"], "holds a different study"),
-        (["--resume", "--n", "65"], "holds a different study"),
-        (["--resume", "--chunk-size", "16"], "chunk_size=32"),
-        ([], "holds this study already"),
+    for changed, resume, chunk_size, why in (
+        (config.replace(seed=1), True, None, "holds a different study"),
+        (config.replace(n=65), True, None, "holds a different study"),
+        (config, True, 16, "chunk_size=32"),
+        (config, False, None, "holds this study already"),
     ):
-        rc, stdout, stderr = _main(*small, *extra)
-        assert rc == 2 and stdout == "", (extra, stderr)
-        assert f"study directory {out}: " in stderr and why in stderr, (extra, stderr)
+        with pytest.raises(StudyDirectoryError, match=why) as refused:
+            run(
+                changed,
+                worst_case=False,
+                out_dir=out,
+                resume=resume,
+                chunk_size=chunk_size,
+                progress=False,
+                plan=default_plan,
+            )
+        assert f"study directory {out}: " in str(refused.value)
     # Refused without touching the study.
     assert {p.name: _sha(p) for p in out.iterdir() if p.is_file()} == before
-    rc, _, stderr = _main(*small, "--resume")
-    assert rc == 0, stderr
+    run(config, worst_case=False, out_dir=out, resume=True, progress=False, plan=default_plan)
+    # The command exits 2 with the same words.
+    rc, stdout, stderr = _main(
+        "study", "--n", "64", "--chunk-size", "32", "--out", out, "--no-worst-case", "--robust", "0", "--no-progress"
+    )
+    assert rc == 2 and stdout == "" and f"study directory {out}: " in stderr and "holds this study already" in stderr
 
 
 @pytest.mark.parametrize("command", ["study", "plan", "response"])
@@ -507,16 +530,11 @@ def test_a_redone_chunk_is_reported_as_one_line_naming_the_command(tmp_path: Pat
 
 
 @pytest.mark.parametrize("form", ["varying", "segments", "baseline"])
-def test_the_summary_names_the_form_of_the_plan_studied(tmp_path: Path, form: str) -> None:
-    cfg = _write_config(
-        tmp_path / "study.toml", n="n = 64", plan=f'plan = "{form}"', robust_probability="robust_probability = 0.0"
-    )
-    common = ["study", "--config", cfg, "--no-worst-case", "--no-progress"]
-    rc, stdout, stderr = _main(*common, "--json")
-    assert rc == 0, stderr
-    d = json.loads(stdout)
+def test_the_summary_names_the_form_of_the_plan_studied(form: str) -> None:
+    config = StudyConfig.default().replace(n=64, plan=form, robust_probability=0.0)
+    report = run(config, worst_case=False, progress=False)
+    d = report.to_dict()
     motion = getattr(plan_insertion(StudyConfig.default().scenario, baseline=form == "baseline"), form)
     assert d["plan_form"] == form and d["plan_cycle_time_s"] == motion.cycle_time_s
-    rc, stdout, _ = _main(*common)
     named = {"varying": "varying speed", "segments": "constant-speed segments", "baseline": "safe constant speed"}[form]
-    assert f"plan studied     the nominal plan, {named}: cycle {motion.cycle_time_s:.3f} s" in stdout
+    assert f"plan studied     the nominal plan, {named}: cycle {motion.cycle_time_s:.3f} s" in report.summary()

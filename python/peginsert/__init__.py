@@ -4,7 +4,8 @@ The workflow starts here: a :class:`Scenario` (the robot, the parts, the misalig
 sensor; ``Scenario.default()`` or ``Scenario.from_toml(path)``) is planned by
 :func:`plan_insertion` into a :class:`Plan`, and a Monte Carlo study of a plan over a
 :class:`ToleranceSpec` is :func:`run_study` with a :class:`PlanEvaluator` (a whole study as
-``peginsert study`` runs it is a :class:`StudyConfig`). The geometry, the robot and its
+``peginsert study`` runs it is a :class:`StudyConfig`, run end to end by
+:func:`peginsert.study.run` into a :class:`StudyReport`). The geometry, the robot and its
 step-force response are exported too.
 
 The study's and the identification's names are imported on first use (they pull in pyarrow
@@ -72,6 +73,7 @@ if TYPE_CHECKING:
         Tolerance,
         ToleranceSpec,
     )
+    from peginsert.study.workflow import StudyReport
     from peginsert.study.worst_case import find_worst_case
 
 _LAZY = {
@@ -79,6 +81,7 @@ _LAZY = {
     "ParameterEstimate": "peginsert.identify.report",
     "PlanEvaluator": "peginsert.study.plan_evaluator",
     "StudyConfig": "peginsert.study.config",
+    "StudyReport": "peginsert.study.workflow",
     "StudyResult": "peginsert.study.runner",
     "Tolerance": "peginsert.study.tolerances",
     "ToleranceSpec": "peginsert.study.tolerances",
@@ -111,6 +114,7 @@ __all__ = [
     "SingularPoseError",
     "Status",
     "StudyConfig",
+    "StudyReport",
     "StudyResult",
     "Tolerance",
     "ToleranceSpec",

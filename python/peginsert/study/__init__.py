@@ -8,7 +8,8 @@ probabilities with exact intervals and force and cycle-time percentiles. :func:`
 searches the tolerance box for the largest peak contact force.
 
 The real evaluator is :class:`PlanEvaluator` (a plan verified per sample); a whole study as
-``peginsert study`` runs it is a :class:`StudyConfig`, and :func:`find_robust_plans` designs,
+``peginsert study`` runs it is a :class:`StudyConfig`, which :func:`run` runs end to end into a
+:class:`StudyReport` (what the command prints), and :func:`find_robust_plans` designs,
 per form of plan, the fastest inserting with a requested probability and judges each on parts
 it was not designed on. :func:`contributors_of` says what to tighten: each varied quantity's
 share of the peak force and of failure from a study's rows, the success by decile of the
@@ -65,6 +66,7 @@ from peginsert.study.storage import (
 )
 from peginsert.study.tolerances import Tolerance, ToleranceSpec
 from peginsert.study.what_if import Change, ReweightedEstimate, apply_changes, parse_changes, reweighted_success
+from peginsert.study.workflow import StudyReport, WhatIf, run
 from peginsert.study.worst_case import (
     MISALIGNMENT_TYPES,
     Case,
@@ -100,11 +102,13 @@ __all__ = [
     "StudyConfig",
     "StudyDirectoryError",
     "StudyInterrupted",
+    "StudyReport",
     "StudyResult",
     "StudySummary",
     "StudyWarning",
     "Tolerance",
     "ToleranceSpec",
+    "WhatIf",
     "WorstCaseResult",
     "apply_changes",
     "check_outputs",
@@ -123,6 +127,7 @@ __all__ = [
     "read_manifest",
     "replay",
     "reweighted_success",
+    "run",
     "run_study",
     "sample_inputs",
     "sample_uniforms",

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field, replace
 from os import PathLike
 from typing import Any
 
+from peginsert._toml import tomllib
+from peginsert.errors import ParameterError
 from peginsert.planner import Plan, plan_insertion
 from peginsert.progress import phase_progress, plan_progress
 from peginsert.study.config import StudyConfig
@@ -170,6 +172,7 @@ def run(
     scheduler_timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S,
     progress: bool = True,
     plot: str | PathLike[str] | None = None,
+    plan: Plan | None = None,
     on_phase: Callable[[str], None] | None = None,
 ) -> StudyReport:
     """Run the study ``config`` as ``peginsert study`` does.
@@ -209,6 +212,9 @@ def run(
         Progress bars (stderr, when a terminal) through every long phase.
     plot : path, optional
         Draw the study (:func:`~peginsert.study.plots.plot_study`) while its rows exist.
+    plan : Plan, optional
+        The nominal scenario's plan, when it is already made (``plan_insertion(config.scenario)``;
+        with the baseline for ``config.plan = "baseline"``): step 1 is then skipped.
     on_phase : callable, optional
         Called with each phase's name as it starts (``"plan"``, ``"study"``, ...).
 
@@ -222,11 +228,14 @@ def run(
     Raises
     ------
     PeginsertError
-        On a bad ``what_if``, or an ``out_dir`` no study can use, before any work.
+        On a bad ``what_if``, an ``out_dir`` no study can use, or a ``plan`` of another scenario,
+        before any work.
     StudyInterrupted
         Ctrl-C during the Monte Carlo study: the chunks done are kept in ``out_dir``.
     """
     changed = None if what_if is None else _what_if_change(config, what_if)
+    if plan is not None and tomllib.loads(plan.scenario.to_toml()) != tomllib.loads(config.scenario.to_toml()):
+        raise ParameterError("plan", "a plan of another scenario", "the plan of config.scenario")
     if out_dir is not None:  # a directory no study could use is refused before the nominal plan
         check_study_directory(out_dir, resume=resume)
     timings: dict[str, float] = {}
@@ -242,8 +251,9 @@ def run(
         finally:
             timings[name] = time.perf_counter() - t0
 
-    with phase("plan"), plan_progress(config.scenario, enabled=progress, name="study: the nominal plan"):
-        plan = plan_insertion(config.scenario, baseline=config.plan == "baseline")
+    if plan is None:
+        with phase("plan"), plan_progress(config.scenario, enabled=progress, name="study: the nominal plan"):
+            plan = plan_insertion(config.scenario, baseline=config.plan == "baseline")
     if getattr(plan, config.plan) is None:
         timings["total"] = time.perf_counter() - start
         return StudyReport(config, plan, None, timings_s=timings)
