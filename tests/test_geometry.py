@@ -515,8 +515,8 @@ def chamfer_cases(draw: st.DrawFn, arrangement: str) -> tuple[Peg, Hole, float, 
     """Cases that mostly rest on the chamfer: offsets within the capture span at small yaw, the
     yaw near any multiple of 90 deg (the depth's period). :func:`cases` also draws far beyond
     capture and at any yaw, so about two in three of its cases are off the chamfer, and with a
-    random seed hypothesis's filter health check then failed about one run in ten (seed 1 of
-    ``hypothesis.seed``; with these, none of 400 seeds)."""
+    random seed hypothesis's filter health check then failed 4 runs in 100 (seeds 0-99 of
+    ``hypothesis.seed``, 150 examples; with these cases, none of 400 seeds)."""
     peg, hole = draw(parts(arrangement))
     span = 0.5 * (hole.mouth_width - peg.tip_width)
     dx = draw(st.floats(-span, span))
