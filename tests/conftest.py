@@ -33,3 +33,22 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "peginsert"))
 def adept() -> pg.Scara:
     """The embedded default robot."""
     return pg.Scara.adept_one()
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist (``--dist loadgroup``, set in pyproject.toml), the tests that share a
+    module- or session-scoped fixture of a test module run on one worker, so that an expensive
+    fixture (the default study's robust forms, a study run once for several tests) is computed
+    once, not once per worker."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None:
+            continue
+        for name in info.names_closure:
+            defs = info.name2fixturedefs.get(name)
+            if not defs:
+                continue
+            d = defs[-1]
+            if d.scope in ("module", "package", "session") and d.baseid and "conftest" not in (d.baseid or ""):
+                item.add_marker(pytest.mark.xdist_group(f"{d.baseid}::{name}"))
+                break

@@ -179,8 +179,11 @@ def test_csv_plot_and_vplus_write_their_files(capsys: pytest.CaptureFixture[str]
     code, _, err = run_main(capsys, "--no-baseline", *(x for k, p in paths.items() for x in (f"--{k}", str(p))))
     assert code == 0, err
     with open(paths["csv"], newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
+        head = [line for line in f if line.startswith("#")]
+        f.seek(0)
+        rows = list(csv.reader(line for line in f if not line.startswith("#")))
     assert tuple(rows[0]) == CSV_COLUMNS and len(rows) > 100
+    assert any("Verified in simulation on the nominal part" in line for line in head)
     assert paths["plot"].read_bytes().startswith(PNG_SIGNATURE)
     program = paths["vplus"].read_text(encoding="utf-8")
     assert ".PROGRAM" in program and ".END" in program and "SPEED" in program

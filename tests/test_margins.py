@@ -80,12 +80,13 @@ def test_a_stiff_contact_is_verified_at_a_finer_step_not_refused() -> None:
 
 
 def test_margins_in_json_and_vplus(plan: object) -> None:
-    from peginsert.export import plan_to_dict, vplus_program
+    from peginsert.export import chosen_of_plan, plan_to_dict, vplus_text
 
     d = plan_to_dict(plan)["margins"]  # type: ignore[arg-type]
     assert set(d) == {"contact_stiffness", "friction"}
     assert {"contact_stiffness_n_per_m", "peak_at_half_n", "peak_at_double_n"} <= set(d["contact_stiffness"])
-    text = vplus_program(plan)  # type: ignore[arg-type]
+    chosen = chosen_of_plan(plan)  # type: ignore[arg-type]
+    text = vplus_text(chosen.plan_file, chosen.margins)
     assert "contact stiffness: safe up to" in text and "; " in text
 
 

@@ -35,6 +35,7 @@ from peginsert.planner import (
     verify,
 )
 from peginsert.profile import CommandProfile
+from peginsert.program import program_speed
 from peginsert.scenario import Scenario
 
 DEFAULT = Scenario.default()
@@ -188,7 +189,7 @@ def test_every_speed_the_baseline_search_tried_below_its_result_verified_safe(
     assert any(not safe and found < v <= 1.05 * found for v, safe in judged)
     # The baseline is the result, or 10 % steps below it if the whole motion failed.
     v_base = base_speed(p.baseline)
-    assert any(v_base == pytest.approx(found * 0.9**k, rel=1e-9) for k in range(6))
+    assert any(v_base == program_speed(found * 0.9**k, full) for k in range(6))  # as the program writes it
     # The whole motion at every tried speed in [v_base / 4, v_base].
     speeds = [v for v in below if v_base / 4 <= v <= v_base]
     assert len(speeds) >= 3

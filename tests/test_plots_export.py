@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from peginsert.errors import ParameterError
-from peginsert.export import CSV_COLUMNS, plan_to_dict, vplus_program, write_plan_csv, write_plan_json
+from peginsert.export import CSV_COLUMNS, chosen_of_plan, plan_to_dict, vplus_text, write_plan_csv, write_plan_json
 from peginsert.geometry import Misalignment
 from peginsert.planner import Plan, plan_insertion
 from peginsert.scenario import Scenario
@@ -236,8 +236,8 @@ def test_csv_of_other_motions_and_errors(plan: Plan, over_limit: Plan, tmp_path:
 
 # -- V+ ----------------------------------------------------------------------------------------
 
-_SPEED = re.compile(r"^\s*SPEED\s+([0-9.]+)\s*(;.*)?$")
-_MOVES = re.compile(r"^\s*MOVES\s+SHIFT\(hole\.approach BY 0, 0, (-?[0-9.]+)\)\s*(;.*)?$")
+_SPEED = re.compile(r"^\s*SPEED\s+([0-9.]+)( MMPS)?\s*$")
+_MOVES = re.compile(r"^\s*MOVES\s+SHIFT\((hole\.approach|touch\.loc) BY 0, 0, -([0-9.]+)\)\s*$")
 
 
 def _program_lines(text: str) -> list[str]:
@@ -245,95 +245,57 @@ def _program_lines(text: str) -> list[str]:
     return [ln.split(";", 1)[0].rstrip() for ln in text.splitlines() if ln.split(";", 1)[0].strip()]
 
 
-def _expected_moves(plan: Plan) -> list[tuple[float, float]]:
-    """(speed %, depth_to) of the segments form, touch and chamfer as one piece: the approach at
-    full speed, the others at their cruise speed."""
-    m = plan.segments
-    assert m is not None
-    full = plan.scenario.robot.quill_full_speed
-    k = m.profile.knots
-    seg = {g.phase: g for g in m.segments}
-
-    def cruise(a: float, b: float) -> float:
-        return float(np.max(k[(k[:, 0] >= a - 1e-12) & (k[:, 0] < b) & (k[:, 3] == 0), 2]))
-
-    return [
-        (100.0, seg["approach"].depth_to),
-        (100 * cruise(seg["touch"].start_s, seg["chamfer"].end_s) / full, seg["chamfer"].depth_to),
-        (100 * cruise(seg["bore"].start_s, seg["bore"].end_s) / full, seg["bore"].depth_to),
-    ]
-
-
 def test_vplus_program_structure(plan: Plan) -> None:
-    text = vplus_program(plan, name="ins.one")
+    pf = chosen_of_plan(plan, "segments").plan_file
+    text = vplus_text(pf, name="ins.one")
     lines = text.splitlines()
-    assert lines[0] == ".PROGRAM ins.one()"
-    assert lines[-1] == ".END"
-    for ln in lines[1:-1]:
-        s = ln.strip()
-        assert s == "" or s.startswith(";") or s.split()[0] in {"SPEED", "MOVES", "MOVE", "BREAK"}, ln
+    assert lines[0] == ".PROGRAM ins.one()" and lines[-1] == ".END"
     code = _program_lines(text)[1:-1]
-    assert code[:2] == ["    MOVE hole.approach", "    BREAK"]
-    # Each piece: one-motion SPEED, MOVES, BREAK.
-    body = code[2:]
-    assert len(body) % 3 == 0
-    for i in range(0, len(body), 3):
-        assert _SPEED.match(body[i]) and _MOVES.match(body[i + 1]) and body[i + 2].strip() == "BREAK"
-    assert "ALWAYS" not in "\n".join(code)
-    assert "hole.approach" in text and "V+ Language Reference Guide" in text
+    assert code[:3] == ["    ACCEL 100, 100", "    MOVE hole.approach", "    BREAK"]
+    # Each move: its one-motion SPEED, its MOVES; a BREAK where the plan stops.
+    body = code[3:]
+    moves = pf.program.moves
+    k = 0
+    for m in moves:
+        assert _SPEED.match(body[k]) and _MOVES.match(body[k + 1]), body[k : k + 2]
+        k += 2
+        if m.stop:
+            assert body[k].strip() == "BREAK"
+            k += 1
+    assert k == len(body) and "ALWAYS" not in "\n".join(code)
+    assert "LOCATION hole.approach: the peg tip" in text and "V+ Language Reference Guide" in text
 
 
-def test_vplus_speeds_and_distances(plan: Plan) -> None:
-    text = vplus_program(plan)
-    code = _program_lines(text)
-    speeds = [float(m.group(1)) for ln in code if (m := _SPEED.match(ln))]
-    shifts = [float(m.group(1)) for ln in code if (m := _MOVES.match(ln))]
-    expected = _expected_moves(plan)
-    assert len(speeds) == len(expected) == len(shifts)
-    for written, (pct, _) in zip(speeds, expected):
-        # 3 significant figures, rounded down: never faster than verified.
-        assert written <= pct + 1e-9
-        assert written == pytest.approx(pct, rel=1e-2)
-    assert speeds[0] == 100.0
-    # The segments' mean speeds agree with the cruise speeds where the moves are long.
+def test_vplus_speeds_and_distances_are_the_verified_motions(plan: Plan) -> None:
+    pf = chosen_of_plan(plan, "segments").plan_file
+    s = plan.scenario
+    code = _program_lines(vplus_text(pf))
+    speeds = [m for ln in code if (m := _SPEED.match(ln))]
+    shifts = [float(m.group(2)) for ln in code if (m := _MOVES.match(ln))]
+    full = s.robot.quill_full_speed
+    written = [float(m.group(1)) / 1e3 if m.group(2) else float(m.group(1)) / 100 * full for m in speeds]
+    assert written == [m.speed for m in pf.program.moves]
+    assert shifts == [pytest.approx(1e3 * m.to, abs=5e-7) for m in pf.program.moves]
+    # The segments' verified cruise speeds are the written ones (rounded down, 4 figures).
     assert plan.segments is not None
     seg = {g.phase: g for g in plan.segments.segments}
-    assert speeds[2] == pytest.approx(seg["bore"].speed_percent, rel=2e-2)
-    assert speeds[1] == pytest.approx(seg["touch"].speed_percent, rel=2e-2)
-    # The shifts are cumulative from the start height (mm, world z up): they add up to the travel.
-    s = plan.scenario
-    travel_mm = 1e3 * (s.start_height + s.insertion_depth)
-    assert -shifts[-1] == pytest.approx(travel_mm, abs=1e-4)
-    steps = -np.diff(np.concatenate([[0.0], shifts]))
-    assert np.all(steps > 0)
-    assert steps.sum() == pytest.approx(travel_mm, abs=1e-4)
-    for d, (_, depth_to) in zip(shifts, expected):
-        assert -d == pytest.approx(1e3 * (depth_to + s.start_height), abs=1e-4)
-    # The first move stops at the stand-off, before the hole.
-    assert -shifts[0] == pytest.approx(1e3 * (s.start_height - s.standoff), abs=1e-4)
-    assert "stand-off" in text
-
-
-def test_vplus_falls_back_to_the_varying_plan(plan: Plan) -> None:
-    p = dataclasses.replace(plan, segments=None)
-    text = vplus_program(p)
-    assert "MEAN SPEED" in text and "NOT verified" in text
-    code = _program_lines(text)
-    shifts = [float(m.group(1)) for ln in code if (m := _MOVES.match(ln))]
-    assert plan.varying is not None
-    moving = [g for g in plan.varying.segments if g.depth_to > g.depth_from]
-    assert len(shifts) == len(moving)
-    s = plan.scenario
-    assert -shifts[-1] == pytest.approx(1e3 * (s.start_height + s.insertion_depth), abs=1e-4)
+    assert written[0] == full and seg["bore"].max_speed == pytest.approx(written[-1], rel=1e-12)
+    assert seg["chamfer"].max_speed == pytest.approx(written[2], rel=1e-12)
+    # The distances are from the start location; the last is the whole travel; the first stops
+    # at the stand-off, before the hole.
+    assert shifts[-1] == pytest.approx(1e3 * (s.start_height + s.insertion_depth), abs=1e-6)
+    assert shifts[0] == pytest.approx(1e3 * (s.start_height - s.standoff), abs=1e-6)
+    assert np.all(np.diff(shifts) > 0)
 
 
 def test_vplus_errors(plan: Plan, over_limit: Plan) -> None:
     with pytest.raises(ParameterError) as e:
-        vplus_program(over_limit)
-    assert e.value.field == "plan"
+        chosen_of_plan(over_limit)
+    assert e.value.field == "--form"
+    pf = chosen_of_plan(plan).plan_file
     for bad in ("1peg", "peg insert", "a_very_long_program_name"):
         with pytest.raises(ParameterError):
-            vplus_program(plan, name=bad)
+            vplus_text(pf, name=bad)
 
 
 # -- plots -------------------------------------------------------------------------------------

@@ -68,11 +68,15 @@ def test_the_design_demands_more_than_the_request() -> None:
 
 @pytest.fixture(scope="module")
 def default_forms() -> RobustForms:
+    """Every form on the default study (the README's table): the tests that read it share one
+    xdist group, so it is computed once."""
     return find_robust_plans(DEFAULT)
 
 
 def _variant(**tolerances: dict[str, object]) -> StudyConfig:
-    return DEFAULT.replace(tolerances=ToleranceSpec.from_mapping({**DEFAULT.tolerances.to_mapping(), **tolerances}))
+    """The default study with changed tolerances, designed and judged on 1,024 parts each."""
+    spec = ToleranceSpec.from_mapping({**DEFAULT.tolerances.to_mapping(), **tolerances})
+    return DEFAULT.replace(tolerances=spec, robust_samples=1024, robust_heldout=1024)
 
 
 @pytest.mark.parametrize(

@@ -46,27 +46,24 @@ def test_the_leading_contributors_of_the_default_study(default_study: tuple[dict
     d, _ = default_study
     c = d["contributors"]
     assert c["method"] == "rbd_fast" and c["n"] == 10000 and c["rows_analysed"] == 10000
-    # Failure (81 % of the nominal plan's parts fail): the hole's y offset, then its x offset.
-    assert [q["name"] for q in c["quantities"][:2]] == ["dy", "dx"]
-    assert _row(d, "dy")["failure_share"] == pytest.approx(0.123, abs=0.01)
-    assert _row(d, "dx")["failure_share"] == pytest.approx(0.020, abs=0.005)
-    assert _row(d, "dy")["failure_sign"] == "-"  # dy nearer 0 (the hole's mean is -0.1 mm): fewer failures
+    # Failure (74 % of the nominal plan's parts fail): the hole's x offset, then the peg's chamfer
+    # width, then the hole's y offset.
+    assert [q["name"] for q in c["quantities"][:3]] == ["dx", "peg_chamfer_width", "dy"]
+    assert _row(d, "dx")["failure_share"] == pytest.approx(0.115, abs=0.01)
+    assert _row(d, "peg_chamfer_width")["failure_share"] == pytest.approx(0.045, abs=0.01)
+    assert _row(d, "dx")["failure_sign"] == "-"  # dx nearer 0 (the hole's mean is -0.3 mm): fewer failures
     # The peak force (what the scatter plots show): the hole's height and the peg's chamfer width.
     by_force = sorted(c["quantities"], key=lambda q: -q["force_share"])
     assert [q["name"] for q in by_force[:3]] == ["dz", "peg_chamfer_width", "peg_chamfer_angle"]
-    assert _row(d, "dz")["force_share"] == pytest.approx(0.230, abs=0.015)
-    assert _row(d, "peg_chamfer_width")["force_share"] == pytest.approx(0.211, abs=0.015)
+    assert _row(d, "dz")["force_share"] == pytest.approx(0.292, abs=0.015)
+    assert _row(d, "peg_chamfer_width")["force_share"] == pytest.approx(0.289, abs=0.015)
     assert (_row(d, "dz")["force_sign"], _row(d, "peg_chamfer_width")["force_sign"]) == ("-", "+")
-    # The chamfer width fails parts at both ends of its range: a share without a monotone trend.
-    w = _row(d, "peg_chamfer_width")
-    assert w["failure_sign"] == "~" and w["failure_ci"][0] > 0
-    # The third of failure is the hole's height (the chamfer width a close fourth since the
-    # contact stiffness is varied), failing parts at both ends too: its success by decile peaks inside.
-    assert [q["name"] for q in c["quantities"][:3]] == ["dy", "dx", "dz"]
-    region = next(r for r in c["regions"] if r["name"] == "dz")
-    assert (
-        max(region["success"]) > region["success"][0] + 0.08 and max(region["success"]) > region["success"][-1] + 0.08
-    )
+    # A wider chamfer fails more parts: its success by decile falls from about 30 % to under 10 %;
+    # the x offset's rises from 1 % to about 50 %.
+    width = next(r for r in c["regions"] if r["name"] == "peg_chamfer_width")
+    assert _row(d, "peg_chamfer_width")["failure_sign"] == "+" and width["success"][0] > width["success"][-1] + 0.15
+    x = next(r for r in c["regions"] if r["name"] == "dx")
+    assert x["success"][-1] > x["success"][0] + 0.3
     assert all(r["success_range"] is None for r in c["regions"])  # no range of one quantity reaches 99 %
 
 
@@ -82,16 +79,16 @@ def test_the_reweighted_what_if_agrees_with_the_simulated_one(default_study: tup
     assert sim["success_ci"][0] > w["studied"]["success_ci"][1]
     assert w["studied"]["success_probability"] == d["success_probability"]
     assert sim["config_hash"] != w["studied"]["config_hash"]
-    # The contributors table re-weights its leading three the same way: halving the height's
-    # spread inserts more parts, by the same estimator.
-    dz = _row(d, "dz")["what_if"]
-    assert dz["success_probability"] > w["studied"]["success_probability"] and dz["ess"] > 1000
+    # The contributors table re-weights its leading three the same way: halving the chamfer
+    # width's spread there is the what-if's re-weighted estimate.
+    width = _row(d, "peg_chamfer_width")["what_if"]
+    assert width["success_probability"] == rew["success_probability"] and width["ess"] == rew["ess"]
 
 
 def test_the_summary_leads_with_the_table_and_analyze_reprints_it(default_study: tuple[dict[str, Any], Path]) -> None:
     d, out = default_study
     lines = study_report(d).splitlines()
-    assert lines[1].startswith("  what to tighten") and lines[3].split()[0] == "dy"
+    assert lines[1].startswith("  what to tighten") and lines[3].split()[0] == "dx"
     assert any(line.startswith("  what-if          " + WHAT_IF) for line in lines)
     rc, text, err = _main("study", "--analyze", out, "--json")
     assert rc == 0, err

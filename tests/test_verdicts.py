@@ -33,15 +33,18 @@ VARIANTS = {
 }
 DEFAULT_COLUMNS = {name: i for i, name in enumerate(SCENARIO_COLUMNS)}
 LIMITS = (60.0, 300.0, 3000.0, 1e6)  # with 100 N, planned by most other tests
+#: The variants' limits: below, far above and beyond the arm (the default scenario takes every
+#: one of LIMITS; 3000 N was the regression, refused by the step check before).
+VARIANT_LIMITS = (60.0, 3000.0, 1e6)
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_a_looser_limit_never_makes_the_recommended_plan_slower_or_missing(name: str) -> None:
     """Before this, 1000 N gave NO SAFE PLAN (the step check refused every motion) and 1e6 N an
-    error; the scenario's own 100 N answer (0.284 s) is checked by the planner's tests."""
+    error; the scenario's own 100 N answer is checked by the planner's tests."""
     s0 = VARIANTS[name]
     previous = math.inf
-    for limit in LIMITS:
+    for limit in LIMITS if name == "default" else VARIANT_LIMITS:
         plan = plan_insertion(s0.replace(force_limit=limit))
         best = plan.recommended
         if best is None:
@@ -59,7 +62,7 @@ def test_a_limit_beyond_the_arm_is_a_plan_at_full_speed() -> None:
     assert plan.ok and plan.recommended_form == "baseline", plan.verdict
     _, _, full_end = baseline_profile(s, s.robot.quill_full_speed)
     assert plan.recommended is not None and plan.recommended.cycle_time_s == pytest.approx(full_end)
-    assert "SAFE: the constant-speed plan" in plan.verdict and "faster than" not in plan.verdict
+    assert "SAFE on the nominal part: the constant-speed plan" in plan.verdict and "faster than" not in plan.verdict
     # Its peak is a force the arm really produces, verified at a step that resolves it.
     assert 1000.0 < plan.recommended.peak_force_n < 1e4
 

@@ -16,7 +16,18 @@ from typing import IO
 
 from peginsert.errors import ParameterError
 
-__all__ = ["atomic_output", "atomic_path", "check_input_file", "check_output_file", "write_text_atomic"]
+__all__ = [
+    "MAX_INPUT_BYTES",
+    "atomic_output",
+    "atomic_path",
+    "check_input_file",
+    "check_output_file",
+    "read_text_checked",
+    "write_text_atomic",
+]
+
+#: The largest input file read whole (bytes): a program, a plan file.
+MAX_INPUT_BYTES = 64 * 2**20
 
 _Path = str | PathLike[str]
 
@@ -34,6 +45,20 @@ def check_input_file(field: str, path: _Path) -> Path:
         kind = "a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else "not a regular file"
         raise ParameterError(field, fspath(path), f"a regular file (this is {kind})")
     return p
+
+
+def read_text_checked(field: str, path: _Path, *, max_bytes: int = MAX_INPUT_BYTES) -> str:
+    """The UTF-8 text of the regular file ``path`` (:func:`check_input_file`), at most
+    ``max_bytes`` long: ``ParameterError`` on ``field`` otherwise."""
+    p = check_input_file(field, path)
+    with open(p, "rb") as f:
+        data = f.read(max_bytes + 1)
+    if len(data) > max_bytes:
+        raise ParameterError(field, fspath(path), f"a file of at most {max_bytes} bytes")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ParameterError(field, fspath(path), f"UTF-8 text ({e.reason} at byte {e.start})") from None
 
 
 def check_output_file(field: str, path: _Path, *, overwrite: bool = True, inputs: Sequence[_Path | None] = ()) -> Path:

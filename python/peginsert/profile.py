@@ -77,6 +77,85 @@ class CommandProfile:
         return cls(_trapezoid(z0, z1, v, a_max, v_start=v_start), (name,))
 
     @classmethod
+    def moves(
+        cls,
+        z0: float,
+        v0: float,
+        targets: ArrayLike,
+        speeds: ArrayLike,
+        stops: ArrayLike,
+        a: float,
+        *,
+        v_after: float | None = None,
+        names: tuple[str, ...] | None = None,
+    ) -> CommandProfile:
+        """Straight-line moves as a controller runs them (docs/method.md, "The controller's
+        moves"): from depth ``z0`` at speed ``v0``, move ``k`` goes to ``targets[k]`` (m,
+        increasing) at most at ``speeds[k]`` (m/s, > 0), changing speed at the acceleration
+        ``a`` (m/s^2) and never faster than a move's speed inside it: a slowing down ends where
+        the slower move begins, a speeding up begins there. ``stops[k]``: the move ends at rest
+        (a ``BREAK`` after it); otherwise the path is continuous into the next move. The last
+        move ends at rest if it stops, else at ``min(speeds[-1], v_after)`` (default: its own
+        speed) and runs on at that speed.
+
+        ``names`` gives each move's phase (consecutive equal names are one phase; default: one
+        phase, ``"move"``). The same moves give the same knots, bit for bit.
+        """
+        z_t = np.asarray(targets, dtype=np.float64).ravel()
+        v_c = np.asarray(speeds, dtype=np.float64).ravel()
+        stop = np.asarray(stops, dtype=bool).ravel()
+        k = z_t.size
+        if k == 0 or v_c.shape != (k,) or stop.shape != (k,):
+            raise ParameterError("targets", z_t.shape, "one or more moves, with as many speeds and stops")
+        lengths = np.diff(np.concatenate([[z0], z_t]))
+        if not (np.all(np.isfinite(lengths)) and np.all(lengths > 0)):
+            raise ParameterError("targets", z_t.tolist(), f"increasing depths below z0 = {z0!r} (m): moves go down")
+        if not (np.all(np.isfinite(v_c)) and np.all(v_c > 0)):
+            raise ParameterError("speeds", v_c.tolist(), "finite and > 0 (m/s)")
+        if not (math.isfinite(a) and a > 0):
+            raise ParameterError("a", a, "finite and > 0 (m/s^2)")
+        if not (math.isfinite(v0) and v0 >= 0):
+            raise ParameterError("v0", v0, "finite and >= 0 (m/s)")
+        # Speeds at the boundaries: at rest after a stop, else the slower of the two moves'.
+        after = v_c[-1] if v_after is None else min(v_c[-1], float(v_after))
+        u = np.empty(k + 1)
+        u[0] = v0
+        u[1:k] = np.where(stop[:-1], 0.0, np.minimum(v_c[:-1], v_c[1:]))
+        u[k] = 0.0 if stop[-1] else after
+        for i in range(k - 1, 0, -1):  # room to slow down for what follows
+            u[i] = min(u[i], math.sqrt(u[i + 1] ** 2 + 2 * a * lengths[i]))
+        if v0 * v0 > u[1] ** 2 + 2 * a * lengths[0] * (1 + 1e-12):
+            raise ParameterError(
+                "v0", v0, f"<= {math.sqrt(u[1] ** 2 + 2 * a * lengths[0])!r} (m/s): room to slow down in the first move"
+            )
+        for i in range(1, k + 1):  # within reach of the speed before
+            u[i] = min(u[i], math.sqrt(u[i - 1] ** 2 + 2 * a * lengths[i - 1]))
+        rows: list[list[float]] = []
+        move_ends: list[float] = []
+        t, z = 0.0, float(z0)
+        for i in range(k):
+            s, e, c, length = float(u[i]), float(u[i + 1]), float(v_c[i]), float(lengths[i])
+            for dur, acc, speed in _piece(s, e, c, length, a):
+                rows.append([t, z, speed, acc])
+                t += dur
+                z += speed * dur + 0.5 * acc * dur * dur
+            z = float(z_t[i])  # the move ends on its target, whatever the rounding of its pieces
+            move_ends.append(t)
+        rows.append([t, float(z_t[-1]), float(u[k]), 0.0])
+        knots = np.array(rows)
+        if names is None:
+            return cls(knots, ("move",))
+        if len(names) != k:
+            raise ParameterError("names", names, f"{k} phase names, one per move")
+        phase_names = [names[0]]
+        phase_ends: list[float] = []
+        for i in range(1, k):
+            if names[i] != phase_names[-1]:
+                phase_names.append(names[i])
+                phase_ends.append(move_ends[i - 1])
+        return cls(knots, tuple(phase_names), tuple(phase_ends))
+
+    @classmethod
     def from_samples(cls, t: ArrayLike, z: ArrayLike, *, name: str = "motion") -> CommandProfile:
         """Piecewise-linear through samples ``(t[i], z[i])``, ``t[0] = 0``, then holding
         ``z[-1]``."""
@@ -169,6 +248,8 @@ class CommandProfile:
         k = int(reached[0])
         if k == 0:
             return 0.0
+        if z[k] == depth:  # a move's end: its knot holds the time exactly
+            return float(self.knots[k, 0])
         t0, z0, v0, a0 = self.knots[k - 1]
         return _solve_reach(z0, v0, a0, depth, t0)
 
@@ -189,13 +270,44 @@ class CommandProfile:
         return self.knots, list(self.phase_ends)
 
 
+def _piece(s: float, e: float, c: float, length: float, a: float) -> list[tuple[float, float, float]]:
+    """One move of :meth:`CommandProfile.moves` as ``(duration, acceleration, start speed)``
+    pieces: from speed ``s`` to ``e`` over ``length`` (m) with cruise speed ``c`` (m/s, ``e <=
+    c``), changing speed at ``a``. Above ``c`` at its start (a move slower than the speed it
+    starts with), it slows to ``c`` first; too short to reach ``c``, it peaks below it."""
+    out: list[tuple[float, float, float]] = []
+
+    def add(dur: float, acc: float, speed: float) -> None:
+        if dur > 0:
+            out.append((dur, acc, speed))
+
+    if s > c:
+        d1, d2 = (s * s - c * c) / (2 * a), (c * c - e * e) / (2 * a)
+        add((s - c) / a, -a, s)
+        add(max(length - d1 - d2, 0.0) / c, 0.0, c)
+        add((c - e) / a, -a, c)
+        return out
+    d_acc, d_dec = (c * c - s * s) / (2 * a), (c * c - e * e) / (2 * a)
+    if d_acc + d_dec <= length:
+        add((c - s) / a, a, s)
+        add((length - d_acc - d_dec) / c, 0.0, c)
+        add((c - e) / a, -a, c)
+        return out
+    peak = max(math.sqrt(0.5 * (2 * a * length + s * s + e * e)), s, e)
+    add((peak - s) / a, a, s)
+    add((peak - e) / a, -a, peak)
+    return out
+
+
 def _solve_reach(z0: float, v0: float, a0: float, depth: float, t0: float) -> float:
     dz = depth - z0
     if abs(a0) < 1e-15:
         return t0 + dz / v0 if v0 > 0 else math.inf
     disc = v0 * v0 + 2 * a0 * dz
     if disc < 0:
-        return math.inf
+        if disc < -1e-9 * (v0 * v0 + abs(2 * a0 * dz)):
+            return math.inf
+        disc = 0.0  # braking to rest on the depth: rounding only
     tau = (-v0 + math.sqrt(disc)) / a0
     return t0 + tau if tau >= 0 else math.inf
 

@@ -5,15 +5,18 @@ and the reaction), the baseline, the speedup, peaks against the limits, and the 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 from peginsert.geometry import clearance
 from peginsert.planner import Motion, Plan
+from peginsert.planner.margins import Margin
 
 __all__ = ["margin_lines", "plan_report"]
 
 
-def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
-    """The report as text (mm, deg, N, s)."""
+def plan_report(plan: Plan, *, title: str = "peginsert plan", form: str | None = None) -> str:
+    """The report as text (mm, deg, N, s); ``form``: the plan the command's files hold, when
+    not the recommended one."""
     s = plan.scenario
     f = plan.feasibility
     mis = s.misalignment
@@ -112,9 +115,16 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan") -> str:
             f"moment at the wrist sensor {m.peak_sensor_moment_nm:.2f} N m"
             + ("" if s.moment_limit is None else f" of {s.moment_limit:g} N m")
         )
-        lines += margin_lines(plan, "  margins       ", "                ")
-        lines.append("")
-    lines.append(f"  verdict       {plan.verdict}")
+        lines += margin_lines(plan.margins, "  margins       ", "                ")
+    chosen = form if form is not None else plan.recommended_form
+    if chosen is not None:
+        lines.append(f"  files hold    the {chosen} plan" + ("" if form is None else " (--form)"))
+    lines += [
+        "  population    not judged here: every verdict above is for the nominal part; peginsert study verifies a",
+        "                plan over the production spread of parts and misalignments",
+        "",
+        f"  verdict       {plan.verdict}",
+    ]
     return "\n".join(lines)
 
 
@@ -163,10 +173,10 @@ def _peak(x: float, status: str) -> str:
     return f"{x:.0f} N" if math.isfinite(x) else f"not run ({status})"
 
 
-def margin_lines(plan: Plan, first: str, rest: str) -> list[str]:
-    """The plan's margins on its assumptions, one line each (none without margins)."""
+def margin_lines(margins: Mapping[str, Margin] | None, first: str, rest: str) -> list[str]:
+    """A plan's margins on its assumptions, one line each (none without margins)."""
     out: list[str] = []
-    for q, m in (plan.margins or {}).items():
+    for q, m in (margins or {}).items():
         name = "contact stiffness" if q == "contact_stiffness" else "friction"
         unit = f" {m.unit}" if m.unit != "1" else ""
         if math.isnan(m.safe_up_to):

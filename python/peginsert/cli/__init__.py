@@ -23,14 +23,14 @@ import warnings
 from collections.abc import Callable, Sequence
 
 from peginsert._core import __version__
-from peginsert.cli import identify, plan, response, robots, study
+from peginsert.cli import identify, plan, response, robots, study, verify
 from peginsert.cli.common import check_paths, exit_codes_text
 from peginsert.errors import PeginsertError
 
 __all__ = ["main"]
 
 #: The commands, in the order ``peginsert --help`` lists them.
-COMMANDS = (plan, study, response, identify, robots)
+COMMANDS = (plan, study, verify, response, identify, robots)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

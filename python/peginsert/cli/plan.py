@@ -1,13 +1,16 @@
-"""``peginsert plan``: plan, verify and compare the insertion of one scenario."""
+"""``peginsert plan``: plan, verify and compare the insertion of one scenario, and write the one
+plan it recommends (or ``--form``) to every file asked for."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from typing import Any
 
 from peginsert.cli.common import exit_codes_text
-from peginsert.files import write_text_atomic
+from peginsert.cli.exports import add_export_options, wants_exports, write_exports
+from peginsert.plan_file import PLAN_FORMS
 
 __all__ = ["add_parser", "run"]
 
@@ -20,15 +23,16 @@ def add_parser(commands: Any) -> None:
         description="Decide capture and the quasi-static floor force, synthesise the varying-speed "
         "insertion from the robot's step-force response, verify it and its constant-speed-segment "
         "form in the closed-loop contact simulation, and compare with the fastest safe constant "
-        "speed. With no options: the embedded default scenario. " + exit_codes_text(),
+        "speed, on the scenario's own part (peginsert study judges a population). The files written "
+        "(--vplus, --csv, --plan-out, and --json's plan) all hold one plan: the recommended one, or "
+        "--form. With no options: the embedded default scenario. " + exit_codes_text(),
     )
     p.add_argument("--config", metavar="FILE", help="scenario TOML (default: the embedded default scenario)")
     p.add_argument("--write-config", metavar="FILE", help="write the default scenario as a starting point, and exit")
     p.add_argument("--force", action="store_true", help="let --write-config replace an existing file")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
     p.add_argument("--plot", metavar="FILE.png", help="draw the step responses and verified force histories")
-    p.add_argument("--csv", metavar="FILE", help="write the time-stamped plan")
-    p.add_argument("--vplus", metavar="FILE", help="write the plan as an Adept V+ program")
+    add_export_options(p, PLAN_FORMS, "the recommended one")
     p.add_argument("--no-baseline", action="store_true", help="skip the safe-constant-speed search")
     p.add_argument("--no-progress", action="store_true", help="no estimate or progress bar on stderr for a long plan")
     p.set_defaults(run=run)
@@ -36,7 +40,8 @@ def add_parser(commands: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``peginsert plan``; returns the exit code."""
-    from peginsert.export import plan_to_dict, vplus_program, write_plan_csv
+    from peginsert.errors import ParameterError
+    from peginsert.export import chosen_of_plan, plan_to_dict
     from peginsert.planner import plan_insertion
     from peginsert.progress import plan_progress
     from peginsert.report import plan_report
@@ -46,19 +51,36 @@ def run(args: argparse.Namespace) -> int:
         Scenario.default().to_toml(args.write_config)
         print(f"wrote the default scenario to {args.write_config}")
         return 0
+    if args.form == "baseline" and args.no_baseline:
+        raise ParameterError("--form", "baseline", "a form that is planned (not with --no-baseline)")
+    if args.form and not (wants_exports(args) or args.json):
+        raise ParameterError(
+            "--form", args.form, "with --vplus, --csv, --plan-out or --json: it names the plan they hold"
+        )
     scenario = Scenario.default() if args.config is None else Scenario.from_toml(args.config)
     with plan_progress(scenario, enabled=not args.no_progress):
         plan = plan_insertion(scenario, baseline=not args.no_baseline)
+    chosen = None
+    refused = None
+    if wants_exports(args) or args.form is not None:
+        try:
+            chosen = chosen_of_plan(plan, args.form)
+        except ParameterError as e:
+            refused = str(e)
+    written = write_exports(args, chosen) if chosen is not None else []
     if args.json:
-        print(json.dumps(plan_to_dict(plan), indent=2))
+        d = plan_to_dict(plan, form=None if chosen is None else args.form)
+        d["files"] = written
+        print(json.dumps(d, indent=2))
     else:
-        print(plan_report(plan))
-    if args.csv and plan.recommended_form is not None:
-        write_plan_csv(plan, args.csv, motion=plan.recommended_form)
-    if args.vplus and (plan.segments is not None or plan.varying is not None):
-        write_text_atomic(args.vplus, vplus_program(plan))
+        print(plan_report(plan, form=args.form))
+        for line in written:
+            print(f"  wrote         {line}")
     if args.plot:
         from peginsert.plots import plot_plan
 
         plot_plan(plan, args.plot)
+    if refused is not None:
+        print(f"peginsert plan: nothing written: {refused}", file=sys.stderr)
+        return 1
     return 0 if plan.ok else 1

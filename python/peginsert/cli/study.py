@@ -11,8 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from peginsert.cli.common import count, exit_codes_text, timeout
+from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, write_text_atomic
+from peginsert.plan_file import ROBUST_FORMS
 
 __all__ = ["add_parser", "run"]
 
@@ -79,6 +81,7 @@ def add_parser(commands: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
     p.add_argument("--plot", metavar="FILE.png", help="draw the distributions")
+    add_export_options(p, ROBUST_FORMS, "the recommended robust plan")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -133,6 +136,14 @@ def run(args: argparse.Namespace) -> int:
         if e.field not in changes:
             raise
         raise type(e)(_STUDY_OPTIONS[e.field], e.value, e.allowed) from None  # named as given: --n
+    if (wants_exports(args) or args.form) and config.robust_probability <= 0:
+        raise ParameterError(
+            "--robust",
+            config.robust_probability,
+            "> 0 with --vplus, --csv, --plan-out or --form: they hold a robust plan",
+        )
+    if args.form and not wants_exports(args):
+        raise ParameterError("--form", args.form, "with --vplus, --csv or --plan-out: it names the plan they hold")
     what_if = None
     if args.what_if:
         what_if = ",".join(args.what_if)
@@ -168,5 +179,26 @@ def run(args: argparse.Namespace) -> int:
     if not report.studied:
         print(f"peginsert study: {report.reason}", file=sys.stderr)
         return 1
-    print(json.dumps(report.to_dict(), indent=2) if args.json else report.summary())
+    written: list[str] = []
+    refused = None
+    if wants_exports(args):
+        from peginsert.errors import ParameterError as Refused
+        from peginsert.export import chosen_of_study
+
+        try:
+            written = write_exports(args, chosen_of_study(report, args.form))
+        except Refused as e:
+            refused = str(e)
+    if args.json:
+        d = report.to_dict()
+        if wants_exports(args):
+            d["files"] = written
+        print(json.dumps(d, indent=2))
+    else:
+        print(report.summary())
+        for line in written:
+            print(f"  wrote            {line}")
+    if refused is not None:
+        print(f"peginsert study: nothing written: {refused}", file=sys.stderr)
+        return 1
     return 0

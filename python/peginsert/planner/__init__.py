@@ -6,7 +6,7 @@ touch-triggered forms -- every motion verified in the closed-loop simulation.
 The package, by concern: :mod:`~peginsert.planner.results` (what a plan is),
 :mod:`~peginsert.planner.feasibility` (whether any motion can work),
 :mod:`~peginsert.planner.crossing` (the paper's crossing profile),
-:mod:`~peginsert.planner.motions` (the unguarded command profiles),
+:mod:`~peginsert.planner.motions` (the unguarded programs and their command profiles),
 :mod:`~peginsert.planner.touch` (the touch-triggered ones and their design),
 :mod:`~peginsert.planner.verify` (verifying and judging), :mod:`~peginsert.planner.search`
 (the speed searches), :mod:`~peginsert.planner.settings` (the tunables) and
@@ -20,7 +20,15 @@ from __future__ import annotations
 
 from peginsert.planner.crossing import crossing_profile
 from peginsert.planner.feasibility import chamfer_forces, check_feasibility, guiding_chamfer_angle, required_correction
-from peginsert.planner.motions import PHASES, baseline_profile, segments_profile, varying_profile
+from peginsert.planner.motions import (
+    PHASES,
+    baseline_profile,
+    baseline_program,
+    segments_profile,
+    segments_program,
+    varying_profile,
+    varying_program,
+)
 from peginsert.planner.plan import plan_insertion, plan_touch_triggered
 from peginsert.planner.results import Feasibility, Motion, Plan, Segment
 from peginsert.planner.settings import SETTINGS, PlannerSettings
@@ -47,6 +55,7 @@ __all__ = [
     "Segment",
     "TouchDesign",
     "baseline_profile",
+    "baseline_program",
     "chamfer_forces",
     "check_feasibility",
     "crossing_profile",
@@ -57,8 +66,10 @@ __all__ = [
     "plan_touch_triggered",
     "required_correction",
     "segments_profile",
+    "segments_program",
     "stop_force",
     "varying_profile",
+    "varying_program",
     "verify_motion",
     "verify_rows",
 ]

@@ -97,6 +97,27 @@ class Margin:
             "status_at_double": self.status_at_double,
         }
 
+    @classmethod
+    def from_dict(cls, quantity: str, d: dict[str, Any]) -> Margin:
+        """The margin :meth:`to_dict` wrote for ``quantity``."""
+        key = "contact_stiffness_n_per_m" if quantity == "contact_stiffness" else quantity
+        return cls(
+            quantity,
+            float(d["assumed"]),
+            _unjson(d[key]),
+            _unjson(d["factor"]),
+            float(d["resolution"]),
+            float(d["verified_up_to"]),
+            _unjson(d["peak_at_half_n"]),
+            _unjson(d["peak_at_double_n"]),
+            str(d["status_at_half"]),
+            str(d["status_at_double"]),
+        )
+
+
+def _unjson(x: float | str | None) -> float:
+    return math.nan if x is None else math.inf if x == "inf" else float(x)
+
 
 def _json(x: float) -> float | str | None:
     if math.isnan(x):

@@ -16,7 +16,14 @@ from peginsert.errors import ConfigError, ParameterError
 from peginsert.planner.crossing import crossing_profile
 from peginsert.planner.feasibility import check_feasibility, creep_check, not_run
 from peginsert.planner.margins import plan_margins
-from peginsert.planner.motions import baseline_profile, segments_profile, varying_profile
+from peginsert.planner.motions import (
+    baseline_profile,
+    baseline_program,
+    segments_profile,
+    segments_program,
+    varying_profile,
+    varying_program,
+)
 from peginsert.planner.results import Feasibility, Motion, Plan
 from peginsert.planner.search import fastest_verified, search_fastest
 from peginsert.planner.settings import SETTINGS
@@ -144,7 +151,8 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
             return varying_profile(s, t_c, z_c, v_touch, v, lead)
 
         found = fastest_verified(make, s, slowest, v_full)
-        varying = None if found is None else found[1]
+        if found is not None:
+            varying = dataclasses.replace(found[1], program=varying_program(s, t_c, z_c, v_touch, found[0], lead))
     elif candidates:
         i = min(candidates, key=lambda c: c[0])[1]
         response, wrench = responses[i], wrenches[i]
@@ -192,7 +200,7 @@ def _segments(s: Scenario) -> Motion | None:
         if seg is not None and best is not None and seg[1].cycle_time_s >= best.cycle_time_s:
             break  # a slower crossing no longer pays for itself
         if seg is not None:
-            best = seg[1]
+            best = dataclasses.replace(seg[1], program=segments_program(s, vc, seg[0]))
             if seg[0] >= v_full * (1 - 1e-12):
                 break  # the bore is at full speed: nothing left to gain
     return best
@@ -207,7 +215,7 @@ def _baseline(s: Scenario) -> Motion | None:
     """The fastest safe constant speed over the whole motion (unguarded)."""
     v_full = s.robot.quill_full_speed
     found = fastest_verified(lambda v: baseline_profile(s, v), s, SETTINGS.slowest_fraction * v_full, v_full)
-    return None if found is None else found[1]
+    return None if found is None else dataclasses.replace(found[1], program=baseline_program(s, found[0]))
 
 
 def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = True) -> Plan:
@@ -241,7 +249,7 @@ def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = Tru
         motions[form] = (
             None
             if design.command is None
-            else verify_motion(s, design.command, design.window_start, design.cycle_time_s)
+            else verify_motion(s, design.command, design.window_start, design.cycle_time_s, design.program)
         )
     return _with_margins(
         _diagnosed(

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from peginsert.geometry import Capture
 from peginsert.insertion import Insertion
 from peginsert.profile import CommandProfile
+from peginsert.program import Program
 from peginsert.response import Response
 from peginsert.scenario import Scenario
 from peginsert.trigger import Command, TouchTriggered
@@ -119,6 +120,9 @@ class Motion:
     command : CommandProfile or TouchTriggered or None
         What the quill is commanded: a touch-triggered command (guarded move and post-touch
         profile), or None when it is ``profile`` itself.
+    program : Program or None
+        The controller program that runs it (:mod:`peginsert.program`): its exports write this,
+        and its command is the one verified.
     """
 
     profile: CommandProfile
@@ -132,6 +136,7 @@ class Motion:
     safe: bool
     segments: list[Segment] = field(default_factory=list)
     command: TouchTriggered | None = None
+    program: Program | None = None
 
     @property
     def touch_triggered(self) -> bool:
@@ -248,7 +253,7 @@ class Plan:
             else f", {self.speedup:.1f}x faster than the safe constant speed"
         )
         return (
-            f"SAFE: {name} inserts in {best.cycle_time_s:.3f} s with a verified peak "
+            f"SAFE on the nominal part: {name} inserts in {best.cycle_time_s:.3f} s with a verified peak "
             f"{s.force_limit_kind} force of {best.peak_force_n:.1f} N (limit {s.force_limit:g} N){base}"
             f"{self._thin_margins()}"
         )

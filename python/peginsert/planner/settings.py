@@ -76,6 +76,11 @@ class PlannerSettings:
         A plan whose margin on either is below this factor says so in its verdict line.
     margin_friction_floor : float, default 0.05
         The friction scan's base when the scenario assumes no friction at all.
+    crossing_pieces : int, default 8
+        A varying crossing is run as this many straight-line moves at constant speeds (what a
+        controller program executes): the unguarded plan's at the mean speed of its designed
+        profile over each piece, the touch-triggered plan's at the slowest speed its force
+        margin allows over each piece.
     """
 
     search_width: int = 16
@@ -102,6 +107,7 @@ class PlannerSettings:
     margin_max_factor: float = 16.0
     margin_warn_factor: float = 1.5
     margin_friction_floor: float = 0.05
+    crossing_pieces: int = 8
 
 
 #: The settings every planning and study search uses.

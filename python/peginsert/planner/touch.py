@@ -26,7 +26,7 @@ from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.settings import SETTINGS
 from peginsert.planner.verify import verify_rows
-from peginsert.profile import CommandProfile
+from peginsert.program import CROSSING, GUARD, TOUCH_SIGNAL, Move, Program, Reaction, program_distance, program_speed
 from peginsert.scenario import Scenario
 from peginsert.sensor import WristSensor
 from peginsert.trigger import TouchTriggered
@@ -37,10 +37,11 @@ __all__ = [
     "ForceMargin",
     "GuardWindow",
     "TouchDesign",
-    "crossing_profile_of_speeds",
+    "crossing_moves",
     "design_touch_plan",
     "guard_speed_limit",
     "guarded_command",
+    "guarded_program",
     "stop_force",
 ]
 
@@ -142,72 +143,66 @@ def contact_depths(rows: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDAr
     return z - c["dz"], end - c["dz"]
 
 
-def guarded_command(
-    s: Scenario, window: GuardWindow, v_guard: float, crossing: CommandProfile, v_bore: float
-) -> tuple[TouchTriggered, float]:
-    """The touch-triggered command: from rest at the start height, accelerate to full speed and
-    slow to ``v_guard`` (m/s) at the stand-off; the guard at ``v_guard`` to the no-touch depth
-    (armed until the latency before it), then the no-touch branch's move to the final depth; on a
-    touch, ``crossing`` (relative, starting at ``v_guard``) and the move to the final depth at
-    ``v_bore``. Returns the command and the profile time at which the guard starts."""
+def guarded_program(
+    s: Scenario, window: GuardWindow, v_guard: float, crossing: tuple[Move, ...], v_bore: float
+) -> Program:
+    """The touch-triggered program: from rest at the start height, full speed to the stand-off,
+    slowing there to ``v_guard`` (m/s); the guarded descent at ``v_guard`` to the no-touch depth,
+    ending at rest (a touch armed over it); without a touch, ``v_bore`` to the final depth; on a
+    touch, ``crossing`` (moves below where the reaction finds the robot) and ``v_bore`` to the
+    final depth, at rest. Speeds and distances are the program's own (rounded as it writes them)."""
     assert s.sensor is not None
     latency = s.sensor.latency
-    a, v_full = s.robot.quill_acceleration, s.robot.quill_full_speed
-    z0, z_so = -s.start_height, window.standoff_depth
+    v_full = s.robot.quill_full_speed
+    v_guard = program_speed(v_guard, v_full)
+    v_bore = program_speed(v_bore, v_full)
+    start = program_distance(s.start_height)
+    to_so = program_distance(window.standoff_depth + s.start_height)
     # The no-touch depth must leave the armed window at least one latency long.
-    z_nt = max(window.no_touch_depth, z_so + v_guard * 2 * latency)
-    d = z_so - z0
-    v_peak = v_full
-    d_acc, d_dec = v_peak**2 / (2 * a), (v_peak**2 - v_guard**2) / (2 * a)
-    if d_acc + d_dec > d:
-        v_peak = max(math.sqrt(a * d + 0.5 * v_guard * v_guard), v_guard)
-        d_acc, d_dec = v_peak**2 / (2 * a), (v_peak**2 - v_guard**2) / (2 * a)
-    rows = [[0.0, z0, 0.0, a]]
-    t = v_peak / a
-    cruise = d - d_acc - d_dec
-    if cruise > 1e-12:
-        rows.append([t, z0 + d_acc, v_peak, 0.0])
-        t += cruise / v_peak
-    rows.append([t, z_so - d_dec, v_peak, -a])
-    t_so = t + (v_peak - v_guard) / a
-    rows.append([t_so, z_so, v_guard, 0.0])
-    t_nt = t_so + (z_nt - z_so) / v_guard
-    rest = CommandProfile.cruise(z_nt, s.insertion_depth, max(v_bore, v_guard), a, v_start=v_guard).knots.copy()
-    rest[:, 0] += t_nt
-    knots = np.vstack([rows, rest])
-    end = float(knots[-1, 0])
-    ends = (t_so, t_nt - latency, t_nt, max(end, t_nt + 1e-9))
-    profile = CommandProfile(knots, TOUCH_PHASES, ends)
-    command = TouchTriggered(profile, crossing, t_so, t_nt - latency, v_bore, a, s.insertion_depth)
-    return command, t_so
+    z_nt = max(window.no_touch_depth, window.standoff_depth + v_guard * 2 * latency)
+    to_nt = max(program_distance(z_nt + s.start_height), program_distance(to_so + 1e-6))
+    to_end = max(program_distance(s.insertion_depth + s.start_height), program_distance(to_nt + 1e-6))
+    moves = (Move(to_so, v_full, False, "approach"), Move(to_nt, v_guard, True, GUARD))
+    finish = Move(to_end, v_bore, True, "bore")
+    reaction = Reaction(TOUCH_SIGNAL, crossing, finish, (finish,))
+    return Program(start, s.robot.quill_acceleration, moves, reaction)
 
 
-def crossing_profile_of_speeds(
-    s: Scenario, v_guard: float, r: NDArray[np.float64], v: NDArray[np.float64]
-) -> CommandProfile:
-    """The post-touch crossing that moves at speed ``v[i]`` (m/s) at descent ``r[i]`` (m, from
-    0 to the window's descent), starting at ``v_guard``: each piece between grid points at a
-    constant acceleration, within the quill's acceleration (it cannot brake or speed up faster
-    than that, so near the start it may run above ``v``). One phase, ``chamfer``."""
-    a = s.robot.quill_acceleration
+def guarded_command(
+    s: Scenario, window: GuardWindow, v_guard: float, crossing: tuple[Move, ...], v_bore: float
+) -> tuple[TouchTriggered, float]:
+    """:func:`guarded_program`'s command and the profile time at which its verification starts
+    (the guard's, :meth:`~peginsert.program.Program.window_start`)."""
+    assert s.sensor is not None
+    command = guarded_program(s, window, v_guard, crossing, v_bore).command(s.sensor.latency)
+    assert isinstance(command, TouchTriggered)
+    return command, command.arm_from
+
+
+def crossing_moves(
+    s: Scenario, r: NDArray[np.float64], v: NDArray[np.float64], pieces: int | None = None
+) -> tuple[Move, ...]:
+    """The post-touch crossing that moves at most at speed ``v[i]`` (m/s) at descent ``r[i]`` (m,
+    from 0 to the window's descent), as ``pieces`` moves (default
+    :data:`~peginsert.planner.settings.PlannerSettings.crossing_pieces`; one for a constant
+    speed) of equal descent, each at the slowest speed ``v`` asks for over it (no slower than
+    ``SETTINGS.slowest_crossing``): a continuous path below where the reaction finds the robot,
+    phase ``chamfer``. Starting at the guard's speed, the first move slows down to its own at the
+    quill's acceleration (so it may run above ``v`` at its start)."""
+    v_full = s.robot.quill_full_speed
+    r = np.asarray(r, dtype=np.float64)
     v = np.maximum(np.asarray(v, dtype=np.float64), SETTINGS.slowest_crossing)
-    dr = np.diff(r)
-    out = v.copy()
-    out[0] = v_guard
-    # Backwards: never arrive faster than the next point allows braking to (from point 1 on).
-    for i in range(len(out) - 2, 0, -1):
-        out[i] = min(out[i], math.sqrt(out[i + 1] ** 2 + 2 * a * dr[i]))
-    # Forwards: from the guard speed, within the acceleration both ways.
-    for i in range(1, len(out)):
-        lo = math.sqrt(max(out[i - 1] ** 2 - 2 * a * dr[i - 1], 0.0))
-        hi = math.sqrt(out[i - 1] ** 2 + 2 * a * dr[i - 1])
-        out[i] = min(max(out[i], lo), hi)
-    out = np.maximum(out, SETTINGS.slowest_crossing * 1e-3)
-    dt = 2 * dr / (out[1:] + out[:-1])
-    t = np.concatenate([[0.0], np.cumsum(dt)])
-    acc = np.diff(out) / dt
-    knots = np.column_stack([t, r, out, np.append(acc, 0.0)])
-    return CommandProfile(knots, ("chamfer",))
+    k = 1 if np.ptp(v) == 0 else (SETTINGS.crossing_pieces if pieces is None else pieces)
+    bounds = np.linspace(float(r[0]), float(r[-1]), k + 1)
+    moves: list[Move] = []
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        inside = (r >= lo) & (r <= hi)
+        speeds = np.concatenate([v[inside], np.interp([lo, hi], r, v)])
+        to = program_distance(float(hi))
+        if moves and to <= moves[-1].to:
+            continue
+        moves.append(Move(to, program_speed(float(np.min(speeds)), v_full), False, CROSSING))
+    return tuple(moves)
 
 
 @dataclass(frozen=True)
@@ -237,11 +232,10 @@ def measure_margin(
     """Run the parts through a calibration crossing (constant ``calibration_speed`` after the
     touch) and tabulate the force margin along the descent (see :class:`ForceMargin`)."""
     r = np.linspace(0.0, window.descent, SETTINGS.margin_grid)
-    crossing = crossing_profile_of_speeds(s, v_guard, r, np.full(r.shape, SETTINGS.calibration_speed))
-    command, t_so = guarded_command(s, window, v_guard, crossing, SETTINGS.gentle_fraction * s.robot.quill_full_speed)
-    start = max(t_so - 1e-3, 0.0)
+    crossing = crossing_moves(s, r, np.full(r.shape, SETTINGS.calibration_speed))
+    command, start = guarded_command(s, window, v_guard, crossing, SETTINGS.gentle_fraction * s.robot.quill_full_speed)
     assert s.sensor is not None
-    latest = command.arm_until + s.sensor.latency + crossing.end_time
+    latest = command.arm_until + s.sensor.latency + command.crossing.end_time
     batch = simulate_resolved(
         s,
         rows,
@@ -319,6 +313,8 @@ class TouchDesign:
         The measured margin (varying form).
     tried : list of (str, float, float)
         Every candidate tried: (what was searched, its value, the success fraction).
+    program : Program or None
+        The controller program of ``command`` (what an export writes).
     """
 
     form: str
@@ -333,6 +329,7 @@ class TouchDesign:
     success: float
     margin: ForceMargin | None = None
     tried: list[tuple[str, float, float]] = field(default_factory=list)
+    program: Program | None = None
 
 
 def design_touch_plan(
@@ -358,6 +355,7 @@ def design_touch_plan(
     window = GuardWindow.of_rows(s, rows) if window is None else window
     if v_guard is None:
         v_guard = min(guard_speed_limit(s, s.sensor, SETTINGS.guard_force_fraction * s.force_limit), v_full)
+    v_guard = program_speed(v_guard, v_full)  # as the program runs it
     gentle = SETTINGS.gentle_fraction * v_full
     r = np.linspace(0.0, window.descent, SETTINGS.margin_grid)
     tried: list[tuple[str, float, float]] = []
@@ -365,14 +363,13 @@ def design_touch_plan(
         measure_margin(s, rows, keys, window, v_guard, min(1.0, 0.5 * (1.0 + target))) if form == "varying" else None
     )
 
-    def crossing_of(x: float) -> CommandProfile:
+    def crossing_of(x: float) -> tuple[Move, ...]:
         if margin is None:
-            return crossing_profile_of_speeds(s, v_guard, r, np.full(r.shape, x))
-        return crossing_profile_of_speeds(s, v_guard, margin.descent, SETTINGS.slowest_crossing + x * margin.margin_n)
+            return crossing_moves(s, r, np.full(r.shape, x))
+        return crossing_moves(s, margin.descent, SETTINGS.slowest_crossing + x * margin.margin_n)
 
     def success(x: float, v_bore: float, idx: NDArray[np.intp] | None, *, whole: bool, what: str) -> NDArray[np.bool_]:
-        command, t_so = guarded_command(s, window, v_guard, crossing_of(x), v_bore)
-        start = max(t_so - 1e-3, 0.0)
+        command, start = guarded_command(s, window, v_guard, crossing_of(x), v_bore)
         assert s.sensor is not None
         cycle = command.latest_end(s.sensor.latency)
         # A crossing is judged where it ends (the latest reaction's), after a short hold: a part
@@ -390,7 +387,7 @@ def design_touch_plan(
         lambda x, idx: success(x, gentle, idx, whole=False, what=what), len(rows), lo, hi, target
     )
     failed = TouchDesign(
-        form, None, math.nan, math.nan, v_guard, window, math.nan, math.nan, math.nan, 0.0, margin, tried
+        form, None, math.nan, math.nan, v_guard, window, math.nan, math.nan, math.nan, 0.0, margin, tried, None
     )
     if crossing is None:
         return failed
@@ -401,8 +398,28 @@ def design_touch_plan(
     if bore is None:
         return failed
     v_bore, achieved = bore
-    command, t_so = guarded_command(s, window, v_guard, crossing_of(x), v_bore)
-    start = max(t_so - 1e-3, 0.0)
-    cycle = command.latest_end(s.sensor.latency)
-    gain, v_cross = (x, math.nan) if margin is not None else (math.nan, x)
-    return TouchDesign(form, command, start, cycle, v_guard, window, gain, v_cross, v_bore, achieved, margin, tried)
+    program = guarded_program(s, window, v_guard, crossing_of(x), v_bore)
+    command = program.command(s.sensor.latency)
+    assert isinstance(command, TouchTriggered)
+    start = program.window_start(s.sensor.latency)
+    cycle = program.cycle_time(s.sensor.latency)
+    gain, v_cross = (
+        (x, math.nan)
+        if margin is not None
+        else (math.nan, program.reaction.crossing[0].speed if program.reaction else x)
+    )
+    return TouchDesign(
+        form,
+        command,
+        start,
+        cycle,
+        v_guard,
+        window,
+        gain,
+        v_cross,
+        command.finish_speed,
+        achieved,
+        margin,
+        tried,
+        program,
+    )

@@ -17,6 +17,7 @@ from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.results import Motion, Segment
 from peginsert.planner.settings import SETTINGS
 from peginsert.profile import CommandProfile
+from peginsert.program import Program
 from peginsert.scenario import Scenario
 from peginsert.status import Status
 from peginsert.trigger import Command, TouchTriggered
@@ -74,10 +75,13 @@ def judge(scenario: Scenario, batch: InsertionBatch, i: int, depth: float | None
     return safe, peak, moment
 
 
-def verify_motion(scenario: Scenario, command: Command, start: float, end: float) -> Motion:
-    """Verify one command on the scenario's part with samples and package it. For a
-    touch-triggered command ``end`` is its latest end; the motion's profile, cycle time and
-    phases are those the verified case followed, with its reaction."""
+def verify_motion(
+    scenario: Scenario, command: Command, start: float, end: float, program: Program | None = None
+) -> Motion:
+    """Verify one command on the scenario's part with samples and package it (with the
+    ``program`` it comes from, if given). For a touch-triggered command ``end`` is its latest
+    end; the motion's profile, cycle time and phases are those the verified case followed, with
+    its reaction."""
     batch = verify_batch(scenario, [command], [start], [end], samples=True)
     safe, peak, moment = judge(scenario, batch, 0)
     run = batch[0]
@@ -104,7 +108,7 @@ def verify_motion(scenario: Scenario, command: Command, start: float, end: float
                 name, t0, t1, z0, z1, speed, 100 * speed / full, top, 100 * top / full, by_phase.get(name, math.nan)
             )
         )
-    return Motion(profile, run, start, end, peak, by_phase, moment, run.final_depth, safe, segments, triggered)
+    return Motion(profile, run, start, end, peak, by_phase, moment, run.final_depth, safe, segments, triggered, program)
 
 
 @dataclass(frozen=True)

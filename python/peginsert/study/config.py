@@ -16,6 +16,7 @@ import numpy as np
 from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.plan_file import ROBUST_FORMS
 from peginsert.scenario import Scenario, read_sensor_table, read_simulation_table
 from peginsert.scenario_columns import RULES, check_column, column
 from peginsert.sensor import WristSensor
@@ -39,6 +40,7 @@ _STUDY_KEYS = {
     "robust_probability",
     "robust_samples",
     "robust_heldout",
+    "robust_forms",
 }
 
 
@@ -68,6 +70,10 @@ class StudyConfig:
         Parts of the design sample of those plans (drawn at indices from ``n`` on).
     robust_heldout : int, default 2048
         The study's first rows (at most ``n``) on which every robust form is judged.
+    robust_forms : tuple of str, default all of ROBUST_FORMS
+        Which robust forms to design (``touch_varying``, ``touch_segments``, ``segments``,
+        ``constant``): a cell that will not run the 26 s constant speed need not design it (the
+        speed-up over it is then not stated).
     sensor : WristSensor or None, default None
         The cell's wrist sensor (the study TOML's ``[sensor]`` table), for the touch-triggered
         robust forms; None: the scenario's, if it has one.
@@ -84,6 +90,7 @@ class StudyConfig:
     robust_samples: int = 2048
     robust_heldout: int = 2048
     sensor: WristSensor | None = None
+    robust_forms: tuple[str, ...] = ROBUST_FORMS
 
     def __post_init__(self) -> None:
         for name in ("n", "chunk_size", "robust_samples", "robust_heldout"):
@@ -99,6 +106,14 @@ class StudyConfig:
             raise ParameterError("n", self.n, f"an integer in [1, {most}] for the {self.sampler} sampler")
         if self.plan not in PLAN_FORMS:
             raise ParameterError("plan", self.plan, f"one of {', '.join(PLAN_FORMS)}")
+        forms = self.robust_forms
+        if (
+            not isinstance(forms, tuple)
+            or not forms
+            or any(f not in ROBUST_FORMS for f in forms)
+            or len(set(forms)) != len(forms)
+        ):
+            raise ParameterError("robust_forms", forms, f"one or more of {', '.join(ROBUST_FORMS)}, each once")
         p = self.robust_probability
         if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p < 1.0:
             raise ParameterError("robust_probability", p, "in [0, 1): 0 to skip the robust plan")
@@ -172,6 +187,11 @@ class StudyConfig:
             except ParameterError as e:
                 raise ConfigError(f"simulation.{e.field}", e.value, e.allowed, source) from None
         kwargs: dict[str, Any] = {}
+        if "robust_forms" in study:
+            forms = study["robust_forms"]
+            if not isinstance(forms, list) or not all(isinstance(f, str) for f in forms):
+                raise ConfigError("study.robust_forms", forms, f"a list of form names ({', '.join(ROBUST_FORMS)})", source)
+            kwargs["robust_forms"] = tuple(forms)
         for key, kind in (
             ("n", int),
             ("sampler", str),

@@ -20,6 +20,7 @@ the study's first ``robust_heldout`` rows, with the Clopper-Pearson interval of 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -30,35 +31,32 @@ from numpy.typing import NDArray
 
 from peginsert.geometry import capture_arrays
 from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.plan_file import FORMS, ROBUST_FORMS
 from peginsert.planner import (
     SETTINGS,
     GuardWindow,
     baseline_profile,
+    baseline_program,
     check_feasibility,
     design_touch_plan,
     segments_profile,
+    segments_program,
 )
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.verify import verify_rows
+from peginsert.program import Program
 from peginsert.scenario import Scenario
 from peginsert.study.config import StudyConfig
-from peginsert.study.evaluator import STUDY_STATUSES
-from peginsert.study.plan_evaluator import PlanEvaluator, scenario_rows_of
+from peginsert.study.judgement import heldout_rows, judge_command
+from peginsert.study.plan_evaluator import scenario_rows_of
 from peginsert.study.sampling import case_keys, check_sampler, sample_inputs
-from peginsert.study.statistics import clopper_pearson
 from peginsert.trigger import Command, TouchTriggered
 
-__all__ = ["FORM_NAMES", "ROBUST_FORMS", "RobustForms", "RobustPlan", "find_robust_plans"]
+__all__ = ["FORM_NAMES", "ROBUST_FORMS", "RobustForms", "RobustPlan", "find_robust_plans", "judged_until"]
 
-#: The robust forms, in the order they are reported.
-ROBUST_FORMS: tuple[str, ...] = ("touch_varying", "touch_segments", "segments", "constant")
-#: How reports name them.
-FORM_NAMES: dict[str, str] = {
-    "touch_varying": "touch-triggered, varying crossing",
-    "touch_segments": "touch-triggered, constant-speed segments",
-    "segments": "unguarded constant-speed segments",
-    "constant": "safe constant speed (unguarded)",
-}
+#: How reports name each robust form, in the order they are reported (the table is
+#: :data:`peginsert.plan_file.FORMS`).
+FORM_NAMES: dict[str, str] = {f: FORMS[f] for f in ROBUST_FORMS}
 #: Standard errors of the design sample's success the design demands above the request.
 _DESIGN_Z = 1.64
 #: What of the slow constant-speed form is judged (see ``constant_depth_into_bore``).
@@ -107,6 +105,8 @@ class RobustPlan:
     tried : list of (str, float, float)
         The design's candidates: what was searched, its value, the design success (NaN where
         only the parts in doubt were simulated).
+    program : Program or None
+        The controller program of ``command``: what an export writes.
     """
 
     form: str
@@ -125,6 +125,7 @@ class RobustPlan:
     cycle_time_p50_s: float = math.nan
     judged: str = "the whole motion"
     tried: list[tuple[str, float, float]] = field(default_factory=list)
+    program: Program | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (NaN as None)."""
@@ -218,14 +219,16 @@ def find_robust_plans(
     config: StudyConfig,
     *,
     probability: float | None = None,
-    forms: Sequence[str] = ROBUST_FORMS,
+    forms: Sequence[str] | None = None,
     threads: int | None = None,
 ) -> RobustForms:
     """Every robust form of ``forms`` for the study ``config`` (see the module docstring):
     designed on ``config.robust_samples`` parts drawn at indices from ``config.n`` on, judged on
     the study's first ``min(config.n, config.robust_heldout)`` rows. The touch-triggered forms use
-    the study's sensor (``config.sensor``); without one they are reported as not available."""
+    the study's sensor (``config.sensor``); without one they are reported as not available.
+    ``forms`` defaults to the study's ``robust_forms``."""
     p = config.robust_probability if probability is None else probability
+    forms = config.robust_forms if forms is None else forms
     s = config.scenario
     m = config.robust_samples
     sampler = check_sampler(config.sampler)
@@ -241,8 +244,7 @@ def find_robust_plans(
     # The designs run on the captured parts: the fraction they must insert of those.
     target_c = target * m / max(int(captured.sum()), 1)
     h = min(config.n, config.robust_heldout)
-    held_inputs = sample_inputs(config.tolerances, sampler=sampler, seed=config.seed, n=config.n, start=0, stop=h)
-    held_keys = case_keys(config.seed, 0, h)
+    held_inputs, held_keys = heldout_rows(config)
     feasible = check_feasibility(s)
     out: dict[str, RobustPlan] = {}
     for form in forms:
@@ -296,6 +298,7 @@ def _design(
             m,
             _design_fraction(d.success, rows, m),
             tried=d.tried,
+            program=d.program,
         )
     return _design_unguarded(form, s, rows, keys, target, m, threads)
 
@@ -350,26 +353,35 @@ def _design_unguarded(
         bore = fastest_meeting(lambda v, idx: run("bore", v, seg(vc, v), idx, True), len(rows), gentle, v_full, target)
         if bore is None:
             return _failed(form, m, "no bore speed met the design target", params, tried)
-        params |= {"crossing_speed_mps": vc, "bore_speed_mps": bore[0]}
+        program = segments_program(s, vc, bore[0], margin, standoff_depth=window.standoff_depth)
+        params |= {"crossing_speed_mps": program.moves[1].speed, "bore_speed_mps": program.moves[-1].speed}
         command, start, end = seg(vc, bore[0])
         return RobustPlan(
-            form, True, None, command, start, end, params, m, _design_fraction(bore[1], rows, m), tried=tried
+            form,
+            True,
+            None,
+            command,
+            start,
+            end,
+            params,
+            m,
+            _design_fraction(bore[1], rows, m),
+            tried=tried,
+            program=program,
         )
 
     params = {"standoff_depth_m": window.standoff_depth, "crossing_end_m": window.no_touch_depth}
 
     def base(v: float) -> tuple[Command, float, float]:
-        profile, _, end = baseline_profile(
-            s, v, standoff_depth=window.standoff_depth, crossing_end=window.no_touch_depth
-        )
         # At a constant speed the quill tracks its command exactly: the parts are simulated from
         # the stand-off, above every contact, not through the air before it.
-        return profile, profile.time_to_reach(window.standoff_depth), end
+        return baseline_profile(s, v, standoff_depth=window.standoff_depth, crossing_end=window.no_touch_depth)
 
     found = fastest_meeting(lambda v, idx: run("speed", v, base(v), idx, False), len(rows), slowest, v_full, target)
     if found is None:
         return _failed(form, m, "no constant speed met the design target", params, tried, judged=_CONSTANT_JUDGED)
-    params["speed_mps"] = found[0]
+    program = baseline_program(s, found[0], standoff_depth=window.standoff_depth, crossing_end=window.no_touch_depth)
+    params["speed_mps"] = program.moves[0].speed
     command, start, end = base(found[0])
     return RobustPlan(
         form,
@@ -383,6 +395,7 @@ def _design_unguarded(
         _design_fraction(found[1], rows, m),
         judged=_CONSTANT_JUDGED,
         tried=tried,
+        program=program,
     )
 
 
@@ -397,41 +410,33 @@ def _judge(
     s = config.scenario
     sensor = config.sensor if config.sensor is not None else s.sensor
     assert plan.command is not None
-    stop = None
-    if plan.form == "constant":
-        stop = _judged_until(s, plan.command, plan.parameters["crossing_end_m"], "speed")
-    evaluator = PlanEvaluator.of_command(
+    j = judge_command(
         s.replace(sensor=sensor) if plan.form.startswith("touch_") else s,
         plan.command,
         plan.window_start,
         plan.cycle_time_s,
+        inputs,
+        keys,
+        stop_time=judged_until(plan, s),
         threads=threads,
-        stop_time=stop,
     )
-    out = evaluator.evaluate(inputs, keys)
-    n = len(keys)
-    ok = out["status"] == STUDY_STATUSES.index("inserted")
-    k = int(ok.sum())
-    peaks = out["peak_force_n"][np.isfinite(out["peak_force_n"])]
-    cycles = out["cycle_time_s"][ok]
-    return RobustPlan(
-        plan.form,
-        True,
-        None,
-        plan.command,
-        plan.window_start,
-        plan.cycle_time_s,
-        plan.parameters,
-        plan.design_samples,
-        plan.design_success,
-        n,
-        k / n if n else math.nan,
-        clopper_pearson(k, n) if n else (math.nan, math.nan),
-        float(np.percentile(peaks, 99)) if peaks.size else math.nan,
-        float(np.median(cycles)) if cycles.size else math.nan,
-        plan.judged,
-        plan.tried,
+    return dataclasses.replace(
+        plan,
+        heldout_samples=j.n,
+        heldout_success=j.success,
+        heldout_ci=j.ci,
+        peak_force_p99_n=j.peak_force_p99_n,
+        cycle_time_p50_s=j.cycle_time_p50_s,
     )
+
+
+def judged_until(plan: RobustPlan, s: Scenario) -> float | None:
+    """Profile time until which a robust form is judged (s): the constant speed's
+    ``constant_depth_into_bore`` past the deepest crossing end; None (the whole motion) for the
+    other forms."""
+    if plan.form != "constant" or plan.command is None:
+        return None
+    return _judged_until(s, plan.command, plan.parameters["crossing_end_m"], "speed")
 
 
 def _judged_until(s: Scenario, profile: Command, crossing_end: float, what: str) -> float:
