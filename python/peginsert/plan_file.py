@@ -279,4 +279,3 @@ def _same_command(a: Any, b: Any) -> bool:
     if isinstance(a, float) or isinstance(b, float):
         return bool(np.float64(a) == np.float64(b))
     return bool(a == b)
-

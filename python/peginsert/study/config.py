@@ -190,7 +190,9 @@ class StudyConfig:
         if "robust_forms" in study:
             forms = study["robust_forms"]
             if not isinstance(forms, list) or not all(isinstance(f, str) for f in forms):
-                raise ConfigError("study.robust_forms", forms, f"a list of form names ({', '.join(ROBUST_FORMS)})", source)
+                raise ConfigError(
+                    "study.robust_forms", forms, f"a list of form names ({', '.join(ROBUST_FORMS)})", source
+                )
             kwargs["robust_forms"] = tuple(forms)
         for key, kind in (
             ("n", int),
