@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from peginsert.controller import Timing
 from peginsert.errors import ParameterError
 from peginsert.profile import CommandProfile
 from peginsert.program import Move, Program, Reaction, distance_text, program_distance, program_speed, speed_text
@@ -154,16 +155,31 @@ def _touch_program() -> Program:
     )  # fmt: skip
 
 
-def test_a_guarded_program_is_armed_while_its_descent_cruises() -> None:
+REALTIME = Timing(0.002, 0.002, False)
+VPLUS = Timing(0.002, 0.018, True)
+
+
+@pytest.mark.parametrize("timing", [REALTIME, VPLUS], ids=["realtime", "vplus"])
+def test_a_guarded_program_is_armed_while_its_descent_cruises(timing: Timing) -> None:
     p = _touch_program()
-    c = p.command(0.002)
+    c = p.command(timing)
     assert isinstance(c, TouchTriggered)
-    # Armed from the descent's start, at its speed, until the latency before it brakes.
+    d = timing.max_delay
+    # Armed from the descent's start, at its speed, until the longest delay before it brakes.
     assert c.profile.at(c.arm_from) == pytest.approx((0.0245 - 0.025, 0.01))
-    assert c.profile.at(c.arm_until + 0.002)[1] == pytest.approx(0.01)
-    assert c.profile.at(c.arm_until + 0.002 + 0.01 / A)[1] == pytest.approx(0.0, abs=1e-12)
-    # The crossing starts at the guard's speed and ends at the bore's lower speed cap.
-    assert c.crossing.knots[0, 2] == 0.01 and c.crossing.knots[-1, 1] == 0.0005
+    assert c.profile.at(c.arm_until + d)[1] == pytest.approx(0.01)
+    assert c.profile.at(c.arm_until + d + 0.01 / A)[1] == pytest.approx(0.0, abs=1e-12)
+    # The crossing starts at the guard's speed (under V+, stopping first: REACTI) and ends at the
+    # bore's lower speed cap, its moves below where the robot is when they start.
+    stop = 0.01**2 / (2 * A) if timing.stops else 0.0
+    assert c.crossing.knots[0, 2] == 0.01 and c.crossing.knots[-1, 1] == pytest.approx(stop + 0.0005, abs=1e-15)
+    at_rest = c.crossing.knots[:, 2] == 0.0
+    assert at_rest.any() == timing.stops
+    if timing.stops:
+        k = int(np.flatnonzero(at_rest)[0])
+        assert c.crossing.knots[k, 0] == pytest.approx(0.01 / A) and c.crossing.knots[k, 1] == pytest.approx(stop)
     assert c.finish_speed == 0.5 and c.target == pytest.approx(0.01)
     assert c.profile.phase_names == ("approach", "guard", "chamfer", "bore", "settle")
-    assert p.window_start(0.002) == c.arm_from and p.cycle_time(0.002) == c.latest_end(0.002)
+    assert p.window_start(timing) == c.arm_from and p.cycle_time(timing) == c.latest_end(d)
+    with pytest.raises(ParameterError, match="timing"):
+        p.command(None)

@@ -109,7 +109,10 @@ def test_every_form_holds_on_the_default_study_and_the_touch_triggered_one_is_fa
         assert f.peak_force_p99_n <= DEFAULT.scenario.force_limit
     best = r.recommended
     assert best is not None and best.form == "touch_varying"
-    assert best.cycle_time_s <= 0.6  # the target on the default study
+    # The target under the Adept One's V+ timing (a signal seen at the next 16 ms major cycle,
+    # REACTI stopping the robot): at most 0.7 s at 99 % held out.
+    assert DEFAULT.scenario.controller.kind == "vplus" and DEFAULT.scenario.controller.cycle == 0.016
+    assert best.cycle_time_s <= 0.7
     times = {f.form: f.cycle_time_s for f in r.forms.values()}
     assert times["touch_varying"] < times["touch_segments"] < times["constant"]
     assert times["segments"] < times["constant"]

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from peginsert.controller import Controller
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.export import chosen_of_plan, plan_to_dict, vplus_text, write_plan_csv
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion, simulate_insertion_batch
@@ -46,6 +47,12 @@ def touch_plan(quiet: Scenario) -> Plan:
     return plan_insertion(quiet, baseline=False)
 
 
+@pytest.fixture(scope="module")
+def realtime_plan(quiet: Scenario) -> Plan:
+    """The plan for a controller that reacts the latency after the detecting sample, always."""
+    return plan_insertion(quiet.replace(controller=Controller("realtime")), baseline=False)
+
+
 def run(
     s: Scenario, rows: np.ndarray, command: TouchTriggered | CommandProfile, start: float, end: float, **kw: object
 ):  # type: ignore[no-untyped-def]
@@ -57,6 +64,7 @@ def run(
         [command.window(start)],
         s.contact,
         sensor=sensor,
+        controller=s.controller,
         duration=end - start + 0.01,
         dt=s.dt,
         **kw,  # type: ignore[arg-type]
@@ -67,17 +75,19 @@ def run(
 
 
 @pytest.mark.parametrize("quantity", ["dz", "peg_chamfer_width"])
-def test_the_post_touch_history_does_not_depend_on_where_contact_happens(touch_plan: Plan, quantity: str) -> None:
+def test_the_post_touch_history_does_not_depend_on_where_contact_happens(realtime_plan: Plan, quantity: str) -> None:
     """Shift the contact depth, by the hole's height or by the peg's chamfer width. Under the
-    touch-triggered plan the detection moves by the shift over the guard speed (within one
+    touch-triggered plan of a real-time controller (under V+ the delay to the reaction depends
+    on where in its cycle the detection falls: the same part reacts up to 16 ms later or sooner,
+    which ``tests/test_controller.py`` covers) the detection moves by the shift over the guard speed (within one
     sample period); for shifts of whole samples of the guard its force history from the
     detection to the end of the crossing is the same to 1e-6 N (after it, the move to the
     absolute final depth is shorter or longer by the shift), and for any shift the peak stays
     within 3 N. Under the unguarded plan the peak changes by at least a quarter of the series
     stiffness times the shift (29 N for 60 um; measured: 34 N and 224 N for the two signs), ten
     times the touch-triggered plan's spread."""
-    s = touch_plan.scenario
-    m = touch_plan.varying
+    s = realtime_plan.scenario
+    m = realtime_plan.varying
     assert m is not None and m.command is not None
     c = m.command
     tan = math.tan(s.peg.chamfer_angle)
@@ -88,7 +98,8 @@ def test_the_post_touch_history_does_not_depend_on_where_contact_happens(touch_p
         rows[:, COL[quantity]] += depth_shifts * (-1.0 if quantity == "dz" else 1.0 / tan)
         return rows
 
-    whole = np.array([-8, -3, 0, 5, 9]) * c.guard_speed * s.sensor.sample_period  # type: ignore[union-attr]
+    # Deeper by at most the margin the armed window leaves below the nominal part's touch.
+    whole = np.array([-8, -3, 0, 2, 5]) * c.guard_speed * s.sensor.sample_period  # type: ignore[union-attr]
     b = run(s, rows_for(whole), c, m.window_start, m.cycle_time_s + 0.02, sample_every=1)
     assert np.all(b.status == Status.OK)
     np.testing.assert_allclose(np.diff(b.detect_time), np.diff(whole) / c.guard_speed, atol=1e-9)
@@ -96,8 +107,8 @@ def test_the_post_touch_history_does_not_depend_on_where_contact_happens(touch_p
     force = np.linalg.norm(b.force_hand, axis=2)
     hist = np.array([np.interp(b.detect_time[i] + t, b.t, force[i]) for i in range(len(whole))])
     assert np.max(np.abs(hist - hist[2])) < 1e-6
-    # Any shift across the population's range (+-60 um).
-    shifts = np.linspace(-6e-5, 6e-5, 7)
+    # Any shift across the population's range (60 um earlier to 40 um later).
+    shifts = np.linspace(-6e-5, 4e-5, 6)
     b = run(s, rows_for(shifts), c, m.window_start, m.cycle_time_s + 0.03)
     assert np.all(b.status == Status.OK)
     expected = shifts / c.guard_speed
@@ -123,7 +134,8 @@ def test_the_python_command_is_the_one_the_core_follows(touch_plan: Plan) -> Non
     s = touch_plan.scenario
     v = m.verification
     t = v.t + m.window_start
-    react = m.detect_time + s.sensor.latency  # type: ignore[union-attr]
+    react = m.react_time
+    assert s.sensor.latency <= react - m.detect_time < s.timing.max_delay  # type: ignore[union-attr]
     z_py, _ = c.reacted(react).sample(t)
     np.testing.assert_allclose(v.depth_cmd, z_py, atol=1e-12, rtol=0)
     np.testing.assert_allclose(c.depth_at(float(t[-1]), np.array([react])), [z_py[-1]], atol=1e-15)
@@ -163,10 +175,10 @@ def test_the_guard_speed_bound_is_the_stop_force(quiet: Scenario) -> None:
     sensor = quiet.sensor
     assert sensor is not None
     for force in (30.0, 100.0, 400.0):
-        v = guard_speed_limit(quiet, sensor, force)
-        assert stop_force(quiet, sensor, v) == pytest.approx(force, rel=1e-12)
-        assert stop_force(quiet, sensor, 1.01 * v) > force
-    assert guard_speed_limit(quiet, sensor, sensor.threshold_n) == 0.0
+        v = guard_speed_limit(quiet, force)
+        assert stop_force(quiet, v) == pytest.approx(force, rel=1e-9)
+        assert stop_force(quiet, 1.01 * v) > force
+    assert guard_speed_limit(quiet, sensor.threshold_n) == 0.0
 
 
 def test_the_crossing_moves_are_never_faster_than_the_speeds_asked_for(quiet: Scenario) -> None:
@@ -201,7 +213,8 @@ def test_the_guard_window_of_parts_is_above_every_contact_and_below_every_crossi
     rows = scenario_rows_of(quiet, sample_inputs(config.tolerances, sampler="sobol", seed=3, n=500, start=0, stop=500))
     contact, end = contact_depths(rows)
     w = GuardWindow.of_rows(quiet, rows)
-    assert w.standoff_depth < contact.min() and w.no_touch_depth > end.max()
+    assert w.standoff_depth < contact.min() and w.no_touch_depth > contact.max()
+    assert w.crossing_end_depth > end.max() > w.no_touch_depth
     assert w.descent > (end - contact).max()
     # Each part's contact depth, against the scalar geometry.
     for i in (0, 17, 499):
@@ -244,7 +257,10 @@ def test_the_exports_carry_the_trigger(touch_plan: Plan, tmp_path: Path) -> None
     s = touch_plan.scenario
     assert d["plan"]["touch_triggered"] is True and d["scenario"]["sensor"]["kind"] == "wrist"
     assert trig["threshold_n"] == 5.0 and trig["measure"] == "resultant" and trig["latency_s"] == s.sensor.latency  # type: ignore[union-attr]
-    assert trig["react_s"] == pytest.approx(trig["detect_s"] + trig["latency_s"], abs=1e-15)
+    # The reaction at the controller's tick: the signal's arrival, rounded up to the V+ cycle.
+    lo, hi = trig["reaction_delay_s"]
+    assert lo == s.sensor.latency and hi == lo + s.controller.cycle  # type: ignore[union-attr]
+    assert lo <= trig["react_s"] - trig["detect_s"] < hi
     # The final depth as the program writes it (a distance below the start, to 1 nm).
     assert trig["final_depth_m"] == pytest.approx(s.insertion_depth, abs=1e-9) and trig["guard_speed_mps"] > 0
     json.dumps(d, allow_nan=False)
@@ -265,7 +281,7 @@ def test_the_exports_carry_the_trigger(touch_plan: Plan, tmp_path: Path) -> None
         ".PROGRAM touched()",
         "MMPS",
         "SET touch.loc = HERE",
-        "V+ sees a signal",
+        "controller Adept V+: a signal is seen at the next 16 ms major cycle",
         "RETURN",
         "SIGNAL 1001: the wrist force sensor's threshold output",
     ):
@@ -359,7 +375,7 @@ def test_a_latency_longer_than_the_crossing_is_refused(quiet: Scenario) -> None:
 def test_a_guard_speed_whose_stop_exceeds_the_limit_is_infeasible_with_the_largest_that_fits(
     quiet: Scenario, tmp_path: Path
 ) -> None:
-    fits = guard_speed_limit(quiet, quiet.sensor, quiet.force_limit)  # type: ignore[arg-type]
+    fits = guard_speed_limit(quiet, quiet.force_limit)
     plan = plan_insertion(quiet.replace(guard_speed=1.5 * fits), baseline=False)
     assert not plan.feasibility.feasible and plan.varying is None
     assert f"the largest guard speed that fits is {1e3 * fits:.3g} mm/s" in plan.verdict

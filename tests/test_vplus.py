@@ -75,15 +75,14 @@ def test_the_program_and_the_plan_file_read_back_to_the_verified_command(
     chosen = chosen_of_plan(plan, form)
     motion = chosen.motion
     s = plan.scenario
-    latency = float("nan") if s.sensor is None else s.sensor.latency
     # The command verified is the program's, bit for bit.
     verified = motion.command if motion.command is not None else motion.profile
-    _same_command(verified, chosen.plan_file.program.command(latency))
+    _same_command(verified, chosen.plan_file.program.command(s.timing))
     # The V+ program reads back to the same program and command.
     text = vplus_text(chosen.plan_file, chosen.margins)
     program = read_vplus(text, full_speed=s.robot.quill_full_speed, robot_acceleration=s.robot.quill_acceleration)
     assert program == chosen.plan_file.program
-    _same_command(verified, program.command(latency))
+    _same_command(verified, program.command(s.timing))
     # So does the plan file, and verify gives the same peak, bit for bit, from either.
     path = tmp_path / "plan.json"
     chosen.plan_file.write(path)

@@ -23,6 +23,7 @@ __all__ = [
     "Scara",
     "simulate_response",
     "simulate_insertion",
+    "reaction_times",
     "resolved_force_scales",
     "scenario_columns",
     "scenario_rules",
@@ -214,7 +215,7 @@ def simulate_insertion(
     force_scale: float,
     duration: float,
     dt: float,
-    sensor_: tuple[float, float, float, str, float] | None = None,
+    sensor_: tuple[float, float, float, str, float, float] | None = None,
     abort: tuple[int, float] | None = None,
     tolerances: tuple[float, float, float] | None = None,
     sample_every: int | None = None,
@@ -225,7 +226,7 @@ def simulate_insertion(
     ``(knots (K, 4) of (t, z, v, a), phase_ends)`` and a reaction ``None`` or
     ``(arm_from, arm_until, crossing profile, (finish start, speed, acceleration, target))``;
     ``command_ids`` (N,) picks one per case and ``case_keys`` (N,) keys its sensor noise;
-    ``sensor_`` is ``(sample_period, noise_n, threshold_n, measure, latency)``; ``abort`` is
+    ``sensor_`` is ``(sample_period, noise_n, threshold_n, measure, latency, signal_cycle)``; ``abort`` is
     ``(PEAK_KINDS index, level)``; ``tolerances`` ``(rtol, atol, force_tol)`` takes
     error-controlled steps. Returns ``t``, ``force_hand``, ``moment_hand``, ``sensor_moment``,
     ``pose_hole`` (N, S, 3), ``depth``, ``depth_cmd``, ``penetration`` (N, S), ``peaks``
@@ -234,6 +235,18 @@ def simulate_insertion(
     None. The shapes are those of ``OUTPUT_FIELDS``; a request whose outputs cannot be
     allocated (their size overflows, or exceeds the machine's memory) raises MemoryError before
     anything is allocated."""
+
+def reaction_times(
+    sensor_: tuple[float, float, float, str, float, float],
+    detect_time: NDArray[np.float64],
+    case_keys: NDArray[np.uint64],
+    *,
+    dt: float,
+) -> NDArray[np.float64]:
+    """When the controller reacts to touches detected at ``detect_time`` (s, shape (N,), NaN:
+    none, giving NaN) in the cases keyed ``case_keys`` (N,), as ``simulate_insertion`` schedules
+    them: ``latency`` later, or with a ``signal_cycle`` at the first tick of the case's cycle
+    (its phase drawn from its key) at or after that. The sensor is checked against ``dt`` (s)."""
 
 def resolved_force_scales(
     robot: Scara,

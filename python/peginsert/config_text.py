@@ -125,7 +125,11 @@ SCENARIO_KEYS: dict[str, dict[str, Key]] = {
         "noise_n": Key("N", "rms noise on each force component"),
         "threshold_n": Key("N", "a touch is the first sample above this"),
         "measure": Key("", "resultant or axial: the force compared with the threshold"),
-        "latency": Key("s", "from the detecting sample to the controller's reaction"),
+        "latency": Key("s", "from the detecting sample until the signal reaches the controller"),
+    },
+    "controller": {
+        "kind": Key("", "vplus (seen at the next major cycle; REACTI stops the robot) or realtime"),
+        "signal_cycle": Key("s", "vplus: the major cycle at which a digital input is seen"),
     },
 }
 

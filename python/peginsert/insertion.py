@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from peginsert import _core
 from peginsert._arrays import as_rows, as_vector
 from peginsert.contact import ContactModel
+from peginsert.controller import Controller
 from peginsert.errors import ParameterError
 from peginsert.geometry import Hole, Misalignment, Peg
 from peginsert.profile import CommandProfile
@@ -108,7 +109,8 @@ class InsertionBatch:
     ``P`` phases ``phase_names`` (NaN for a phase not reached or a case not ok);
     ``final_depth`` (N,) (m); ``first_contact`` (N,) (s, NaN if none); ``detect_time`` (N,)
     (s), the sensor sample that detected the touch a touch-triggered command reacted to (NaN if
-    none; the reaction is the sensor's latency later); ``steps`` and ``rejected`` (N,), the
+    none; the reaction follows as the controller times it,
+    :func:`peginsert.controller.reaction_times`); ``steps`` and ``rejected`` (N,), the
     integration steps each case took and (error-controlled) rejected; ``status`` (N,) codes.
     Times are from the start of the simulation.
     """
@@ -201,6 +203,7 @@ def simulate_insertion(
     contact: ContactModel = ContactModel(),
     *,
     sensor: WristSensor | None = None,
+    controller: Controller | None = None,
     case_key: int = 0,
     duration: float | None = None,
     dt: float = 1e-4,
@@ -218,6 +221,9 @@ def simulate_insertion(
         The quill's command; a touch-triggered one needs ``sensor``.
     sensor : WristSensor, optional
         The wrist sensor touch-triggered commands react to.
+    controller : Controller, optional
+        When the robot reacts to the sensor's signal (its cycle; the stop is in the command):
+        default, as the signal arrives (``Controller("realtime")``).
     case_key : int, default 0
         Key of the case's sensor noise (an unsigned 64-bit integer): the noise of every sample
         derives from it and the sample's index alone.
@@ -245,6 +251,7 @@ def simulate_insertion(
         [command],
         contact,
         sensor=sensor,
+        controller=controller,
         case_keys=np.array([case_key], dtype=np.uint64),
         duration=duration,
         dt=dt,
@@ -262,6 +269,7 @@ def simulate_insertion_batch(
     *,
     command_ids: ArrayLike | None = None,
     sensor: WristSensor | None = None,
+    controller: Controller | None = None,
     case_keys: ArrayLike | None = None,
     duration: float | None = None,
     dt: float = 1e-4,
@@ -292,6 +300,8 @@ def simulate_insertion_batch(
         raise ParameterError("commands", commands, "a non-empty list of CommandProfile or TouchTriggered")
     if sensor is not None and not isinstance(sensor, WristSensor):
         raise ParameterError("sensor", type(sensor).__name__, "a peginsert.sensor.WristSensor or None")
+    if controller is not None and not isinstance(controller, Controller):
+        raise ParameterError("controller", type(controller).__name__, "a peginsert.controller.Controller or None")
     names = commands[0].phase_names
     for i, p in enumerate(commands):
         if p.phase_names != names:
@@ -319,8 +329,8 @@ def simulate_insertion_batch(
             raise ParameterError("abort_above[0]", abort_above[0], f"one of {', '.join(PEAK_KINDS)}")
         abort = (_kind_index(abort_above[0]), float(abort_above[1]))
     if duration is None:
-        latency = 0.0 if sensor is None else sensor.latency
-        duration = max(latest_end(p, latency) for p in commands) + 0.05
+        delay = 0.0 if sensor is None else sensor.latency + (0.0 if controller is None else controller.cycle)
+        duration = max(latest_end(p, delay) for p in commands) + 0.05
     out: dict[str, Any] = _core.simulate_insertion(
         robot,
         as_vector(q0, "q0", 3),
@@ -333,7 +343,7 @@ def simulate_insertion_batch(
         force_scale=float(force_scale),
         duration=float(duration),
         dt=float(dt),
-        sensor_=None if sensor is None else sensor.as_core(),
+        sensor_=None if sensor is None else sensor.as_core(controller),
         abort=abort,
         tolerances=tolerances,
         sample_every=sample_every,
@@ -343,10 +353,11 @@ def simulate_insertion_batch(
     return InsertionBatch(phase_names=names, **out)
 
 
-def latest_end(command: Command, latency: float) -> float:
+def latest_end(command: Command, max_delay: float) -> float:
     """The latest profile time (s) at which ``command`` can still be moving: a profile's end, or
-    a touch-triggered command's latest end with the sensor's ``latency`` (s)."""
-    return command.end_time if isinstance(command, CommandProfile) else command.latest_end(latency)
+    a touch-triggered command's latest end with the longest delay ``max_delay`` (s) from the
+    detecting sample to the reaction."""
+    return command.end_time if isinstance(command, CommandProfile) else command.latest_end(max_delay)
 
 
 def _unsigned_keys(case_keys: ArrayLike) -> NDArray[np.uint64]:

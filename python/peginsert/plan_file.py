@@ -139,14 +139,10 @@ class PlanFile:
     study: dict[str, Any] | None = None
     margins: dict[str, Any] | None = None
 
-    @property
-    def latency(self) -> float:
-        """The cell's sensor latency (s; NaN without a sensor)."""
-        return math.nan if self.scenario.sensor is None else self.scenario.sensor.latency
-
     def command(self) -> Command:
-        """The command the verifier follows: the program's, in this cell."""
-        return self.program.command(self.latency)
+        """The command the verifier follows: the program's, in this cell (its sensor and
+        controller)."""
+        return self.program.command(self.scenario.timing)
 
     def to_dict(self) -> dict[str, Any]:
         """The file's JSON object (see the module docstring and docs/method.md)."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from peginsert.controller import Timing
 from peginsert.errors import ParameterError
 from peginsert.profile import CommandProfile
 from peginsert.trigger import FINISH_PHASES, Command, TouchTriggered
@@ -175,56 +176,67 @@ class Program:
         """The command depth (m) of a main-path move's target."""
         return move.to - self.start_height
 
-    def window_start(self, latency: float = math.nan) -> float:
+    def window_start(self, timing: Timing | None = None) -> float:
         """When the verifying simulation starts (s, profile time): the end of the first move,
         the approach to the stand-off above every contact (at rest there, or for a guarded or
         constant-speed motion cruising on at the next move's speed, which the quill tracks
         exactly)."""
-        command = self.command(latency)
+        command = self.command(timing)
         profile = command if isinstance(command, CommandProfile) else command.profile
         return float(profile.time_to_reach(self.depth(self.moves[0])))
 
-    def cycle_time(self, latency: float = math.nan) -> float:
+    def cycle_time(self, timing: Timing | None = None) -> float:
         """When the motion comes to rest at the final depth (s): the end of the last move; for a
-        touch-triggered program the latest, a touch at the end of its armed window."""
-        command = self.command(latency)
+        touch-triggered program the latest, a touch at the end of its armed window and the
+        longest delay to the reaction."""
+        command = self.command(timing)
         if isinstance(command, TouchTriggered):
-            return command.latest_end(latency)
+            assert timing is not None
+            return command.latest_end(timing.max_delay)
         return float(command.time_to_reach(self.depth(self.moves[-1])))
 
-    def command(self, latency: float = math.nan) -> Command:
+    def command(self, timing: Timing | None = None) -> Command:
         """The command the controller follows (:mod:`peginsert.trigger`): a profile for an
-        unguarded program, its phases those of its moves; for a touch-triggered one
-        (``latency``: the sensor's, s) the guarded command, armed from the start of the guarded
-        descent until ``latency`` before it brakes to rest at its end (phases: those before the descent, ``guard``,
-        then the crossing's ``chamfer`` until the descent ends, and ``bore``). The last phase,
-        ``settle``, holds the final depth."""
+        unguarded program, its phases those of its moves; for a touch-triggered one, as the cell
+        reacts (``timing``: the sensor's and the controller's), the guarded command, armed from
+        the start of the guarded descent until the longest delay to the reaction before it
+        brakes to rest at its end (phases: those before the descent, ``guard``, then the
+        crossing's ``chamfer`` until the descent ends, and ``bore``). Under a controller that
+        stops on the signal (V+'s ``REACTI``) the crossing starts with the stop, braking from the
+        guard's speed at the quill's deceleration, and its moves start from rest where the robot
+        stopped (``touch.loc``). The last phase, ``settle``, holds the final depth."""
         a = self.acceleration
         z0 = -self.start_height
         if self.reaction is None:
             profile = _profile(z0, self.moves, a, self.start_height)
             return profile.then(CommandProfile.hold(profile.at(profile.end_time)[0], name=SETTLE))
         r = self.reaction
-        if not (math.isfinite(latency) and latency >= 0):
-            raise ParameterError("latency", latency, "finite and >= 0 (s): the sensor's")
+        if not isinstance(timing, Timing):
+            raise ParameterError(
+                "timing", timing, "the cell's reaction timing (Scenario.timing): the program reacts to a sensor"
+            )
         main = self.moves + r.no_touch
         profile = _profile(z0, main, a, self.start_height)
         ends = [profile.time_to_reach(self.depth(m)) for m in main]
         k = len(self.moves) - 1  # the guarded descent
         t_from = ends[k - 1] if k > 0 else 0.0
         t_to = ends[k]
-        # Armed while the descent runs at its speed: until the latency before it starts braking
-        # to rest at its end (a reaction then finds the robot at the guard's speed).
-        arm_until = max(t_to - self.moves[k].speed / a - latency, t_from)
+        # Armed while the descent runs at its speed: until the longest delay to the reaction
+        # before it starts braking to rest at its end (a reaction then finds the robot at the
+        # guard's speed).
+        v_guard = self.moves[k].speed
+        arm_until = max(t_to - v_guard / a - timing.max_delay, t_from)
+        # Under REACTI the robot first stops, braking over v^2/(2a); touch.loc is where it stops.
+        stop = v_guard * v_guard / (2 * a) if timing.stops else 0.0
         crossing = CommandProfile.moves(
             0.0,
-            self.moves[k].speed,
-            [m.to for m in r.crossing],
-            [m.speed for m in r.crossing],
-            [m.stop for m in r.crossing],
+            v_guard,
+            [stop] * timing.stops + [stop + m.to for m in r.crossing],
+            [v_guard] * timing.stops + [m.speed for m in r.crossing],
+            [True] * timing.stops + [m.stop for m in r.crossing],
             a,
             v_after=r.finish.speed,
-            names=(CROSSING,) * len(r.crossing),
+            names=(CROSSING,) * (len(r.crossing) + timing.stops),
         )
         before = [m.phase for m in self.moves[:k]]
         names = tuple(p for i, p in enumerate(before) if i == 0 or p != before[i - 1])

@@ -7,8 +7,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
+
 from peginsert.geometry import clearance
 from peginsert.planner import Motion, Plan
+from peginsert.planner.guard import guard_stop
 from peginsert.planner.margins import Margin
 
 __all__ = ["margin_lines", "plan_report"]
@@ -45,8 +48,9 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan", form: str | None =
         ws = s.sensor
         lines.append(
             f"  sensor        wrist: {ws.measure} force > {ws.threshold_n:g} N, sampled every {1e3 * ws.sample_period:g} ms "
-            f"with {ws.noise_n:g} N rms noise; the controller reacts {1e3 * ws.latency:g} ms later"
+            f"with {ws.noise_n:g} N rms noise; its signal reaches the controller {1e3 * ws.latency:g} ms later"
         )
+        lines.append(f"  controller    {s.controller.describe(ws)}")
     if float(mis.dz) != 0.0:
         lines.append(
             f"  hole height   dz = {1e3 * float(mis.dz):+.3f} mm: its top face is that much above where the robot believes it"
@@ -139,14 +143,21 @@ def _touch_lines(plan: Plan, m: Motion) -> list[str]:
     guard = f"guard {1e3 * c.guard_speed:.2f} mm/s from {1e3 * c.profile.at(c.arm_from)[0]:.3f} mm"
     if not math.isfinite(detect_t):
         return [f"    touch     {guard}: no touch detected; the no-touch branch went on to the final depth", ""]
-    react_t = detect_t + s.sensor.latency
+    react_t = m.react_time
     z_touch = c.profile.at(touch_t)[0] if math.isfinite(touch_t) else math.nan
     z_react = c.profile.at(react_t)[0]
+    v = m.verification
+    f_detect = float(np.interp(v.detect_time, v.t, np.linalg.norm(v.force_hand, axis=1)))
+    stop = guard_stop(s, c.guard_speed)
+    how = "the stop, then" if s.controller.stops else "then"
     return [
         f"    touch     {guard}; first contact at {touch_t:.4f} s (command at {1e3 * z_touch:.3f} mm)",
         f"    detected  at {detect_t:.4f} s, the first sample over {s.sensor.threshold_n:g} N "
         f"({1e3 * (detect_t - touch_t):.1f} ms after contact)",
-        f"    reaction  at {react_t:.4f} s: the crossing from {1e3 * z_react:.3f} mm ({1e3 * c.crossing.end_time:.1f} ms, "
+        f"    stop      {f_detect:.1f} N at detection; the guard's bound {stop.force:.1f} N: impact {stop.impact:.1f} N "
+        f"({100 * stop.impact / s.force_limit:.0f} % of the limit), run-on {1e6 * stop.reach:.2f} um",
+        f"    reaction  at {react_t:.4f} s ({1e3 * (react_t - detect_t):.1f} ms after detection): {how} the crossing "
+        f"from {1e3 * z_react:.3f} mm ({1e3 * c.crossing.end_time:.1f} ms, "
         f"{1e3 * c.crossing.knots[-1, 1]:.3f} mm deeper), then {1e3 * c.finish_speed:.1f} mm/s to {1e3 * c.target:.3f} mm",
         "",
     ]

@@ -27,6 +27,7 @@ _LIBRARY_DIR = "data/robots"
 
 _KEY_LINE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\s*=[^#]*#(.*)$")
 _SOURCE_LINE = re.compile(r"^#\s*SOURCE:\s*(.+)$")
+_CONTROLLER_LINE = re.compile(r"^#\s*CONTROLLER:\s*([a-z]+)")
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,10 @@ class RobotEntry:
         ``published``); all others are illustrative.
     source : str or None
         The datasheet the published values come from (the header's ``# SOURCE:`` line).
+    controller : str
+        Its controller's kind (:data:`peginsert.controller.CONTROLLER_KINDS`; the header's
+        ``# CONTROLLER:`` line, default ``"vplus"``): a scenario's controller when it has no
+        ``[controller]`` table.
     """
 
     name: str
@@ -56,6 +61,7 @@ class RobotEntry:
     reach_m: float
     published: tuple[str, ...]
     source: str | None
+    controller: str = "vplus"
 
     def load(self) -> Scara:
         """The robot, as :meth:`peginsert.Scara.from_toml` reads its file."""
@@ -70,6 +76,7 @@ class RobotEntry:
             "reach_m": self.reach_m,
             "published": list(self.published),
             "source": self.source,
+            "controller": self.controller,
         }
 
 
@@ -111,7 +118,11 @@ def _entry(file: str) -> RobotEntry:
     a1, a2 = data["link_lengths"]
     published: list[str] = []
     source = None
+    controller = "vplus"
     for line in text.splitlines():
+        c = _CONTROLLER_LINE.match(line.strip())
+        if c:
+            controller = c.group(1)
         m = _SOURCE_LINE.match(line.strip())
         if m and source is None:
             source = m.group(1).strip()
@@ -120,7 +131,13 @@ def _entry(file: str) -> RobotEntry:
             published.append(m.group(1))
     stem = file.rsplit("/", 1)[-1].removesuffix(".toml")
     return RobotEntry(
-        stem, str(data.get("name", stem)), file, round(float(a1) + float(a2), 12), tuple(published), source
+        stem,
+        str(data.get("name", stem)),
+        file,
+        round(float(a1) + float(a2), 12),
+        tuple(published),
+        source,
+        controller,
     )
 
 

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from peginsert import _core
 from peginsert._toml import read_toml, tomllib
 from peginsert.contact import ContactModel
+from peginsert.controller import CONTROLLER_KINDS, Controller, Timing
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.files import write_text_atomic
 from peginsert.geometry import Hole, Misalignment, Peg, chamfer_depth, crossing_depth
@@ -32,7 +33,7 @@ from peginsert.robot import Scara
 from peginsert.scenario_columns import check_column, column
 from peginsert.sensor import SENSOR_KINDS, WristSensor
 
-__all__ = ["FORCE_LIMIT_KINDS", "Scenario", "read_sensor_table"]
+__all__ = ["FORCE_LIMIT_KINDS", "Scenario", "read_controller_table", "read_sensor_table"]
 
 #: What a force limit may bound: the resultant contact force, its axial or lateral part, or the
 #: largest normal force of any one contact (all N).
@@ -97,6 +98,10 @@ class Scenario:
         The wrist force sensor (the ``[sensor]`` table, ``kind = "wrist"``): with one, the
         planner plans touch-triggered motions; None (``kind = "none"`` or no table): unguarded
         motions only.
+    controller : Controller, default Controller() (Adept V+)
+        When and how the robot reacts to the sensor's touch signal (the ``[controller]`` table;
+        absent, the library robot's own controller, V+ for every robot of the library and for
+        any other robot).
     guard_speed : float or None, default None
         Speed of the guarded descent of touch-triggered motions (m/s, ``[motion] guard_speed``);
         None: the planner's (the largest whose stop after a detected touch takes 70 % of the force
@@ -121,6 +126,7 @@ class Scenario:
     error_control: ErrorControl | None = None
     sensor: WristSensor | None = None
     guard_speed: float | None = None
+    controller: Controller = field(default_factory=Controller)
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, Scara):
@@ -195,6 +201,8 @@ class Scenario:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
             self.sensor.check_step(self.dt)
+        if not isinstance(self.controller, Controller):
+            raise ParameterError("controller", type(self.controller).__name__, "a peginsert.controller.Controller")
         for name in ("friction", "force_limit", "start_height", "standoff", "insertion_depth", "settle_time", "dt"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
@@ -221,6 +229,12 @@ class Scenario:
         return {"dt": self.dt, "integrator": self.integrator} | (
             {} if self.error_control is None else self.error_control.to_dict()
         )
+
+    @property
+    def timing(self) -> Timing | None:
+        """When and how a touch-triggered command reacts, the sensor's and the controller's
+        (None without a sensor)."""
+        return None if self.sensor is None else self.controller.timing(self.sensor)
 
     @property
     def standoff_depth(self) -> float:
@@ -280,7 +294,21 @@ class Scenario:
     def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None, base: Path | None = None) -> Scenario:
         """Build a scenario from a parsed TOML document."""
         r = _Reader(data, source)
-        r.only({"robot", "pose", "peg", "hole", "misalignment", "contact", "limits", "motion", "simulation", "sensor"})
+        r.only(
+            {
+                "robot",
+                "pose",
+                "peg",
+                "hole",
+                "misalignment",
+                "contact",
+                "limits",
+                "motion",
+                "simulation",
+                "sensor",
+                "controller",
+            }
+        )
         robot = _read_robot(data.get("robot", "adept_one"), source, base)
         pose = r.table("pose", {"insertion_pose"})
         peg = r.table("peg", {"width", "chamfer_width", "chamfer_angle"}, required={"width"})
@@ -291,6 +319,7 @@ class Scenario:
         motion = r.table("motion", {"start_height", "standoff", "insertion_depth", "settle_time", "guard_speed"})
         sim = r.table("simulation", _SIMULATION_KEYS)
         sensor = r.table("sensor", {"kind", *WristSensor.__dataclass_fields__})
+        controller = r.table("controller", {"kind", "signal_cycle"})
         defaults = cls.__dataclass_fields__
         try:
             kwargs: dict[str, Any] = {"robot": robot}
@@ -315,12 +344,13 @@ class Scenario:
                 kwargs[k] = r.number(f"motion.{k}", v)
             kwargs |= _read_simulation(r, sim)
             kwargs["sensor"] = _read_sensor(r, sensor)
+            kwargs["controller"] = _read_controller(r, controller, data.get("robot", "adept_one"))
             assert set(kwargs) <= set(defaults)
             return cls(**kwargs)
         except ParameterError as e:  # a ConfigError (a key or a type) passes as raised
             # Named as the user wrote it: the TOML key, in the file (the same class; a sensor
             # the controller cannot run, a ConfigError).
-            cls_e = ConfigError if e.field.startswith("sensor.") else type(e)
+            cls_e = ConfigError if e.field.startswith(("sensor.", "controller.")) else type(e)
             raise cls_e(_toml_key(e.field), e.value, e.allowed, source) from None
 
     def to_toml(self, path: str | PathLike[str] | None = None) -> str:
@@ -358,6 +388,7 @@ class Scenario:
         }
         if self.sensor is not None:
             data["sensor"] = self.sensor.to_dict()
+        data["controller"] = self.controller.to_dict()
         data["robot"]["joint_limits"] = [list(p) for p in self.robot.joint_limits]
         header = (
             "# peginsert scenario. SI units: m, rad, N, N m, s. Depth is measured down from the hole's top face.\n"
@@ -478,6 +509,34 @@ def _read_sensor(r: _Reader, table: Mapping[str, Any]) -> WristSensor | None:
         values[k] = r.string(f"sensor.{k}", v) if k == "measure" else r.number(f"sensor.{k}", v)
     try:
         return WristSensor(**values)
+    except ParameterError as e:
+        raise ConfigError(e.field, e.value, e.allowed, r.source) from None
+
+
+def read_controller_table(table: Any, source: str | None) -> Controller:
+    """A ``[controller]`` table (of a scenario or a study file): ``kind`` (``"vplus"``, the
+    default, or ``"realtime"``) and, for V+, ``signal_cycle``. Errors are
+    :class:`~peginsert.ConfigError` naming the key and ``source``."""
+    r = _Reader({"controller": table}, source)
+    return _read_controller(r, r.table("controller", {"kind", "signal_cycle"}) or {"kind": "vplus"}, None)
+
+
+def _read_controller(r: _Reader, table: Mapping[str, Any], robot: Any) -> Controller:
+    """The ``[controller]`` table's controller; absent, the library robot's own (V+ for any other
+    robot)."""
+    if not table:
+        from peginsert.robots import library
+
+        for entry in library():
+            if isinstance(robot, str) and entry.name == robot:
+                return Controller(entry.controller)
+        return Controller()
+    kind = r.string("controller.kind", table.get("kind", CONTROLLER_KINDS[0]))
+    values: dict[str, Any] = {"kind": kind}
+    if "signal_cycle" in table:
+        values["signal_cycle"] = r.number("controller.signal_cycle", table["signal_cycle"])
+    try:
+        return Controller(**values)
     except ParameterError as e:
         raise ConfigError(e.field, e.value, e.allowed, r.source) from None
 

@@ -4,7 +4,8 @@ time: the ``[sensor]`` table of a scenario (docs/method.md, "Touch-triggered ins
 The sensor samples the contact force every ``sample_period`` seconds, adds noise of ``noise_n``
 newtons rms to each force component (deterministic per case: derived from the case's key), and
 reports a touch at the first sample whose measured force (``measure``: the resultant or the axial
-component) exceeds ``threshold_n``; the controller reacts ``latency`` seconds later. The
+component) exceeds ``threshold_n``; the signal reaches the controller ``latency`` seconds later,
+and the controller (:mod:`peginsert.controller`) reacts then or at its next cycle. The
 simulation itself is in the Rust core (``rust/core/src/sensor.rs``).
 """
 
@@ -12,10 +13,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peginsert import _core
 from peginsert.errors import ParameterError
+
+if TYPE_CHECKING:
+    from peginsert.controller import Controller
 
 __all__ = ["MEASURES", "MIN_THRESHOLD_TO_NOISE", "SENSOR_KINDS", "WristSensor"]
 
@@ -47,8 +51,9 @@ class WristSensor:
     measure : {"resultant", "axial"}, default "resultant"
         Which force is compared with the threshold.
     latency : float, default 2e-3
-        From the detecting sample to the controller's reaction (s); at least one simulation
-        step, at most 0.1 s.
+        From the detecting sample until the signal reaches the controller (s): a real-time
+        controller reacts then, a V+ one at its next major cycle; at least one simulation step,
+        at most 0.1 s.
     """
 
     sample_period: float = 1e-3
@@ -94,9 +99,11 @@ class WristSensor:
         if self.latency < dt * (1 - 1e-9):
             raise ParameterError("sensor.latency", self.latency, f">= the simulation step dt = {dt:g} (s)")
 
-    def as_core(self) -> tuple[float, float, float, str, float]:
-        """The ``(sample_period, noise_n, threshold_n, measure, latency)`` tuple the core takes."""
-        return (self.sample_period, self.noise_n, self.threshold_n, self.measure, self.latency)
+    def as_core(self, controller: Controller | None = None) -> tuple[float, float, float, str, float, float]:
+        """The ``(sample_period, noise_n, threshold_n, measure, latency, signal_cycle)`` tuple the
+        core takes, the cycle the ``controller``'s (None: a real-time controller, 0)."""
+        cycle = 0.0 if controller is None else controller.cycle
+        return (self.sample_period, self.noise_n, self.threshold_n, self.measure, self.latency, cycle)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields by name, with ``kind = "wrist"`` first (the ``[sensor]`` table)."""

@@ -2,12 +2,13 @@
 
 A :class:`TouchTriggered` command follows its ``profile`` (the full-speed approach, the guarded
 descent at a constant speed, and, if no touch is detected, the rest of the motion) until the
-sensor detects a touch between ``arm_from`` and ``arm_until``. ``latency`` after the detecting
-sample, at ``t_r``, it switches to
+sensor detects a touch between ``arm_from`` and ``arm_until``. When the controller reacts
+(:func:`peginsert.controller.reaction_times`), at ``t_r``, it switches to
 
 - the post-touch ``crossing``, anchored there, ``z(t) = z_profile(t_r) + z_crossing(t - t_r)``,
   until ``t_r + crossing.end_time``; it starts at depth 0 with the guard's speed, so the command
-  stays continuous (its first piece is the change of speed, at the quill's acceleration limit);
+  stays continuous (its first piece is the change of speed, at the quill's acceleration limit;
+  under a V+ controller, the stop to rest);
 - then the finish: a move at ``finish_speed`` from there to rest at the absolute depth
   ``target`` (planned when the reaction comes, as a controller plans a move to a location).
 
@@ -159,10 +160,11 @@ class TouchTriggered:
         dz, v0 = self.crossing.at(self.crossing.end_time)
         return anchor + dz, max(v0, 0.0), react_at + self.crossing.end_time
 
-    def latest_end(self, latency: float) -> float:
-        """The latest time the command can come to rest (s): the profile's end, or a reaction at
-        the end of the armed window (the deepest touch) followed by the crossing and the finish."""
-        late = self.arm_until + latency
+    def latest_end(self, max_delay: float) -> float:
+        """The latest time the command can come to rest (s): the profile's end, or a reaction
+        ``max_delay`` (s) after a touch at the end of the armed window (the deepest touch)
+        followed by the crossing and the finish."""
+        late = self.arm_until + max_delay
         return max(self.profile.end_time, self.finish(late).end_time)
 
     def reacted(self, react_at: float) -> CommandProfile:

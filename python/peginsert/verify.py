@@ -5,7 +5,6 @@ the study judges its robust forms."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from os import PathLike
 from typing import Any
@@ -54,10 +53,6 @@ class LoadedPlan:
     plan_file: PlanFile | None = None
 
 
-def _latency(s: Scenario) -> float:
-    return math.nan if s.sensor is None else s.sensor.latency
-
-
 def load_plan(path: str | PathLike[str], *, config: str | PathLike[str] | None = None, study: Any = None) -> LoadedPlan:
     """Read ``path``, a plan file (JSON) or a V+ program, and the cell to verify it in: the
     scenario TOML ``config`` if given; else a plan file's own cell; else (a V+ program) the
@@ -96,9 +91,8 @@ def load_plan(path: str | PathLike[str], *, config: str | PathLike[str] | None =
             "(give --config a scenario with a [sensor] table)",
             source,
         )
-    latency = _latency(s)
     return LoadedPlan(
-        source, kind, form, program, s, program.window_start(latency), program.cycle_time(latency), judged, pf
+        source, kind, form, program, s, program.window_start(s.timing), program.cycle_time(s.timing), judged, pf
     )
 
 
@@ -177,7 +171,7 @@ class Verification:
         out = [
             f"peginsert verify: {lp.source} ({lp.kind}: {what}, {moves} moves)",
             f"  cell          {s.robot.name}; force limit {s.force_limit:g} N {s.force_limit_kind}"
-            + ("" if s.sensor is None else f"; wrist sensor, reaction {1e3 * s.sensor.latency:g} ms after detection"),
+            + ("" if s.sensor is None else f"; wrist sensor; controller {s.controller.describe(s.sensor)}"),
             f"  nominal part  {'SAFE' if n['safe'] else 'NOT SAFE'} ({n['status']}): cycle {n['cycle_time_s']:.3f} s, "
             f"peak {n['peak_force_n']:.4g} N of {s.force_limit:g} N",
         ]
@@ -203,7 +197,7 @@ def verify_plan(plan: LoadedPlan, *, study: Any = None, n: int | None = None, pr
     ``min(n, robust_heldout)``; ``n`` rows instead when given), as the study judges a robust
     form: the same rows and noise keys, the same evaluator, so the same figure."""
     s = plan.scenario
-    motion = verify_motion(s, plan.program.command(_latency(s)), plan.window_start_s, plan.cycle_time_s, plan.program)
+    motion = verify_motion(s, plan.program.command(s.timing), plan.window_start_s, plan.cycle_time_s, plan.program)
     nominal = nominal_verdict(motion, s)
     population = None
     if study is not None:
@@ -214,7 +208,7 @@ def verify_plan(plan: LoadedPlan, *, study: Any = None, n: int | None = None, pr
         with phase_progress(f"verify: {len(keys)} parts of the study", enabled=progress):
             j = judge_command(
                 s,
-                plan.program.command(_latency(s)),
+                plan.program.command(s.timing),
                 plan.window_start_s,
                 plan.cycle_time_s,
                 inputs,

@@ -51,14 +51,13 @@ def chosen_of_plan(plan: Plan, form: str | None = None) -> Chosen:
     s = plan.scenario
     margins = plan.margins if name == plan.recommended_form else plan_margins(s, motion)
     key = f"touch_{name}" if motion.touch_triggered and name != "baseline" else name
-    latency = math.nan if s.sensor is None else s.sensor.latency
     program = motion.program
     pf = PlanFile(
         key,
         program,
         s,
-        program.window_start(latency),
-        program.cycle_time(latency),
+        program.window_start(s.timing),
+        program.cycle_time(s.timing),
         None,
         nominal_verdict(motion, s),
         margins={q: m.to_dict() for q, m in (margins or {}).items()} or None,

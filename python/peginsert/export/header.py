@@ -54,10 +54,9 @@ def header_lines(pf: PlanFile, margins: Mapping[str, Margin] | None = None) -> l
     if pf.program.touch_triggered and s.sensor is not None:
         sensor = s.sensor
         lines += [
-            f"Timing assumed: the reaction {1e3 * sensor.latency:g} ms after the detecting sample ({1e3 * sensor.sample_period:g} ms "
-            "period), the crossing starting at the guard's speed without stopping. V+ sees a signal at its next major "
-            "cycle (16 ms, V+ Language User's Guide) and REACTI stops the robot: if your controller reacts later or "
-            "stops, set [sensor] latency to its reaction time and plan again before running this program.",
+            f"Timing verified: the sensor samples every {1e3 * sensor.sample_period:g} ms, its signal reaches the controller "
+            f"{1e3 * sensor.latency:g} ms after the detecting sample; controller {s.controller.describe(sensor)}. "
+            "If your cell reacts later, set [sensor] latency and [controller] to its timing and plan again.",
         ]
     return lines
 

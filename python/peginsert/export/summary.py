@@ -20,6 +20,7 @@ from peginsert._core import __version__
 from peginsert.files import write_text_atomic
 from peginsert.geometry import clearance, crossing_depth
 from peginsert.planner import Motion, Plan, Segment
+from peginsert.planner.guard import guard_stop
 from peginsert.scenario import Scenario
 
 __all__ = ["finite_or_none", "plan_to_dict", "trigger_dict", "write_plan_json"]
@@ -51,8 +52,9 @@ def plan_to_dict(plan: Plan, *, form: str | None = None) -> dict[str, Any]:
         (its constant-speed-segment form) and ``baseline`` (the fastest safe constant speed), each a
         motion dict or None; ``speedup`` (baseline cycle time over the plan's) or None.
 
-        With a sensor, ``scenario`` has ``sensor`` (its fields) and the varying and segments
-        motions are touch-triggered. A motion dict has ``touch_triggered``, ``trigger`` (for a
+        ``controller``: the ``[controller]`` table and, with a sensor, ``reaction_delay_s``
+        (shortest, longest, from the detecting sample). With a sensor, ``scenario`` has ``sensor``
+        (its fields) and the varying and segments motions are touch-triggered. A motion dict has ``touch_triggered``, ``trigger`` (for a
         touch-triggered motion, else None: see :func:`trigger_dict`), ``cycle_time_s``,
         ``peak_force_n`` (verified, of the limit's kind),
         ``peak_by_phase_n``, ``peak_sensor_moment_nm``, ``final_depth_m``, ``safe``,
@@ -104,6 +106,7 @@ def plan_to_dict(plan: Plan, *, form: str | None = None) -> dict[str, Any]:
             "acceleration_mps2": finite_or_none(s.robot.quill_acceleration),
             "hole_height_error_m": finite_or_none(mis.dz),
             "sensor": None if s.sensor is None else s.sensor.to_dict(),
+            "controller": s.controller.to_dict(),
         },
         "capture": {
             "captured": bool(cap.captured),
@@ -128,6 +131,12 @@ def plan_to_dict(plan: Plan, *, form: str | None = None) -> dict[str, Any]:
                 "tau_z_nm": finite_or_none(wrench[2]),
             },
         },
+        "controller": s.controller.to_dict()
+        | (
+            {}
+            if s.timing is None
+            else {"reaction_delay_s": [finite_or_none(s.timing.min_delay), finite_or_none(s.timing.max_delay)]}
+        ),
         "force_limit_n": finite_or_none(s.force_limit),
         "force_limit_kind": s.force_limit_kind,
         "moment_limit_nm": None if s.moment_limit is None else finite_or_none(s.moment_limit),
@@ -180,29 +189,38 @@ def trigger_dict(scenario: Scenario, m: Motion) -> dict[str, Any] | None:
     """The trigger of a touch-triggered motion as plain data, None for an unguarded one.
 
     Keys: the sensor (``measure``, ``threshold_n``, ``sample_period_s``, ``noise_n``,
-    ``latency_s``); the guard (``guard_speed_mps``/``guard_speed_percent``, ``standoff_depth_m``
+    ``latency_s``), the ``controller`` table and ``reaction_delay_s`` (shortest, longest); the guard (``guard_speed_mps``/``guard_speed_percent``, ``standoff_depth_m``
     where it starts, ``no_touch_depth_m`` where it ends, ``armed_from_s``/``armed_until_s``);
     what follows a detected touch (``crossing``: ``duration_s``, ``descent_m``,
     ``max_speed_mps``, ``min_speed_mps``, ``constant_speed``; ``finish_speed_mps``,
     ``final_depth_m``); and the verification's touch (``first_contact_s``, ``detect_s``,
-    ``react_s``, ``react_depth_m``; profile times, s).
+    ``react_s``, ``react_depth_m``; profile times, s); the stop of the guard
+    (:func:`~peginsert.planner.guard.guard_stop`: ``stop_bound_n``, ``impact_n``, ``run_on_m``)
+    and the verification's force at detection, ``force_at_detection_n``.
     """
     c, sensor = m.command, scenario.sensor
     if c is None or sensor is None:
         return None
     full = scenario.robot.quill_full_speed
     speeds = c.crossing.knots[:, 2]
-    react = m.detect_time + sensor.latency
+    react = m.react_time
+    timing = scenario.timing
+    assert timing is not None
+    stop = guard_stop(scenario, c.guard_speed)
+    v = m.verification
+    f_detect = float(np.interp(v.detect_time, v.t, np.linalg.norm(v.force_hand, axis=1))) if v.t.size else math.nan
     return {
         "measure": sensor.measure,
         "threshold_n": finite_or_none(sensor.threshold_n),
         "sample_period_s": finite_or_none(sensor.sample_period),
         "noise_n": finite_or_none(sensor.noise_n),
         "latency_s": finite_or_none(sensor.latency),
+        "controller": scenario.controller.to_dict(),
+        "reaction_delay_s": [finite_or_none(timing.min_delay), finite_or_none(timing.max_delay)],
         "guard_speed_mps": finite_or_none(c.guard_speed),
         "guard_speed_percent": finite_or_none(100 * c.guard_speed / full),
         "standoff_depth_m": finite_or_none(c.profile.at(c.arm_from)[0]),
-        "no_touch_depth_m": finite_or_none(c.profile.at(c.arm_until + sensor.latency)[0]),
+        "no_touch_depth_m": finite_or_none(c.profile.at(c.arm_until + timing.max_delay)[0]),
         "armed_from_s": finite_or_none(c.arm_from),
         "armed_until_s": finite_or_none(c.arm_until),
         "crossing": {
@@ -212,6 +230,10 @@ def trigger_dict(scenario: Scenario, m: Motion) -> dict[str, Any] | None:
             "min_speed_mps": finite_or_none(float(np.min(speeds))),
             "constant_speed": bool(np.ptp(speeds[1:]) < 1e-12) if speeds.size > 1 else True,
         },
+        "stop_bound_n": finite_or_none(stop.force),
+        "impact_n": finite_or_none(stop.impact),
+        "run_on_m": finite_or_none(stop.reach),
+        "force_at_detection_n": finite_or_none(f_detect),
         "finish_speed_mps": finite_or_none(c.finish_speed),
         "final_depth_m": finite_or_none(c.target),
         "first_contact_s": finite_or_none(m.window_start + m.verification.first_contact),

@@ -11,10 +11,10 @@ from numpy.typing import NDArray
 
 from peginsert.errors import SingularPoseError
 from peginsert.geometry import capture
+from peginsert.planner.guard import guard_speed_limit, guard_stop
 from peginsert.planner.motions import baseline_profile
 from peginsert.planner.results import Feasibility
 from peginsert.planner.settings import SETTINGS
-from peginsert.planner.touch import guard_speed_limit, stop_force
 from peginsert.planner.verify import judge, verify_batch
 from peginsert.scenario import Scenario
 from peginsert.status import Status
@@ -169,17 +169,18 @@ def _guard_reason(s: Scenario) -> str | None:
     """Why no guarded descent can stop under the limit after a touch, or None."""
     sensor = s.sensor
     assert sensor is not None
-    fits = guard_speed_limit(s, sensor, s.force_limit)
+    fits = guard_speed_limit(s, s.force_limit)
     if fits <= 0:
         return (
             f"the sensor's threshold {sensor.threshold_n:g} N is not under the force limit {s.force_limit:g} N: "
             "no touch can be detected before the limit is reached"
         )
     if s.guard_speed is not None and s.guard_speed > fits:
+        stop = guard_stop(s, s.guard_speed)
         return (
-            f"the guard speed {1e3 * s.guard_speed:.3g} mm/s runs on {1e6 * s.guard_speed * (sensor.sample_period + sensor.latency):.3g} um "
-            f"after the force crosses the threshold, and its stop presses {stop_force(s, sensor, s.guard_speed):.1f} N (limit {s.force_limit:g} N); "
-            f"the largest guard speed that fits is {1e3 * fits:.3g} mm/s"
+            f"the guard speed {1e3 * s.guard_speed:.3g} mm/s meets the part with an impact of {stop.impact:.1f} N and "
+            f"runs on {1e6 * stop.reach:.3g} um after the force crosses the threshold: its stop presses up to "
+            f"{stop.force:.1f} N (limit {s.force_limit:g} N); the largest guard speed that fits is {1e3 * fits:.3g} mm/s"
         )
     return None
 

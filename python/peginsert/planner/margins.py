@@ -131,7 +131,7 @@ def _assumed(s: Scenario, quantity: str) -> float:
 
 def _verdicts(s: Scenario, motion: Motion, quantity: str, values: NDArray[np.float64]) -> tuple[Any, NDArray[np.bool_]]:
     command = motion.commanded
-    latest = latest_end(command, 0.0 if s.sensor is None else s.sensor.latency)
+    latest = latest_end(command, 0.0 if s.timing is None else s.timing.max_delay)
     rows = np.tile(s.row(), (values.size, 1))
     rows[:, SCENARIO_COLUMNS.index(quantity)] = values
     v = verify_rows(s, rows, np.zeros(values.size, dtype=np.uint64), command, motion.window_start, latest)

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.planner.crossing import crossing_profile
 from peginsert.planner.feasibility import check_feasibility, creep_check, not_run
+from peginsert.planner.guard import guard_speed_limit
 from peginsert.planner.margins import plan_margins
 from peginsert.planner.motions import (
     baseline_profile,
@@ -27,7 +28,7 @@ from peginsert.planner.motions import (
 from peginsert.planner.results import Feasibility, Motion, Plan
 from peginsert.planner.search import fastest_verified, search_fastest
 from peginsert.planner.settings import SETTINGS
-from peginsert.planner.touch import TOUCH_FORMS, GuardWindow, design_touch_plan, guard_speed_limit
+from peginsert.planner.touch import TOUCH_FORMS, GuardWindow, design_touch_plan
 from peginsert.planner.verify import verify_batch, verify_motion
 from peginsert.profile import CommandProfile
 from peginsert.response import simulate_response_batch
@@ -230,16 +231,15 @@ def plan_touch_triggered(s: Scenario, feas: Feasibility, *, baseline: bool = Tru
     window = GuardWindow.nominal(s)
     v_guard = s.guard_speed
     if v_guard is None:
-        v_guard = min(
-            guard_speed_limit(s, sensor, SETTINGS.guard_force_fraction * s.force_limit), s.robot.quill_full_speed
-        )
+        v_guard = min(guard_speed_limit(s, SETTINGS.guard_force_fraction * s.force_limit), s.robot.quill_full_speed)
     crossing_time = (window.descent - s.force_limit / s.robot.quill_stiffness) / v_guard
-    if sensor.sample_period + sensor.latency >= crossing_time:
+    assert s.timing is not None
+    if sensor.sample_period + s.timing.max_delay >= crossing_time:
         raise ConfigError(
             "sensor.latency",
             sensor.latency,
-            f"sample_period + latency < {crossing_time:.4g} s, the time the guarded descent takes to cross the chamfer "
-            "(a later reaction comes after the crossing is over)",
+            f"sample_period + latency + the controller's signal_cycle < {crossing_time:.4g} s, the time the guarded "
+            "descent takes to cross the chamfer (a later reaction comes after the crossing is over)",
         )
     rows = s.row()[None, :]
     keys = np.zeros(1, dtype=np.uint64)

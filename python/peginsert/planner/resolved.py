@@ -72,7 +72,8 @@ def simulate_resolved(
     """:func:`~peginsert.insertion.simulate_insertion_batch` of ``rows`` (N, 15) under
     ``scenario``'s robot, pose, contact, step and integrator, each case at the first of ``dt``,
     ``dt/2``, ... that resolves the forces it reaches (see the module docstring). The samples,
-    when asked for, are at the times of ``dt`` and ``sample_every`` whatever the case's step."""
+    when asked for, are at the times of ``dt`` and ``sample_every`` whatever the case's step.
+    A touch-triggered command reacts to ``sensor`` as the scenario's controller times it."""
     s = scenario
     n = rows.shape[0]
     ids = np.zeros(n, dtype=np.int64) if command_ids is None else np.asarray(command_ids, dtype=np.int64)
@@ -95,6 +96,7 @@ def simulate_resolved(
             s.contact,
             command_ids=ids[todo],
             sensor=sensor,  # type: ignore[arg-type]
+            controller=s.controller,
             case_keys=keys[todo],
             duration=duration,
             dt=dt,

@@ -123,6 +123,8 @@ class Motion:
     program : Program or None
         The controller program that runs it (:mod:`peginsert.program`): its exports write this,
         and its command is the one verified.
+    react_time : float
+        Profile time at which the controller reacted to the detected touch (s; NaN if none).
     """
 
     profile: CommandProfile
@@ -137,6 +139,7 @@ class Motion:
     segments: list[Segment] = field(default_factory=list)
     command: TouchTriggered | None = None
     program: Program | None = None
+    react_time: float = math.nan
 
     @property
     def touch_triggered(self) -> bool:

@@ -4,8 +4,9 @@ along the crossing, and the design of a touch-triggered plan on a set of parts (
 part for ``peginsert plan``, a design sample of the population for the robust plan).
 
 A touch-triggered plan is: the full-speed approach, slowing to the guard speed at the stand-off;
-the guarded descent at that speed; on a detected touch, ``latency`` later, the post-touch
-crossing anchored there, then the move at the bore speed to the final depth. The crossing is a
+the guarded descent at that speed (:mod:`peginsert.planner.guard`); on a detected touch, when the
+controller reacts (and, under V+, once the robot has stopped), the post-touch crossing anchored
+there, then the move at the bore speed to the final depth. The crossing is a
 speed along the post-touch descent, ``v(r)``: constant (the segments form), or following the
 force margin the parts leave at each depth, ``v(r) = v_min + gain * margin(r)`` (the varying
 form): fast where the parts are far from the limit, slow where the arm has yielded most of its
@@ -22,13 +23,13 @@ from numpy.typing import NDArray
 
 from peginsert.geometry import chamfer_depth_arrays
 from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.planner.guard import guard_speed_limit, series_stiffness, stop_force
 from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.settings import SETTINGS
-from peginsert.planner.verify import verify_rows
+from peginsert.planner.verify import react_times, verify_rows
 from peginsert.program import CROSSING, GUARD, TOUCH_SIGNAL, Move, Program, Reaction, program_distance, program_speed
 from peginsert.scenario import Scenario
-from peginsert.sensor import WristSensor
 from peginsert.trigger import TouchTriggered
 
 __all__ = [
@@ -42,6 +43,7 @@ __all__ = [
     "guard_speed_limit",
     "guarded_command",
     "guarded_program",
+    "series_stiffness",
     "stop_force",
 ]
 
@@ -49,33 +51,6 @@ __all__ = [
 TOUCH_PHASES = ("approach", "guard", "chamfer", "bore", "settle")
 #: The post-touch crossing forms: a force-margin speed profile, or one constant speed.
 TOUCH_FORMS = ("varying", "segments")
-#: Contacts assumed to carry the stop after a touch on a flat face (the series stiffness).
-_STOP_CONTACTS = 4
-
-
-def series_stiffness(s: Scenario) -> float:
-    """The stiffness a stop on a flat face meets along the quill (N/m): the quill servo in series
-    with four contacts, ``1 / (1/k_quill + 1/(4 k_contact))``."""
-    return 1.0 / (1.0 / s.robot.quill_stiffness + 1.0 / (_STOP_CONTACTS * s.contact.stiffness))
-
-
-def stop_force(s: Scenario, sensor: WristSensor, v: float) -> float:
-    """Bound on the contact force of a guarded stop at speed ``v`` (m/s) on a flat face (N): the
-    command runs on for up to a sample period plus the latency after the force first exceeds the
-    threshold, then brakes in ``v^2/(2a)``, each metre pressing with the series stiffness:
-    ``k_s (v (T_s + T_l) + v^2/(2a)) + threshold``."""
-    reach = v * (sensor.sample_period + sensor.latency) + v * v / (2.0 * s.robot.quill_acceleration)
-    return series_stiffness(s) * reach + sensor.threshold_n
-
-
-def guard_speed_limit(s: Scenario, sensor: WristSensor, force: float) -> float:
-    """The largest guard speed (m/s) whose :func:`stop_force` is at most ``force`` (N); 0 if the
-    threshold alone exceeds it."""
-    budget = (force - sensor.threshold_n) / series_stiffness(s)
-    if budget <= 0:
-        return 0.0
-    a, lag = s.robot.quill_acceleration, sensor.sample_period + sensor.latency
-    return a * (-lag + math.sqrt(lag * lag + 2.0 * budget / a))
 
 
 @dataclass(frozen=True)
@@ -87,16 +62,21 @@ class GuardWindow:
     standoff_depth : float
         The approach slows to the guard speed here, above every contact.
     no_touch_depth : float
-        By this depth every part has crossed its chamfer: a part not touched by then entered
-        without touching, and the no-touch branch goes on to the final depth.
+        The deepest touch, with a margin: a part not touched by then enters without touching,
+        and the no-touch branch goes on to the final depth (the armed window runs on until a
+        touch here has been detected and reacted to).
     descent : float
         The post-touch descent the crossing covers: the deepest crossing end below the contact,
         plus the quill's compression at the force limit and a margin.
+    crossing_end_depth : float
+        By this depth every part has crossed its chamfer: the deepest crossing end, with a
+        margin (where an unguarded plan's crossing ends).
     """
 
     standoff_depth: float
     no_touch_depth: float
     descent: float
+    crossing_end_depth: float
 
     @classmethod
     def nominal(cls, s: Scenario) -> GuardWindow:
@@ -119,7 +99,7 @@ class GuardWindow:
         margin = SETTINGS.touch_margin
         compression = s.force_limit / s.robot.quill_stiffness
         descent = float(np.max(end - contact)) + compression + margin
-        return cls(float(standoff), float(np.max(end)) + margin, descent)
+        return cls(float(standoff), float(np.max(contact)) + margin, descent, float(np.max(end)) + margin)
 
 
 def contact_depths(rows: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -151,15 +131,18 @@ def guarded_program(
     ending at rest (a touch armed over it); without a touch, ``v_bore`` to the final depth; on a
     touch, ``crossing`` (moves below where the reaction finds the robot) and ``v_bore`` to the
     final depth, at rest. Speeds and distances are the program's own (rounded as it writes them)."""
-    assert s.sensor is not None
-    latency = s.sensor.latency
+    assert s.sensor is not None and s.timing is not None
+    delay = s.timing.max_delay
     v_full = s.robot.quill_full_speed
     v_guard = program_speed(v_guard, v_full)
     v_bore = program_speed(v_bore, v_full)
     start = program_distance(s.start_height)
     to_so = program_distance(window.standoff_depth + s.start_height)
-    # The no-touch depth must leave the armed window at least one latency long.
-    z_nt = max(window.no_touch_depth, window.standoff_depth + v_guard * 2 * latency)
+    # The guard runs on past the deepest touch until its detection (a sample period) and the
+    # reaction (the longest delay) have come while it still runs at its speed, and leaves the
+    # armed window at least one delay long.
+    run_on = v_guard * (s.sensor.sample_period + delay) + v_guard * v_guard / (2 * s.robot.quill_acceleration)
+    z_nt = max(window.no_touch_depth + run_on, window.standoff_depth + v_guard * 2 * delay)
     to_nt = max(program_distance(z_nt + s.start_height), program_distance(to_so + 1e-6))
     to_end = max(program_distance(s.insertion_depth + s.start_height), program_distance(to_nt + 1e-6))
     moves = (Move(to_so, v_full, False, "approach"), Move(to_nt, v_guard, True, GUARD))
@@ -173,8 +156,7 @@ def guarded_command(
 ) -> tuple[TouchTriggered, float]:
     """:func:`guarded_program`'s command and the profile time at which its verification starts
     (the guard's, :meth:`~peginsert.program.Program.window_start`)."""
-    assert s.sensor is not None
-    command = guarded_program(s, window, v_guard, crossing, v_bore).command(s.sensor.latency)
+    command = guarded_program(s, window, v_guard, crossing, v_bore).command(s.timing)
     assert isinstance(command, TouchTriggered)
     return command, command.arm_from
 
@@ -234,8 +216,8 @@ def measure_margin(
     r = np.linspace(0.0, window.descent, SETTINGS.margin_grid)
     crossing = crossing_moves(s, r, np.full(r.shape, SETTINGS.calibration_speed))
     command, start = guarded_command(s, window, v_guard, crossing, SETTINGS.gentle_fraction * s.robot.quill_full_speed)
-    assert s.sensor is not None
-    latest = command.arm_until + s.sensor.latency + command.crossing.end_time
+    assert s.sensor is not None and s.timing is not None
+    latest = command.arm_until + s.timing.max_delay + command.crossing.end_time
     batch = simulate_resolved(
         s,
         rows,
@@ -247,12 +229,15 @@ def measure_margin(
     )
     force = np.linalg.norm(batch.force_hand, axis=2) if s.force_limit_kind == "resultant" else _kind_force(batch, s)
     _, end = contact_depths(rows)
-    react = batch.detect_time + s.sensor.latency
+    react = react_times(s, batch.detect_time, keys)
+    # The crossing's moves start where the reaction finds the robot: under a controller that
+    # stops first, where it has stopped.
+    stop = command.guard_speed**2 / (2 * s.robot.quill_acceleration) if s.timing.stops else 0.0
     limit = s.force_limit
     per_part = np.full((len(rows), r.size), np.nan)
     for i in np.flatnonzero(np.isfinite(react) & (batch.status == 0)):
         after = batch.t >= react[i]
-        anchor = np.interp(react[i], batch.t, batch.depth_cmd[i])
+        anchor = np.interp(react[i], batch.t, batch.depth_cmd[i]) + stop
         on = after & (batch.depth[i] < end[i] - 1e-6)
         if not on.any():
             continue
@@ -348,13 +333,15 @@ def design_touch_plan(
     judged where the crossing ends, 10 ms after it (for the varying form, the margin gain, after
     measuring the margin; for segments, the crossing speed), then the bore speed with the whole
     plan verified. ``window`` defaults to the parts' own (:meth:`GuardWindow.of_rows`),
-    ``v_guard`` to the largest whose stop stays within ``guard_force_fraction`` of the limit
-    (and full speed)."""
+    ``v_guard`` to the largest whose stop (:func:`~peginsert.planner.guard.stop_force`, on the
+    stiffest contact among the parts) stays within ``guard_force_fraction`` of the limit (and
+    full speed)."""
     assert s.sensor is not None, "a touch-triggered plan needs the scenario's sensor"
     v_full = s.robot.quill_full_speed
     window = GuardWindow.of_rows(s, rows) if window is None else window
     if v_guard is None:
-        v_guard = min(guard_speed_limit(s, s.sensor, SETTINGS.guard_force_fraction * s.force_limit), v_full)
+        stiffest = float(np.max(rows[:, SCENARIO_COLUMNS.index("contact_stiffness")]))
+        v_guard = min(guard_speed_limit(s, SETTINGS.guard_force_fraction * s.force_limit, stiffest), v_full)
     v_guard = program_speed(v_guard, v_full)  # as the program runs it
     gentle = SETTINGS.gentle_fraction * v_full
     r = np.linspace(0.0, window.descent, SETTINGS.margin_grid)
@@ -370,11 +357,11 @@ def design_touch_plan(
 
     def success(x: float, v_bore: float, idx: NDArray[np.intp] | None, *, whole: bool, what: str) -> NDArray[np.bool_]:
         command, start = guarded_command(s, window, v_guard, crossing_of(x), v_bore)
-        assert s.sensor is not None
-        cycle = command.latest_end(s.sensor.latency)
+        assert s.timing is not None
+        cycle = command.latest_end(s.timing.max_delay)
         # A crossing is judged where it ends (the latest reaction's), after a short hold: a part
         # still on its chamfer lags its command there.
-        stop = None if whole else command.arm_until + s.sensor.latency + command.crossing.end_time
+        stop = None if whole else command.arm_until + s.timing.max_delay + command.crossing.end_time
         sel = slice(None) if idx is None else idx
         v = verify_rows(s, rows[sel], keys[sel], command, start, cycle, stop_time=stop, abort=True, threads=threads)
         ok = v.inserted
@@ -399,10 +386,10 @@ def design_touch_plan(
         return failed
     v_bore, achieved = bore
     program = guarded_program(s, window, v_guard, crossing_of(x), v_bore)
-    command = program.command(s.sensor.latency)
+    command = program.command(s.timing)
     assert isinstance(command, TouchTriggered)
-    start = program.window_start(s.sensor.latency)
-    cycle = program.cycle_time(s.sensor.latency)
+    start = program.window_start(s.timing)
+    cycle = program.cycle_time(s.timing)
     gain, v_cross = (
         (x, math.nan)
         if margin is not None

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from peginsert.controller import reaction_times
 from peginsert.insertion import InsertionBatch
 from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.results import Motion, Segment
@@ -25,8 +26,13 @@ from peginsert.trigger import Command, TouchTriggered
 __all__ = ["RowVerdicts", "command_depth", "judge", "verify_batch", "verify_motion", "verify_rows"]
 
 
-def _latency(scenario: Scenario) -> float:
-    return math.nan if scenario.sensor is None else scenario.sensor.latency
+def react_times(scenario: Scenario, detect_time: NDArray[np.float64], keys: NDArray[np.uint64]) -> NDArray[np.float64]:
+    """When each case's controller reacted to its touch detected at ``detect_time`` (s, the
+    simulation's clock; NaN: none), as the core scheduled it."""
+    s = scenario
+    if s.sensor is None:
+        return np.full(np.shape(detect_time), math.nan)
+    return reaction_times(s.sensor, s.controller, detect_time, keys, dt=s.dt)
 
 
 def _sensor_for(scenario: Scenario, commands: Sequence[Command]) -> object:
@@ -86,11 +92,10 @@ def verify_motion(
     safe, peak, moment = judge(scenario, batch, 0)
     run = batch[0]
     triggered = command if isinstance(command, TouchTriggered) else None
-    profile = (
-        command
-        if isinstance(command, CommandProfile)
-        else command.reacted(start + run.detect_time + _latency(scenario))
-    )
+    react = math.nan
+    if triggered is not None:
+        react = start + float(react_times(scenario, np.array([run.detect_time]), np.zeros(1, np.uint64))[0])
+    profile = command if isinstance(command, CommandProfile) else command.reacted(react)
     if triggered is not None:
         end = profile.end_time
     by_phase = {name: math.nan for name in profile.phase_names}
@@ -108,7 +113,9 @@ def verify_motion(
                 name, t0, t1, z0, z1, speed, 100 * speed / full, top, 100 * top / full, by_phase.get(name, math.nan)
             )
         )
-    return Motion(profile, run, start, end, peak, by_phase, moment, run.final_depth, safe, segments, triggered, program)
+    return Motion(
+        profile, run, start, end, peak, by_phase, moment, run.final_depth, safe, segments, triggered, program, react
+    )
 
 
 @dataclass(frozen=True)
@@ -183,7 +190,7 @@ def verify_rows(
         threads=threads,
     )
     detect = batch.detect_time + window_start
-    react_at = detect + _latency(s)
+    react_at = react_times(s, batch.detect_time, np.asarray(keys, dtype=np.uint64)) + window_start
     target = (
         np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, stop + settle)
     )

@@ -17,7 +17,7 @@ from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.plan_file import ROBUST_FORMS
-from peginsert.scenario import Scenario, read_sensor_table, read_simulation_table
+from peginsert.scenario import Scenario, read_controller_table, read_sensor_table, read_simulation_table
 from peginsert.scenario_columns import RULES, check_column, column
 from peginsert.sensor import WristSensor
 from peginsert.study.sampling import MAX_SAMPLES, SAMPLERS
@@ -136,7 +136,8 @@ class StudyConfig:
     @classmethod
     def from_toml(cls, path: str | PathLike[str]) -> StudyConfig:
         """Read a study file: a ``[study]`` table and a ``[tolerances]`` table; optionally a
-        ``[sensor]`` table and a ``[simulation]`` table, which sets the scenario's integrator
+        ``[sensor]`` table, a ``[controller]`` table (replacing the scenario's) and a
+        ``[simulation]`` table, which sets the scenario's integrator
         (``integrator``, default ``"rk4"``; ``rtol``, ``atol``, ``force_tol``) and, when given,
         its ``dt``."""
         data, source = read_toml(path, "study")
@@ -149,10 +150,13 @@ class StudyConfig:
         """Build from a parsed TOML document."""
         if not isinstance(data, Mapping):
             raise ConfigError("<document>", data, "a TOML table", source)
-        unknown = sorted(set(data) - {"study", "tolerances", "sensor", "simulation"})
+        unknown = sorted(set(data) - {"study", "tolerances", "sensor", "simulation", "controller"})
         if unknown:
             raise ConfigError(
-                unknown[0], data[unknown[0]], "one of the sections study, tolerances, sensor, simulation", source
+                unknown[0],
+                data[unknown[0]],
+                "one of the sections study, tolerances, sensor, controller, simulation",
+                source,
             )
         study = data.get("study", {})
         if not isinstance(study, Mapping):
@@ -186,6 +190,8 @@ class StudyConfig:
                 scenario = scenario.replace(**simulation)
             except ParameterError as e:
                 raise ConfigError(f"simulation.{e.field}", e.value, e.allowed, source) from None
+        if "controller" in data:  # the study's own [controller] table replaces the scenario's
+            scenario = scenario.replace(controller=read_controller_table(data["controller"], source))
         kwargs: dict[str, Any] = {}
         if "robust_forms" in study:
             forms = study["robust_forms"]

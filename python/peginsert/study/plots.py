@@ -202,6 +202,7 @@ def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: fl
             [command.window(plan.window_start)],
             s.contact,
             sensor=sensor if isinstance(command, TouchTriggered) else None,
+            controller=s.controller,
             case_keys=keys,
             duration=end - plan.window_start + 0.01,
             dt=s.dt,

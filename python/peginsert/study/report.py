@@ -108,6 +108,9 @@ def study_report(d: dict[str, Any]) -> str:
     sim = d.get("simulation")
     if sim:
         lines.append(f"  simulated with   {_simulation(sim)}")
+    if d.get("cell"):
+        lines.append(f"  sensor           {d['cell']['sensor_text']}")
+        lines.append(f"  controller       {d['cell']['controller_text']}")
     w = d.get("worst_case")
     if w:
         o = w["outcome"]

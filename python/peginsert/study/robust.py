@@ -323,14 +323,14 @@ def _design_unguarded(
     v_full = s.robot.quill_full_speed
     gentle = SETTINGS.gentle_fraction * v_full
     slowest = SETTINGS.slowest_fraction * v_full
-    margin = max(window.no_touch_depth - SETTINGS.touch_margin - s.crossing_end, 0.0)
+    margin = max(window.crossing_end_depth - SETTINGS.touch_margin - s.crossing_end, 0.0)
     tried: list[tuple[str, float, float]] = []
 
     def run(
         what: str, value: float, built: tuple[Command, float, float], idx: NDArray[np.intp] | None, whole: bool
     ) -> NDArray[np.bool_]:
         profile, start, end = built
-        stop = None if whole else _judged_until(s, profile, window.no_touch_depth, what)
+        stop = None if whole else _judged_until(s, profile, window.crossing_end_depth, what)
         sel = slice(None) if idx is None else idx
         ok = verify_rows(
             s, rows[sel], keys[sel], profile, start, end, stop_time=stop, abort=True, threads=threads
@@ -370,17 +370,19 @@ def _design_unguarded(
             program=program,
         )
 
-    params = {"standoff_depth_m": window.standoff_depth, "crossing_end_m": window.no_touch_depth}
+    params = {"standoff_depth_m": window.standoff_depth, "crossing_end_m": window.crossing_end_depth}
 
     def base(v: float) -> tuple[Command, float, float]:
         # At a constant speed the quill tracks its command exactly: the parts are simulated from
         # the stand-off, above every contact, not through the air before it.
-        return baseline_profile(s, v, standoff_depth=window.standoff_depth, crossing_end=window.no_touch_depth)
+        return baseline_profile(s, v, standoff_depth=window.standoff_depth, crossing_end=window.crossing_end_depth)
 
     found = fastest_meeting(lambda v, idx: run("speed", v, base(v), idx, False), len(rows), slowest, v_full, target)
     if found is None:
         return _failed(form, m, "no constant speed met the design target", params, tried, judged=_CONSTANT_JUDGED)
-    program = baseline_program(s, found[0], standoff_depth=window.standoff_depth, crossing_end=window.no_touch_depth)
+    program = baseline_program(
+        s, found[0], standoff_depth=window.standoff_depth, crossing_end=window.crossing_end_depth
+    )
     params["speed_mps"] = program.moves[0].speed
     command, start, end = base(found[0])
     return RobustPlan(

@@ -131,6 +131,7 @@ class StudyReport:
             contributors=None if self.contributors is None else self.contributors.to_dict(),
         )
         summary["studied"] = True
+        summary["cell"] = self._cell()
         summary["study_elapsed_s"] = summary["elapsed_s"]
         summary["elapsed_s"] = self.timings_s.get("total", summary["elapsed_s"])
         summary["timings_s"] = dict(self.timings_s)
@@ -145,6 +146,23 @@ class StudyReport:
             )
             summary["what_if"] = what_if_dict(w.change, w.quantities, summary, changed, w.reweighted.to_dict())
         return summary
+
+    def _cell(self) -> dict[str, Any]:
+        """The sensor and the controller the touch-triggered forms are designed and verified for."""
+        s = self.config.scenario
+        sensor = self.config.sensor if self.config.sensor is not None else s.sensor
+        c = s.controller
+        delay = None if sensor is None else c.timing(sensor)
+        return {
+            "sensor": None if sensor is None else sensor.to_dict(),
+            "controller": c.to_dict()
+            | ({} if delay is None else {"reaction_delay_s": [delay.min_delay, delay.max_delay]}),
+            "sensor_text": "none: the unguarded forms only"
+            if sensor is None
+            else f"wrist, {sensor.measure} force > {sensor.threshold_n:g} N every {1e3 * sensor.sample_period:g} ms, "
+            f"{sensor.noise_n:g} N rms noise, signal {1e3 * sensor.latency:g} ms later",
+            "controller_text": c.describe(sensor),
+        }
 
     def summary(self) -> str:
         """The text summary ``peginsert study`` prints (its first line gives the whole run's time)."""

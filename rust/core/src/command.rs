@@ -3,8 +3,9 @@
 //!
 //! A touch-triggered command follows its `profile` (the full-speed approach, then the guarded
 //! descent at a constant speed, then, if no touch is detected, the rest of the motion) until the
-//! wrist sensor detects a touch inside the armed window. `latency` after the detecting sample,
-//! at time `t_r`, the command switches to the reaction:
+//! wrist sensor detects a touch inside the armed window. When the controller reacts
+//! ([`WristSensor::reaction_time`](crate::sensor::WristSensor::reaction_time)), at time `t_r`,
+//! the command switches to the reaction:
 //!
 //! - the post-touch `crossing`, anchored there: `z(t) = z_profile(t_r) + z_crossing(t - t_r)`
 //!   until `t_r + finish.start`; it starts at depth 0 with the guard's speed, so that the
@@ -52,7 +53,8 @@ impl Finish {
 pub struct Reaction {
     /// Profile times between which a detection triggers the reaction (s), inclusive.
     pub arm_from: f64,
-    /// ... (s): the guard's constant-speed descent must last until `arm_until` plus the latency.
+    /// ... (s): the guard's constant-speed descent must last until `arm_until` plus the longest
+    /// delay to the reaction.
     pub arm_until: f64,
     /// The crossing from the reaction on, relative to it: time from the reaction (s), depth below
     /// the command's depth then (m).
@@ -88,7 +90,8 @@ impl Command {
 
     /// A touch-triggered command. Validates: `0 <= arm_from <= arm_until`; the crossing starts
     /// at depth 0 with the speed the profile has at `arm_from`, and the profile keeps that speed
-    /// (no knot changes it) until `arm_until + latency`, so that every reaction is continuous;
+    /// (no knot changes it) until `arm_until + max_delay` (the sensor's longest delay to the
+    /// reaction), so that every reaction is continuous;
     /// the finish starts at or after the crossing's last knot, with a finite target and positive
     /// speed and acceleration; the reaction has fewer phases than the profile. `field` names the
     /// command in errors.
@@ -96,7 +99,7 @@ impl Command {
         field: &str,
         profile: Profile,
         reaction: Reaction,
-        latency: f64,
+        max_delay: f64,
     ) -> Result<Self> {
         let Reaction {
             arm_from,
@@ -127,7 +130,7 @@ impl Command {
             ));
         }
         let (_, v_guard) = profile.eval(arm_from);
-        let end = arm_until + latency;
+        let end = arm_until + max_delay;
         let steady = profile_acceleration(&profile, arm_from) == 0.0
             && profile
                 .knots()
@@ -139,7 +142,7 @@ impl Command {
                 format!("{field}.arm_until"),
                 arm_until,
                 format!(
-                    "a time up to which, plus the latency {latency} s, the profile keeps the constant speed it has at arm_from = {arm_from} s ({v_guard} m/s)"
+                    "a time up to which, plus the longest delay to the reaction {max_delay} s, the profile keeps the constant speed it has at arm_from = {arm_from} s ({v_guard} m/s)"
                 ),
             ));
         }

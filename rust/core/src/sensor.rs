@@ -4,9 +4,12 @@
 //! The sensor samples the contact wrench every `sample_period` seconds of a case's clock (at
 //! `t = k * sample_period`, which must be a whole number of integration steps), adds noise to
 //! each force component, and reports a touch at the first sample whose measured force (the
-//! resultant, or the axial component) exceeds `threshold`. The controller reacts `latency`
-//! later. The noise of sample `k` of a case comes from a counter-based generator keyed by the
-//! case's key and `k` alone, so a case's result does not depend on the cases run beside it.
+//! resultant, or the axial component) exceeds `threshold`. The signal reaches the controller
+//! `latency` later; a controller with a `signal_cycle` (Adept V+: its 16 ms major cycle) sees it
+//! at its next tick, the ticks at `phase + k * signal_cycle` of the case's clock, the phase drawn
+//! per case, uniform over the cycle ([`WristSensor::reaction_time`]). The noise of sample `k`
+//! and the phase of a case come from a counter-based generator keyed by the case's key (and `k`)
+//! alone, so a case's result does not depend on the cases run beside it.
 
 use crate::error::{Error, Result, check};
 
@@ -59,8 +62,12 @@ pub struct WristSensor {
     pub threshold: f64,
     /// Which force is compared with the threshold.
     pub measure: Measure,
-    /// Time from the detecting sample to the controller's reaction (s), at least one step.
+    /// Time from the detecting sample until the signal reaches the controller (s), at least one
+    /// step; with `signal_cycle = 0` the controller reacts then.
     pub latency: f64,
+    /// The controller's cycle for a digital input (s), >= 0: it reacts at its first tick at or
+    /// after the signal arrives. 0: it reacts as the signal arrives (a real-time controller).
+    pub signal_cycle: f64,
 }
 
 impl WristSensor {
@@ -70,6 +77,7 @@ impl WristSensor {
         check::non_negative("sensor.noise_n", self.noise_rms, "N")?;
         check::positive("sensor.threshold_n", self.threshold, "N")?;
         check::positive("sensor.latency", self.latency, "s")?;
+        check::non_negative("controller.signal_cycle", self.signal_cycle, "s")?;
         if !(self.threshold > MIN_THRESHOLD_TO_NOISE * self.noise_rms) {
             return Err(Error::parameter(
                 "sensor.threshold_n",
@@ -99,6 +107,32 @@ impl WristSensor {
             ));
         }
         Ok(steps as usize)
+    }
+
+    /// When the controller reacts to a touch detected at `t_detect` (s, the case's clock) in the
+    /// case keyed `key`: the signal arrives `latency` later, at `t_s`; with a `signal_cycle` `T`
+    /// the reaction comes at the first tick `phase + k T >= t_s` (`k` an integer), `phase =
+    /// T u` with `u` in `[0, 1)` from the key alone ([`cycle_phase`]), so the delay after the
+    /// signal is uniform over `[0, T)` across cases and fixed for each.
+    #[inline]
+    #[must_use]
+    pub fn reaction_time(&self, t_detect: f64, key: u64) -> f64 {
+        let t_s = t_detect + self.latency;
+        let period = self.signal_cycle;
+        if !(period > 0.0) {
+            return t_s;
+        }
+        let phase = period * cycle_phase(key);
+        let ticks = ((t_s - phase) / period).ceil();
+        let t = ticks.mul_add(period, phase);
+        // The division may round a tick that is exactly `t_s` to the one before it.
+        if t < t_s { t + period } else { t }
+    }
+
+    /// The longest time from a detecting sample to the reaction (s): `latency + signal_cycle`.
+    #[must_use]
+    pub fn max_delay(&self) -> f64 {
+        self.latency + self.signal_cycle
     }
 
     /// Whether the measured force of a sample exceeds the threshold: `force` is the contact
@@ -142,6 +176,15 @@ pub fn noise(key: u64, sample: u64, component: u64) -> f64 {
     sum - 6.0
 }
 
+/// The phase of the controller's cycle for the case keyed `key`, as a fraction of the cycle, in
+/// `[0, 1)`: a 53-bit uniform from the mixer of the counter no sample's noise uses (sample 0,
+/// component 3).
+#[must_use]
+pub fn cycle_phase(key: u64) -> f64 {
+    let bits = mix(key ^ mix(3));
+    (bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
 const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// The splitmix64 finaliser: a bijective mixer of 64-bit words.
@@ -164,7 +207,50 @@ mod tests {
             threshold: 5.0,
             measure: Measure::Resultant,
             latency: 2e-3,
+            signal_cycle: 0.0,
         }
+    }
+
+    #[test]
+    fn the_reaction_comes_at_the_first_tick_after_the_signal() {
+        let realtime = sensor();
+        assert_eq!(
+            realtime.reaction_time(0.0123, 5).to_bits(),
+            (0.0123f64 + 2e-3).to_bits()
+        );
+        let vplus = WristSensor {
+            signal_cycle: 0.016,
+            ..sensor()
+        };
+        assert_eq!(vplus.max_delay(), 2e-3 + 0.016);
+        let mut phases = Vec::new();
+        for key in 0..2000u64 {
+            let phase = 0.016 * cycle_phase(key);
+            phases.push(phase / 0.016);
+            for t_detect in [0.0, 0.0071, 0.25, 1.3] {
+                let t = vplus.reaction_time(t_detect, key);
+                let t_s = t_detect + 2e-3;
+                // A tick: phase + k T, at or after the signal, and the first one.
+                let k = ((t - phase) / 0.016).round();
+                assert!((t - (phase + k * 0.016)).abs() < 1e-12, "{t} not a tick");
+                assert!(t >= t_s && t - t_s < 0.016, "{t} after {t_s}");
+                assert_eq!(t.to_bits(), vplus.reaction_time(t_detect, key).to_bits());
+            }
+        }
+        // The phase is uniform over the cycle: each tenth holds about a tenth of the keys.
+        for d in 0..10 {
+            let n = phases
+                .iter()
+                .filter(|&&u| u >= d as f64 / 10.0 && u < (d + 1) as f64 / 10.0)
+                .count();
+            assert!((150..250).contains(&n), "decile {d}: {n} of 2000");
+        }
+        // A signal exactly on a tick is seen at that tick.
+        let key = 11;
+        let phase = 0.016 * cycle_phase(key);
+        let on_tick = phase + 20.0 * 0.016 - 2e-3;
+        let t = vplus.reaction_time(on_tick, key);
+        assert!((t - (phase + 20.0 * 0.016)).abs() < 1e-12, "{t}");
     }
 
     #[test]
@@ -267,6 +353,13 @@ mod tests {
                 ..sensor()
             }),
             "sensor.noise_n"
+        );
+        assert_eq!(
+            field(WristSensor {
+                signal_cycle: -1e-3,
+                ..sensor()
+            }),
+            "controller.signal_cycle"
         );
     }
 }

@@ -1,13 +1,14 @@
 //! The wrist sensor and the touch-triggered command in the closed loop: a slow guarded approach
 //! onto the hole's flat top face (the peg far off the hole, so that its tip lands on the face).
 //! The detection is at the first sample whose recorded force exceeds the threshold, the
-//! reaction exactly `latency` later; the stop overshoots by no more than the guard speed times
+//! reaction exactly `latency` later (with a controller cycle, at its first tick after that); the stop overshoots by no more than the guard speed times
 //! the sample period plus the latency, plus the braking distance; a case's result does not
 //! depend on the cases beside it.
 
 mod common;
 
 use common::adept;
+use peginsert_core::sensor::cycle_phase;
 use peginsert_core::{
     Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure, N_COLUMNS,
     Profile, Reaction, TimeGrid, WristSensor, simulate_insertion_batch,
@@ -33,6 +34,7 @@ fn sensor(noise: f64) -> WristSensor {
         threshold: 5.0,
         measure: Measure::Resultant,
         latency: 2e-3,
+        signal_cycle: 0.0,
     }
 }
 
@@ -59,15 +61,20 @@ fn row(dz: f64) -> [f64; N_COLUMNS] {
     ]
 }
 
-/// From -0.3 mm at `v` (m/s) for 0.5 s; on a touch, brake at `A` to rest, hold, and the finish
-/// goes nowhere deeper (target 0).
-fn command(v: f64) -> Command {
-    let profile = Profile::try_new(
+/// The guard: from -0.3 mm at `v` (m/s) for 0.5 s.
+fn guard(v: f64) -> Profile {
+    Profile::try_new(
         "guard",
         vec![[0.0, -3e-4, v, 0.0]],
         vec![0.49, 0.495, 0.5, 0.6],
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// The [`guard`]; on a touch, brake at `A` to rest, hold, and the finish goes nowhere deeper
+/// (target 0).
+fn command(v: f64) -> Command {
+    let profile = guard(v);
     let stop = v / A;
     let crossing = Profile::try_new(
         "stop",
@@ -265,5 +272,99 @@ fn noise_comes_from_the_case_key_alone() {
             .iter()
             .zip(&batch.detect)
             .all(|(a, b)| (a - b).abs() <= 1e-3 + 1e-12)
+    );
+}
+
+/// A V+ cell: the guard of [`command`], armed for the longest delay `latency + cycle`; on a touch
+/// the robot brakes to rest at `A` (`REACTI`), holds `HOLD` seconds, then restarts from rest at `A`.
+const CYCLE: f64 = 0.016;
+const HOLD: f64 = 0.005;
+
+fn vplus_command(v: f64) -> Command {
+    let profile = guard(v);
+    let stop = v / A;
+    let rest = 0.5 * v * stop;
+    let crossing = Profile::try_new(
+        "stop, then from rest",
+        vec![
+            [0.0, 0.0, v, -A],
+            [stop, rest, 0.0, 0.0],
+            [stop + HOLD, rest, 0.0, A],
+        ],
+        vec![],
+    )
+    .unwrap();
+    let reaction = Reaction {
+        arm_from: 0.0,
+        arm_until: 0.45,
+        crossing,
+        finish: Finish {
+            start: stop + HOLD + 0.01,
+            speed: 0.01,
+            acceleration: A,
+            target: -1.0,
+        },
+    };
+    Command::triggered("c", profile, reaction, 2e-3 + CYCLE).unwrap()
+}
+
+#[test]
+fn under_a_signal_cycle_the_reaction_is_the_first_tick_after_the_signal_and_the_robot_stops() {
+    let s = WristSensor {
+        signal_cycle: CYCLE,
+        ..sensor(0.0)
+    };
+    let v = 0.005;
+    let keys: Vec<u64> = (0..12).map(|k| 31 * k + 7).collect();
+    let rows = vec![row(0.0); keys.len()];
+    let ids = vec![0; keys.len()];
+    let r = run(&rows, &ids, &keys, &[vplus_command(v)], s);
+    let mut delays = Vec::new();
+    for (i, &key) in keys.iter().enumerate() {
+        assert_eq!(r.status[i], 0);
+        let t_detect = r.detect[i];
+        // The ticks of this case's controller: phase + k CYCLE, the phase its key's.
+        let phase = CYCLE * cycle_phase(key);
+        let t_signal = t_detect + s.latency;
+        let k = ((t_signal - phase) / CYCLE).ceil();
+        let mut t_r = phase + k * CYCLE;
+        if t_r < t_signal {
+            t_r += CYCLE;
+        }
+        assert!(t_r >= t_signal && t_r < t_signal + CYCLE);
+        delays.push(t_r - t_detect);
+        let z_r = -3e-4 + v * t_r;
+        let stop = v / A;
+        let rest = z_r + 0.5 * v * stop;
+        let per = r.ns;
+        for step in 0..per {
+            let t = step as f64 * DT;
+            let cmd = r.depth_cmd[i * per + step];
+            let tau = t - t_r;
+            let expected = if tau <= 0.0 {
+                -3e-4 + v * t // the guard, until the tick
+            } else if tau <= stop {
+                z_r + v * tau - 0.5 * A * tau * tau // REACTI: braking to rest
+            } else if tau <= stop + HOLD {
+                rest // at rest
+            } else if tau <= stop + HOLD + 0.01 {
+                let u = tau - stop - HOLD;
+                rest + 0.5 * A * u * u // the next move, from rest
+            } else {
+                continue;
+            };
+            assert!(
+                (cmd - expected).abs() < 1e-12,
+                "key {key}, t = {t}: {cmd} against {expected}"
+            );
+        }
+    }
+    // Several phases: the delays after the detecting sample spread over the cycle.
+    let (lo, hi) = delays
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &d| (a.min(d), b.max(d)));
+    assert!(
+        lo >= s.latency && hi < s.latency + CYCLE && hi - lo > 0.5 * CYCLE,
+        "{delays:?}"
     );
 }

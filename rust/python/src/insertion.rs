@@ -25,8 +25,8 @@ type CommandSpec<'py> = (
     ProfileSpec<'py>,
     Option<(f64, f64, ProfileSpec<'py>, FinishSpec)>,
 );
-/// A sensor spec: `(sample_period, noise_n, threshold_n, measure, latency)`.
-type SensorSpec = (f64, f64, f64, String, f64);
+/// A sensor spec: `(sample_period, noise_n, threshold_n, measure, latency, signal_cycle)`.
+type SensorSpec = (f64, f64, f64, String, f64, f64);
 
 /// Converts a `(knots (K, 4), phase_ends (P-1,))` pair into a validated profile.
 fn profile(py: Python<'_>, field: &str, (knots, ends): ProfileSpec<'_>) -> PyResult<Profile> {
@@ -66,7 +66,7 @@ fn commands(
                 None => Ok(Command::plain(p)),
                 Some((arm_from, arm_until, crossing, (start, speed, acceleration, target))) => {
                     let crossing = profile(py, &format!("{field}.crossing"), crossing)?;
-                    let latency = sensor.map_or(f64::NAN, |s| s.latency);
+                    let max_delay = sensor.map_or(f64::NAN, WristSensor::max_delay);
                     let reaction = Reaction {
                         arm_from,
                         arm_until,
@@ -78,7 +78,7 @@ fn commands(
                             target,
                         },
                     };
-                    Command::triggered(&field, p, reaction, latency).into_py_result(py)
+                    Command::triggered(&field, p, reaction, max_delay).into_py_result(py)
                 }
             }
         })
@@ -98,7 +98,7 @@ pub(crate) fn integrator(tolerances: Option<(f64, f64, f64)>) -> Integrator {
 
 /// The sensor of a spec (its values are checked by the core).
 fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSensor>> {
-    let Some((sample_period, noise_rms, threshold, measure, latency)) = spec else {
+    let Some((sample_period, noise_rms, threshold, measure, latency, signal_cycle)) = spec else {
         return Ok(None);
     };
     let Some(measure) = Measure::from_name(&measure) else {
@@ -115,7 +115,52 @@ fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSens
         threshold,
         measure,
         latency,
+        signal_cycle,
     }))
+}
+
+/// When the controller reacts to touches detected at `detect_time` (s, each case's clock; NaN:
+/// none, giving NaN) in the cases keyed `case_keys`, as the simulation schedules them
+/// ([`WristSensor::reaction_time`]); the sensor's values are checked against the step `dt`.
+#[pyfunction]
+#[pyo3(signature = (sensor_, detect_time, case_keys, *, dt))]
+pub fn reaction_times<'py>(
+    py: Python<'py>,
+    sensor_: SensorSpec,
+    detect_time: PyReadonlyArray1<'py, f64>,
+    case_keys: PyReadonlyArray1<'py, u64>,
+    dt: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let Some(sensor) = sensor(py, Some(sensor_))? else {
+        unreachable!("a spec gives a sensor")
+    };
+    sensor.steps_per_sample(dt).into_py_result(py)?;
+    let contiguous =
+        |name: &str| shape_error(py, name, "non-contiguous", "a C-contiguous 1-D array");
+    let t = detect_time
+        .as_slice()
+        .map_err(|_| contiguous("detect_time"))?;
+    let keys = case_keys.as_slice().map_err(|_| contiguous("case_keys"))?;
+    if t.len() != keys.len() {
+        return Err(shape_error(
+            py,
+            "case_keys",
+            format!("({},)", keys.len()),
+            format!("({},), one per detect_time", t.len()),
+        ));
+    }
+    let out: Vec<f64> = t
+        .iter()
+        .zip(keys)
+        .map(|(&t, &k)| {
+            if t.is_nan() {
+                f64::NAN
+            } else {
+                sensor.reaction_time(t, k)
+            }
+        })
+        .collect();
+    Ok(PyArray1::from_vec(py, out))
 }
 
 #[pyfunction]

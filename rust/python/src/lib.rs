@@ -119,6 +119,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(response::simulate_response, m)?)?;
     m.add_function(wrap_pyfunction!(insertion::simulate_insertion, m)?)?;
     m.add_function(wrap_pyfunction!(insertion::resolved_force_scales, m)?)?;
+    m.add_function(wrap_pyfunction!(insertion::reaction_times, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_columns, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_rules, m)?)?;
     m.add_function(wrap_pyfunction!(validate_scenarios, m)?)?;

@@ -9,7 +9,7 @@ use super::block::soonest;
 /// Reads the sensor at `t`, its sample `sample`, for every lane that waits for a touch (its
 /// command has a reaction, none detected yet, `t` inside the armed window, the lane running),
 /// from the contact force the step's first stage recorded at `t`. On a detection the reaction is
-/// scheduled `latency` later, anchored at the profile's commanded depth then, and the lane's
+/// scheduled when the controller reacts ([`WristSensor::reaction_time`](crate::sensor::WristSensor::reaction_time)), anchored at the profile's commanded depth then, and the lane's
 /// phase schedule follows it.
 #[cold]
 #[inline(never)]
@@ -52,7 +52,7 @@ pub(super) fn sense_lane(
         return false;
     }
     b.detect_time[l] = t;
-    b.react(c, l, t + sensor.latency);
+    b.react(c, l, sensor.reaction_time(t, b.key[l]));
     b.phase_end[l] = b.phase_end_of(k.commands, l);
     true
 }
