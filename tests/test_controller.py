@@ -313,3 +313,20 @@ def test_the_controller_shows_in_the_report_and_json(vplus_plan: Plan) -> None:
     assert trig["controller"] == {"kind": "vplus", "signal_cycle": VPLUS_SIGNAL_CYCLE}
     assert trig["reaction_delay_s"] == [SENSOR.latency, SENSOR.latency + VPLUS_SIGNAL_CYCLE]
     assert Timing(0.002, 0.002 + VPLUS_SIGNAL_CYCLE, True) == VPLUS.timing
+    # The study's report says which controller its touch-triggered forms were designed for.
+    from peginsert.study import StudyConfig, run
+
+    config = StudyConfig.default().replace(n=64, robust_probability=0.0)
+    report = run(config, worst_case=False, progress=False)
+    d = report.to_dict()
+    assert (
+        d["controller"]
+        == d["cell"]["controller"]
+        == {
+            "kind": "vplus",
+            "signal_cycle": VPLUS_SIGNAL_CYCLE,
+            "reaction_delay_s": [SENSOR.latency, SENSOR.latency + VPLUS_SIGNAL_CYCLE],
+        }
+    )
+    text = report.summary()
+    assert "  controller       Adept V+" in text and "  sensor           wrist" in text

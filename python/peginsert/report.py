@@ -7,8 +7,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-import numpy as np
-
 from peginsert.geometry import clearance
 from peginsert.planner import Motion, Plan
 from peginsert.planner.guard import guard_stop
@@ -146,15 +144,13 @@ def _touch_lines(plan: Plan, m: Motion) -> list[str]:
     react_t = m.react_time
     z_touch = c.profile.at(touch_t)[0] if math.isfinite(touch_t) else math.nan
     z_react = c.profile.at(react_t)[0]
-    v = m.verification
-    f_detect = float(np.interp(v.detect_time, v.t, np.linalg.norm(v.force_hand, axis=1)))
     stop = guard_stop(s, c.guard_speed)
     how = "the stop, then" if s.controller.stops else "then"
     return [
         f"    touch     {guard}; first contact at {touch_t:.4f} s (command at {1e3 * z_touch:.3f} mm)",
         f"    detected  at {detect_t:.4f} s, the first sample over {s.sensor.threshold_n:g} N "
         f"({1e3 * (detect_t - touch_t):.1f} ms after contact)",
-        f"    stop      {f_detect:.1f} N at detection; the guard's bound {stop.force:.1f} N: impact {stop.impact:.1f} N "
+        f"    stop      {m.detect_force_n:.1f} N at detection; the guard's bound {stop.force:.1f} N: impact {stop.impact:.1f} N "
         f"({100 * stop.impact / s.force_limit:.0f} % of the limit), run-on {1e6 * stop.reach:.2f} um",
         f"    reaction  at {react_t:.4f} s ({1e3 * (react_t - detect_t):.1f} ms after detection): {how} the crossing "
         f"from {1e3 * z_react:.3f} mm ({1e3 * c.crossing.end_time:.1f} ms, "

@@ -35,5 +35,5 @@ def run(args: argparse.Namespace) -> int:
     print(f"  {'name':<18}{'reach':>9}  published (the rest is illustrative)")
     for e in entries:
         print(f"  {e.name:<18}{e.reach_m * 1e3:6.0f} mm  {', '.join(e.published) or 'nothing'}")
-        print(f"  {'':<18}{'':>9}  {e.title}; source: {e.source or 'see the file header'}")
+        print(f"  {'':<18}{'':>9}  {e.title}; source: {e.source or 'see the file header'}; controller: {e.controller}")
     return 0

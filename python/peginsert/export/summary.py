@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from peginsert._core import __version__
+from peginsert._json import finite_or_none
 from peginsert.files import write_text_atomic
 from peginsert.geometry import clearance, crossing_depth
 from peginsert.planner import Motion, Plan, Segment
@@ -207,8 +208,6 @@ def trigger_dict(scenario: Scenario, m: Motion) -> dict[str, Any] | None:
     timing = scenario.timing
     assert timing is not None
     stop = guard_stop(scenario, c.guard_speed)
-    v = m.verification
-    f_detect = float(np.interp(v.detect_time, v.t, np.linalg.norm(v.force_hand, axis=1))) if v.t.size else math.nan
     return {
         "measure": sensor.measure,
         "threshold_n": finite_or_none(sensor.threshold_n),
@@ -233,7 +232,7 @@ def trigger_dict(scenario: Scenario, m: Motion) -> dict[str, Any] | None:
         "stop_bound_n": finite_or_none(stop.force),
         "impact_n": finite_or_none(stop.impact),
         "run_on_m": finite_or_none(stop.reach),
-        "force_at_detection_n": finite_or_none(f_detect),
+        "force_at_detection_n": finite_or_none(m.detect_force_n),
         "finish_speed_mps": finite_or_none(c.finish_speed),
         "final_depth_m": finite_or_none(c.target),
         "first_contact_s": finite_or_none(m.window_start + m.verification.first_contact),
@@ -262,9 +261,3 @@ def _segment_dict(m: Motion, g: Segment, full: float) -> dict[str, Any]:
 def _max_speed(m: Motion, t0: float, t1: float) -> float:
     """The largest commanded speed of ``m`` over ``[t0, t1]`` (m/s)."""
     return m.profile.max_speed(t0, t1)
-
-
-def finite_or_none(x: Any) -> float | None:
-    """A plain float, or None for NaN and infinities."""
-    v = float(x)
-    return v if math.isfinite(v) else None

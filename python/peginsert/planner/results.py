@@ -156,6 +156,15 @@ class Motion:
         """Profile time of the sensor sample that detected the touch (s; NaN if none)."""
         return self.window_start + self.verification.detect_time
 
+    @property
+    def detect_force_n(self) -> float:
+        """The resultant contact force at the detecting sample (N, from the verification's
+        samples; NaN if no touch was detected)."""
+        v = self.verification
+        if not (math.isfinite(v.detect_time) and v.t.size):
+            return math.nan
+        return float(np.interp(v.detect_time, v.t, np.linalg.norm(v.force_hand, axis=1)))
+
 
 @dataclass(frozen=True)
 class Plan:

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats  # type: ignore[import-untyped, unused-ignore]
 
+from peginsert._json import finite_or_none
 from peginsert.errors import ParameterError
 from peginsert.study.quantities import QUANTITIES
 from peginsert.study.sampling import derived_generator
@@ -251,13 +252,13 @@ class ContributorsResult:
                 {
                     "name": name,
                     "unit": QUANTITIES[name].unit,
-                    "force_share": _num(self.force_share[i]),
-                    "force_ci": [_num(x) for x in self.force_ci[i]],
-                    "force_rho": _num(self.force_rho[i]),
+                    "force_share": finite_or_none(self.force_share[i]),
+                    "force_ci": [finite_or_none(x) for x in self.force_ci[i]],
+                    "force_rho": finite_or_none(self.force_rho[i]),
                     "force_sign": self.force_sign[i],
-                    "failure_share": _num(self.failure_share[i]),
-                    "failure_ci": [_num(x) for x in self.failure_ci[i]],
-                    "failure_rho": _num(self.failure_rho[i]),
+                    "failure_share": finite_or_none(self.failure_share[i]),
+                    "failure_ci": [finite_or_none(x) for x in self.failure_ci[i]],
+                    "failure_rho": finite_or_none(self.failure_rho[i]),
                     "failure_sign": self.failure_sign[i],
                     "what_if": None if w is None else w.to_dict(),
                 }
@@ -276,11 +277,6 @@ class ContributorsResult:
             "regions": [r.to_dict() for r in self.regions],
             "what_if": [w.to_dict() for w in self.what_if],
         }
-
-
-def _num(x: float) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def salib_available() -> bool:

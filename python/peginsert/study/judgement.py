@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from peginsert._json import finite_or_none
 from peginsert.scenario import Scenario
 from peginsert.study.config import StudyConfig
 from peginsert.study.evaluator import STUDY_STATUSES
@@ -56,17 +57,14 @@ class Judgement:
     def to_dict(self) -> dict[str, Any]:
         """Plain data (NaN as None)."""
 
-        def num(x: float) -> float | None:
-            return float(x) if math.isfinite(x) else None
-
         return {
             "n": self.n,
             "inserted": self.inserted,
-            "success_probability": num(self.success),
-            "success_ci": [num(v) for v in self.ci],
+            "success_probability": finite_or_none(self.success),
+            "success_ci": [finite_or_none(v) for v in self.ci],
             "counts": dict(self.counts),
-            "peak_force_p99_n": num(self.peak_force_p99_n),
-            "cycle_time_p50_s": num(self.cycle_time_p50_s),
+            "peak_force_p99_n": finite_or_none(self.peak_force_p99_n),
+            "cycle_time_p50_s": finite_or_none(self.cycle_time_p50_s),
         }
 
 

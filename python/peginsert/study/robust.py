@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from peginsert._json import finite_or_none
 from peginsert.geometry import capture_arrays
 from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.plan_file import FORMS, ROBUST_FORMS
@@ -134,18 +135,19 @@ class RobustPlan:
             "name": FORM_NAMES[self.form],
             "achieved": self.achieved,
             "reason": self.reason,
-            "cycle_time_s": _finite(self.cycle_time_s),
-            "success_probability": _finite(self.heldout_success),
-            "success_ci": [_finite(v) for v in self.heldout_ci],
-            "peak_force_p99_n": _finite(self.peak_force_p99_n),
-            "cycle_time_p50_s": _finite(self.cycle_time_p50_s),
+            "cycle_time_s": finite_or_none(self.cycle_time_s),
+            "success_probability": finite_or_none(self.heldout_success),
+            "success_ci": [finite_or_none(v) for v in self.heldout_ci],
+            "peak_force_p99_n": finite_or_none(self.peak_force_p99_n),
+            "cycle_time_p50_s": finite_or_none(self.cycle_time_p50_s),
             "design_samples": self.design_samples,
-            "design_success": _finite(self.design_success),
+            "design_success": finite_or_none(self.design_success),
             "heldout_samples": self.heldout_samples,
             "judged": self.judged,
-            "parameters": {k: _finite(v) for k, v in self.parameters.items()},
+            "parameters": {k: finite_or_none(v) for k, v in self.parameters.items()},
             "candidates": [
-                {"searched": w, "value": _finite(v), "design_success": _finite(f)} for w, v, f in self.tried
+                {"searched": w, "value": finite_or_none(v), "design_success": finite_or_none(f)}
+                for w, v, f in self.tried
             ],
         }
 
@@ -199,15 +201,11 @@ class RobustForms:
             "design_target": self.design_target,
             "capture_probability": self.capture_probability,
             "recommended": None if best is None else best.form,
-            "speedup": _finite(self.speedup),
+            "speedup": finite_or_none(self.speedup),
             "design_rows": list(self.design_rows),
             "heldout_rows": list(self.heldout_rows),
             "forms": [f.to_dict() for f in self.forms.values()],
         }
-
-
-def _finite(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 def design_target(probability: float, samples: int) -> float:

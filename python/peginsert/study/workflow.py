@@ -132,6 +132,7 @@ class StudyReport:
         )
         summary["studied"] = True
         summary["cell"] = self._cell()
+        summary["controller"] = summary["cell"]["controller"]
         summary["study_elapsed_s"] = summary["elapsed_s"]
         summary["elapsed_s"] = self.timings_s.get("total", summary["elapsed_s"])
         summary["timings_s"] = dict(self.timings_s)

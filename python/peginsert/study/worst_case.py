@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import optimize  # type: ignore[import-untyped, unused-ignore]
 
+from peginsert._json import finite_or_none
 from peginsert.errors import ParameterError
 from peginsert.study.evaluator import (
     STUDY_STATUSES,
@@ -98,13 +99,9 @@ class Outcome:
         return {
             "status": self.status,
             "captured": self.captured,
-            "peak_force_n": _finite_or_none(self.peak_force_n),
-            "cycle_time_s": _finite_or_none(self.cycle_time_s),
+            "peak_force_n": finite_or_none(self.peak_force_n),
+            "cycle_time_s": finite_or_none(self.cycle_time_s),
         }
-
-
-def _finite_or_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None
 
 
 @dataclass(frozen=True)
