@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from peginsert.planner.crossing import crossing_profile
 from peginsert.planner.feasibility import chamfer_forces, check_feasibility, guiding_chamfer_angle, required_correction
+from peginsert.planner.guard import guard_speed_limit, stop_force
 from peginsert.planner.motions import (
     PHASES,
     baseline_profile,
@@ -32,14 +33,7 @@ from peginsert.planner.motions import (
 from peginsert.planner.plan import plan_insertion, plan_touch_triggered
 from peginsert.planner.results import Feasibility, Motion, Plan, Segment
 from peginsert.planner.settings import SETTINGS, PlannerSettings
-from peginsert.planner.touch import (
-    TOUCH_PHASES,
-    GuardWindow,
-    TouchDesign,
-    design_touch_plan,
-    guard_speed_limit,
-    stop_force,
-)
+from peginsert.planner.touch import TOUCH_PHASES, GuardWindow, TouchDesign, design_touch_plan
 from peginsert.planner.verify import RowVerdicts, verify_motion, verify_rows
 
 __all__ = [

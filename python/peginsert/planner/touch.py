@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from peginsert.geometry import chamfer_depth_arrays
 from peginsert.insertion import SCENARIO_COLUMNS
-from peginsert.planner.guard import guard_speed_limit, series_stiffness, stop_force
+from peginsert.planner.guard import guard_speed_limit
 from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.settings import SETTINGS
@@ -40,11 +40,8 @@ __all__ = [
     "TouchDesign",
     "crossing_moves",
     "design_touch_plan",
-    "guard_speed_limit",
     "guarded_command",
     "guarded_program",
-    "series_stiffness",
-    "stop_force",
 ]
 
 #: Phases of a touch-triggered motion.
