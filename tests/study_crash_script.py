@@ -3,12 +3,15 @@
     python tests/study_crash_script.py OUT_DIR N CHUNK_SIZE DELAY_S [--resume] [--sampler S]
 
 Prints the result's JSON on success; on Ctrl-C prints the interruption message to stderr and
-exits with status 130.
+exits with status 130. SIGINT raises KeyboardInterrupt even when the parent runs with SIGINT
+ignored (a background shell job, as a CI script may be): Python would otherwise inherit the
+ignored disposition and the Ctrl-C test's signal would do nothing.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from study_double import ClosedFormEvaluator, example_spec
@@ -17,6 +20,7 @@ from peginsert.study import StudyInterrupted, run_study
 
 
 def main() -> int:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     p = argparse.ArgumentParser()
     p.add_argument("out_dir")
     p.add_argument("n", type=int)

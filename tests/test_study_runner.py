@@ -329,9 +329,7 @@ def _wait_for_chunks(out: Path, k: int, proc: subprocess.Popen[bytes], timeout: 
 
 def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path: Path) -> None:
     out = tmp_path / "s"
-    # 0.4 s a chunk, 8 s in all: a parent starved of CPU under pytest -n auto still finds the
-    # child going when it sends the signal (at 0.1 s a chunk a loaded CI run once saw it finish).
-    cmd = [sys.executable, str(HERE / "study_crash_script.py"), str(out), "1000", "50", "0.4"]
+    cmd = [sys.executable, str(HERE / "study_crash_script.py"), str(out), "1000", "50", "0.1"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=HERE)
     _wait_for_chunks(out, 2, proc)
     proc.send_signal(signal.SIGINT)
