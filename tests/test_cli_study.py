@@ -4,9 +4,7 @@ configurations (exit code 2 naming the key, the file or the directory)."""
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import io
 import json
 import re
 import signal
@@ -19,10 +17,10 @@ from typing import Any
 
 import numpy as np
 import pytest
+from cli_call import run_cli as _main
 from scipy import stats
 from study_double import assert_tables_identical
 
-from peginsert.cli import main
 from peginsert.errors import ParameterError
 from peginsert.planner import Plan, plan_insertion
 from peginsert.study import StudyDirectoryError, ToleranceSpec, load_results, read_manifest, replay, run, study_config
@@ -36,14 +34,6 @@ N_RESUME, CHUNK_RESUME = 2000, 40
 N_CHUNKS = N_RESUME // CHUNK_RESUME
 #: Differs between runs of the same study.
 RUN_FIELDS = ("elapsed_s", "study_elapsed_s", "timings_s", "out_dir", "chunks_evaluated", "chunks_redone")
-
-
-def _main(*args: str | Path) -> tuple[int, str, str]:
-    """``peginsert ARGS`` in this process: exit code, stdout, stderr."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main([str(a) for a in args])
-    return rc, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")

@@ -5,25 +5,16 @@ bad what-ifs and of a directory without rows before anything runs."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 from pathlib import Path
 from typing import Any
 
 import pytest
+from cli_call import run_cli as _main
 
-from peginsert.cli import main
 from peginsert.study.report import study_report
 
 WHAT_IF = "peg_chamfer_width.sigma*=0.5"
-
-
-def _main(*args: str | Path) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main([str(a) for a in args])
-    return rc, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")

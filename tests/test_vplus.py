@@ -5,9 +5,7 @@ refused naming its line."""
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import io
 import json
 import re
 from pathlib import Path
@@ -15,8 +13,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from cli_call import run_cli as _main
 
-from peginsert.cli import main
 from peginsert.errors import ConfigError
 from peginsert.export import chosen_of_plan, vplus_text
 from peginsert.plan_file import PlanFile
@@ -31,13 +29,6 @@ from peginsert.vplus import read_vplus
 DEFAULT = Scenario.default()
 STUDY = StudyConfig.default()
 TOUCH = STUDY.scenario.replace(sensor=STUDY.sensor)
-
-
-def _main(*args: str | Path) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main([str(a) for a in args])
-    return rc, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")
