@@ -39,13 +39,60 @@ pub fn bias(c: &ArmConsts, s2: f64, w: [f64; 3]) -> [f64; 3] {
     [-h * w[1] * (2.0 * w[0] + w[1]), h * w[0] * w[0], 0.0]
 }
 
+/// The servo's optional terms a kernel evaluates: the integral action (`Ki`, with its three
+/// integral states) and the Coulomb friction.
+///
+/// The batched kernels are compiled twice ([`ServoTerms::when`]): without either term, the
+/// library robots' case, where they fold away at compile time; and with the terms read at run
+/// time, for a robot with either. A term that is off costs nothing in either and its operations
+/// are not done, so both give the same bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServoTerms {
+    /// The integral action and its states (some `Ki > 0`).
+    pub integral: bool,
+    /// The Coulomb friction (some `fc > 0`).
+    pub coulomb: bool,
+}
+
+impl ServoTerms {
+    /// Neither term.
+    pub const NONE: Self = Self {
+        integral: false,
+        coulomb: false,
+    };
+
+    /// The terms the arm `c` has.
+    #[must_use]
+    pub fn of(c: &ArmConsts) -> Self {
+        Self {
+            integral: c.ki.iter().any(|&k| k > 0.0),
+            coulomb: c.fc.iter().any(|&f| f > 0.0),
+        }
+    }
+
+    /// Whether either term is on.
+    #[must_use]
+    pub fn any(self) -> bool {
+        self.integral || self.coulomb
+    }
+
+    /// The terms of a kernel compiled with `EXTRAS`: [`ServoTerms::NONE`] (a constant) without,
+    /// `self` with.
+    #[inline(always)]
+    #[must_use]
+    pub fn when<const EXTRAS: bool>(self) -> Self {
+        if EXTRAS { self } else { Self::NONE }
+    }
+}
+
 /// Servo and friction torques on the joints (N m) for servo gains `kp`, `kd` (the model's, or
-/// scaled per case), with `e` the integral of `theta0 - theta` (read only when `INTEGRAL`). The
-/// servo's velocity setpoint is zero: it holds `q0`.
+/// scaled per case), with `e` the integral of `theta0 - theta` (read only with
+/// `terms.integral`). The servo's velocity setpoint is zero: it holds `q0`.
 #[inline(always)]
 #[must_use]
-pub fn servo_torque<const INTEGRAL: bool, const COULOMB: bool>(
+pub fn servo_torque(
     c: &ArmConsts,
+    terms: ServoTerms,
     kp: [f64; 3],
     kd: [f64; 3],
     q: [f64; 3],
@@ -56,10 +103,10 @@ pub fn servo_torque<const INTEGRAL: bool, const COULOMB: bool>(
     let mut tau = [0.0; 3];
     for j in 0..3 {
         let mut servo = kp[j].mul_add(q0[j] - q[j], -(kd[j] + c.fv[j]) * w[j]);
-        if INTEGRAL {
+        if terms.integral {
             servo = c.ki[j].mul_add(e[j], servo);
         }
-        if COULOMB {
+        if terms.coulomb {
             servo -= c.fc[j] * w[j] / w[j].mul_add(w[j], c.eps * c.eps).sqrt();
         }
         tau[j] = servo;
@@ -123,7 +170,11 @@ impl Scara {
     ) -> [f64; 3] {
         let c = self.consts();
         let (s2, c2) = sincos(q[1]);
-        let k = servo_torque::<true, true>(c, c.kp, c.kd, q, w, e, q0);
+        let all = ServoTerms {
+            integral: true,
+            coulomb: true,
+        };
+        let k = servo_torque(c, all, c.kp, c.kd, q, w, e, q0);
         acceleration(
             c,
             s2,

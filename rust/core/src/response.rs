@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use crate::dynamics::{acceleration, servo_torque};
+use crate::dynamics::{ServoTerms, acceleration, servo_torque};
 use crate::error::{Error, Result, check};
 use crate::grid::TimeGrid;
 use crate::integrator::{Integrator, LaneSteps, MAX_STABLE_RATE_DT, Tolerances, Verdict};
@@ -239,37 +239,30 @@ crate::multiversion! {
         cases: &mut BlockCases,
         out: &mut BlockOut<'_>,
     ) {
-        let integral = c.ki.iter().any(|&k| k > 0.0);
-        let coulomb = c.fc.iter().any(|&f| f > 0.0);
+        // Two versions of each loop for the servo's terms (see `ServoTerms`).
+        let terms = ServoTerms::of(c);
         if let Integrator::Adaptive(tol) = integrator {
-            match (hand, integral, coulomb) {
-                (true, false, false) => run_adaptive::<true, false, false>(c, limits, grid, tol, cases, out),
-                (true, false, true) => run_adaptive::<true, false, true>(c, limits, grid, tol, cases, out),
-                (true, true, false) => run_adaptive::<true, true, false>(c, limits, grid, tol, cases, out),
-                (true, true, true) => run_adaptive::<true, true, true>(c, limits, grid, tol, cases, out),
-                (false, false, false) => run_adaptive::<false, false, false>(c, limits, grid, tol, cases, out),
-                (false, false, true) => run_adaptive::<false, false, true>(c, limits, grid, tol, cases, out),
-                (false, true, false) => run_adaptive::<false, true, false>(c, limits, grid, tol, cases, out),
-                (false, true, true) => run_adaptive::<false, true, true>(c, limits, grid, tol, cases, out),
+            match (hand, terms.any()) {
+                (true, false) => run_adaptive::<true, false>(c, terms, limits, grid, tol, cases, out),
+                (true, true) => run_adaptive::<true, true>(c, terms, limits, grid, tol, cases, out),
+                (false, false) => run_adaptive::<false, false>(c, terms, limits, grid, tol, cases, out),
+                (false, true) => run_adaptive::<false, true>(c, terms, limits, grid, tol, cases, out),
             }
             return;
         }
-        match (hand, integral, coulomb) {
-            (true, false, false) => run::<true, false, false>(c, limits, grid, cases, out),
-            (true, false, true) => run::<true, false, true>(c, limits, grid, cases, out),
-            (true, true, false) => run::<true, true, false>(c, limits, grid, cases, out),
-            (true, true, true) => run::<true, true, true>(c, limits, grid, cases, out),
-            (false, false, false) => run::<false, false, false>(c, limits, grid, cases, out),
-            (false, false, true) => run::<false, false, true>(c, limits, grid, cases, out),
-            (false, true, false) => run::<false, true, false>(c, limits, grid, cases, out),
-            (false, true, true) => run::<false, true, true>(c, limits, grid, cases, out),
+        match (hand, terms.any()) {
+            (true, false) => run::<true, false>(c, terms, limits, grid, cases, out),
+            (true, true) => run::<true, true>(c, terms, limits, grid, cases, out),
+            (false, false) => run::<false, false>(c, terms, limits, grid, cases, out),
+            (false, true) => run::<false, true>(c, terms, limits, grid, cases, out),
         }
     }
 }
 
 #[inline(always)]
-fn run<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
+fn run<const HAND: bool, const EXTRAS: bool>(
     c: &ArmConsts,
+    terms: ServoTerms,
     limits: &[[f64; 2]; 3],
     grid: &TimeGrid,
     cases: &mut BlockCases,
@@ -283,7 +276,7 @@ fn run<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
     let mut sample = 1;
     for step in 1..=grid.n_steps() {
         stepper.step(
-            &mut StepWrench::<HAND, INTEGRAL, COULOMB> { c, cases },
+            &mut StepWrench::<HAND, EXTRAS> { c, terms, cases },
             &mut y,
             grid.dt(),
         );
@@ -305,8 +298,9 @@ fn run<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
 /// The error-controlled step ([`crate::integrator`]) of one block: every lane with its own time
 /// and step, landing on the grid's sample times.
 #[inline(always)]
-fn run_adaptive<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
+fn run_adaptive<const HAND: bool, const EXTRAS: bool>(
     c: &ArmConsts,
+    terms: ServoTerms,
     limits: &[[f64; 2]; 3],
     grid: &TimeGrid,
     tol: Tolerances,
@@ -332,7 +326,7 @@ fn run_adaptive<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
     let mut next = [1usize; LANES];
     let mut k1: State = [[0.0; LANES]; 9];
     let (mut k5, mut y_new): (State, State) = ([[0.0; LANES]; 9], [[0.0; LANES]; 9]);
-    StepWrench::<HAND, INTEGRAL, COULOMB> { c, cases }.eval(Stage::First, &y, &mut k1);
+    StepWrench::<HAND, EXTRAS> { c, terms, cases }.eval(Stage::First, &y, &mut k1);
     let mut stepper = Rk4Fsal::<9>::default();
     loop {
         let mut done = [true; LANES];
@@ -350,7 +344,7 @@ fn run_adaptive<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool>(
             break;
         }
         let error = stepper.attempt(
-            &mut Autonomous(StepWrench::<HAND, INTEGRAL, COULOMB> { c, cases }),
+            &mut Autonomous(StepWrench::<HAND, EXTRAS> { c, terms, cases }),
             &t,
             &hs,
             &y,
@@ -462,22 +456,27 @@ impl<R: BlockRhs<9>> LaneRhs<9> for Autonomous<R> {
 }
 
 /// The arm under a step wrench: `M theta'' = J^T F - V + K`.
-struct StepWrench<'a, const HAND: bool, const INTEGRAL: bool, const COULOMB: bool> {
+struct StepWrench<'a, const HAND: bool, const EXTRAS: bool> {
     c: &'a ArmConsts,
+    /// The servo's terms (read only with `EXTRAS`; without, none).
+    terms: ServoTerms,
     cases: &'a BlockCases,
 }
 
-impl<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool> BlockRhs<9>
-    for StepWrench<'_, HAND, INTEGRAL, COULOMB>
-{
+impl<const HAND: bool, const EXTRAS: bool> BlockRhs<9> for StepWrench<'_, HAND, EXTRAS> {
     #[inline(always)]
     fn active(&self) -> usize {
-        if INTEGRAL { 9 } else { 6 }
+        if self.terms.when::<EXTRAS>().integral {
+            9
+        } else {
+            6
+        }
     }
 
     #[inline(always)]
     fn eval(&mut self, _: Stage, y: &State, dy: &mut State) {
         let (c, cases) = (self.c, self.cases);
+        let terms = self.terms.when::<EXTRAS>();
         for l in 0..LANES {
             let q = [y[0][l], y[1][l], y[2][l]];
             let w = [y[3][l], y[4][l], y[5][l]];
@@ -507,7 +506,7 @@ impl<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool> BlockRhs<9>
                     c.a2 * c12,
                 )
             };
-            let servo = servo_torque::<INTEGRAL, COULOMB>(c, c.kp, c.kd, q, w, e, q0);
+            let servo = servo_torque(c, terms, c.kp, c.kd, q, w, e, q0);
             let tau = [
                 j11.mul_add(fx, j21.mul_add(fy, tz)) + servo[0],
                 j12.mul_add(fx, j22.mul_add(fy, tz)) + servo[1],
@@ -517,7 +516,7 @@ impl<const HAND: bool, const INTEGRAL: bool, const COULOMB: bool> BlockRhs<9>
             for j in 0..3 {
                 dy[j][l] = w[j];
                 dy[3 + j][l] = a[j];
-                if INTEGRAL {
+                if terms.integral {
                     dy[6 + j][l] = q0[j] - q[j];
                 }
             }

@@ -4,6 +4,7 @@
 //! step, while the others go on. Each lane's sequence of steps depends on its own state only,
 //! so a case gives the same bits whatever runs beside it.
 
+use crate::dynamics::ServoTerms;
 use crate::integrator::{LaneSteps, Tolerances, Verdict};
 use crate::lanes::LANES;
 use crate::rk4::{BlockRhs, LaneRhs, Rk4Fsal, Stage};
@@ -21,8 +22,9 @@ use super::trigger::sense_lane;
 const CLEAR_OF_CONTACT: f64 = 1e-4;
 
 #[inline(always)]
-pub(super) fn run_adaptive<const INTEGRAL: bool, const COULOMB: bool>(
+pub(super) fn run_adaptive<const EXTRAS: bool>(
     k: &KernelSetup<'_>,
+    terms: ServoTerms,
     block: &mut Block,
     out: &mut BlockOut<'_>,
     tol: Tolerances,
@@ -59,7 +61,7 @@ pub(super) fn run_adaptive<const INTEGRAL: bool, const COULOMB: bool>(
     let mut k1: State = [[0.0; LANES]; 11];
     let mut rec = Record::default();
     block.command_lanes(k.commands, &t);
-    eval::<INTEGRAL, COULOMB>(k, block, &y, &mut k1, &mut rec);
+    eval::<EXTRAS>(k, terms, block, &y, &mut k1, &mut rec);
     block.rec = rec;
     // Each lane's peak measures and resultant at its step's start.
     let mut start = [[0.0; LANES]; N_KINDS];
@@ -138,8 +140,9 @@ pub(super) fn run_adaptive<const INTEGRAL: bool, const COULOMB: bool>(
         }
         let cursors = Cursors::save(block);
         let mut error = stepper.attempt(
-            &mut ClosedLanes::<INTEGRAL, COULOMB> {
+            &mut ClosedLanes::<EXTRAS> {
                 k,
+                terms,
                 b: block,
                 recs: &mut recs,
             },
@@ -287,18 +290,21 @@ fn interior_max(a: f64, m: f64, b: f64) -> f64 {
 
 /// The closed loop at every lane's own time: the commands set at the middle and at the end of
 /// the step, each evaluation's record kept (stages 2 to 5 into `recs[0..4]`).
-struct ClosedLanes<'a, 'k, const INTEGRAL: bool, const COULOMB: bool> {
+struct ClosedLanes<'a, 'k, const EXTRAS: bool> {
     k: &'a KernelSetup<'k>,
+    terms: ServoTerms,
     b: &'a mut Block,
     recs: &'a mut [Record; 4],
 }
 
-impl<const INTEGRAL: bool, const COULOMB: bool> LaneRhs<11>
-    for ClosedLanes<'_, '_, INTEGRAL, COULOMB>
-{
+impl<const EXTRAS: bool> LaneRhs<11> for ClosedLanes<'_, '_, EXTRAS> {
     #[inline(always)]
     fn active(&self) -> usize {
-        if INTEGRAL { 11 } else { 8 }
+        if self.terms.when::<EXTRAS>().integral {
+            11
+        } else {
+            8
+        }
     }
 
     #[inline(always)]
@@ -307,22 +313,24 @@ impl<const INTEGRAL: bool, const COULOMB: bool> LaneRhs<11>
         if stage == 2 || stage == 4 {
             self.b.command_lanes(self.k.commands, t);
         }
-        eval::<INTEGRAL, COULOMB>(self.k, self.b, y, dy, &mut self.recs[stage - 2]);
+        eval::<EXTRAS>(self.k, self.terms, self.b, y, dy, &mut self.recs[stage - 2]);
     }
 }
 
 /// One evaluation of the closed loop's right-hand side at the commands already set, its
 /// record into `rec`.
 #[inline(always)]
-fn eval<const INTEGRAL: bool, const COULOMB: bool>(
+fn eval<const EXTRAS: bool>(
     k: &KernelSetup<'_>,
+    terms: ServoTerms,
     b: &mut Block,
     y: &State,
     dy: &mut State,
     rec: &mut Record,
 ) {
-    Closed::<INTEGRAL, COULOMB> {
+    Closed::<EXTRAS> {
         k,
+        terms,
         b,
         keep: Some(rec),
     }

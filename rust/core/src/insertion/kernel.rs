@@ -5,7 +5,7 @@ use crate::contact::{
     ContactLaw, CornerFrame, PegState, blended_candidate, corner_candidates, corner_force,
     least_candidate, to_side,
 };
-use crate::dynamics::{acceleration, servo_torque};
+use crate::dynamics::{ServoTerms, acceleration, servo_torque};
 use crate::integrator::Integrator;
 use crate::lanes::{LANES, Lanes};
 use crate::rk4::{BlockRhs, Rk4, Stage};
@@ -23,24 +23,22 @@ use super::trigger::sense;
 
 crate::multiversion! {
     pub(super) fn insertion_block(k: &KernelSetup<'_>, block: &mut Block, out: &mut BlockOut<'_>) {
-        let integral = k.c.ki.iter().any(|&x| x > 0.0);
-        let coulomb = k.c.fc.iter().any(|&x| x > 0.0);
-        match (k.integrator, integral, coulomb) {
-            (Integrator::Fixed, false, false) => run::<false, false>(k, block, out),
-            (Integrator::Fixed, false, true) => run::<false, true>(k, block, out),
-            (Integrator::Fixed, true, false) => run::<true, false>(k, block, out),
-            (Integrator::Fixed, true, true) => run::<true, true>(k, block, out),
-            (Integrator::Adaptive(t), false, false) => run_adaptive::<false, false>(k, block, out, t),
-            (Integrator::Adaptive(t), false, true) => run_adaptive::<false, true>(k, block, out, t),
-            (Integrator::Adaptive(t), true, false) => run_adaptive::<true, false>(k, block, out, t),
-            (Integrator::Adaptive(t), true, true) => run_adaptive::<true, true>(k, block, out, t),
+        // Two versions of each loop (see `ServoTerms`): four, one per combination of the
+        // terms, cost half the core's build time for no measurable speed.
+        let terms = ServoTerms::of(&k.c);
+        match (k.integrator, terms.any()) {
+            (Integrator::Fixed, false) => run::<false>(k, terms, block, out),
+            (Integrator::Fixed, true) => run::<true>(k, terms, block, out),
+            (Integrator::Adaptive(t), false) => run_adaptive::<false>(k, terms, block, out, t),
+            (Integrator::Adaptive(t), true) => run_adaptive::<true>(k, terms, block, out, t),
         }
     }
 }
 
 #[inline(always)]
-fn run<const INTEGRAL: bool, const COULOMB: bool>(
+fn run<const EXTRAS: bool>(
     k: &KernelSetup<'_>,
+    terms: ServoTerms,
     block: &mut Block,
     out: &mut BlockOut<'_>,
 ) {
@@ -65,8 +63,9 @@ fn run<const INTEGRAL: bool, const COULOMB: bool>(
         block.command_step(k.commands, t, dt);
         if step < n_steps {
             stepper.step(
-                &mut Closed::<INTEGRAL, COULOMB> {
+                &mut Closed::<EXTRAS> {
                     k,
+                    terms,
                     b: block,
                     keep: None,
                 },
@@ -79,8 +78,9 @@ fn run<const INTEGRAL: bool, const COULOMB: bool>(
         } else {
             // The last sample: record the final state without stepping.
             let mut scratch = [[0.0; LANES]; 11];
-            Closed::<INTEGRAL, COULOMB> {
+            Closed::<EXTRAS> {
                 k,
+                terms,
                 b: block,
                 keep: None,
             }
@@ -112,24 +112,31 @@ fn run<const INTEGRAL: bool, const COULOMB: bool>(
 }
 
 /// The closed loop's right-hand side for one block.
-pub(super) struct Closed<'a, 'k, const INTEGRAL: bool, const COULOMB: bool> {
+pub(super) struct Closed<'a, 'k, const EXTRAS: bool> {
     pub(super) k: &'a KernelSetup<'k>,
+    /// The servo's terms (read only with `EXTRAS`; without, none).
+    pub(super) terms: ServoTerms,
     pub(super) b: &'a mut Block,
     /// Where the evaluation's contact wrench and pose go (the error-controlled path records
     /// every evaluation; None: the fixed step records its first stage into the block's record).
     pub(super) keep: Option<&'a mut Record>,
 }
 
-impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, INTEGRAL, COULOMB> {
+impl<const EXTRAS: bool> BlockRhs<11> for Closed<'_, '_, EXTRAS> {
     #[inline(always)]
     fn active(&self) -> usize {
-        if INTEGRAL { 11 } else { 8 }
+        if self.terms.when::<EXTRAS>().integral {
+            11
+        } else {
+            8
+        }
     }
 
     #[inline(always)]
     fn eval(&mut self, stage: Stage, y: &State, dy: &mut State) {
         let (k, b) = (self.k, &mut *self.b);
         let c = &k.c;
+        let terms = self.terms.when::<EXTRAS>();
         let [mz, kz, cz] = k.quill;
         let inv_mz = 1.0 / mz;
         // The fixed step's commands are by stage; the error-controlled path sets the first
@@ -203,8 +210,9 @@ impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, 
             let (ch, sh) = (b.hole_cos[l], b.hole_sin[l]);
             let fbx = ch.mul_add(cw.fx, -(sh * cw.fy));
             let fby = sh.mul_add(cw.fx, ch * cw.fy);
-            let servo = servo_torque::<INTEGRAL, COULOMB>(
+            let servo = servo_torque(
                 c,
+                terms,
                 [b.kp[0][l], b.kp[1][l], b.kp[2][l]],
                 [b.kd[0][l], b.kd[1][l], b.kd[2][l]],
                 q,
@@ -225,7 +233,7 @@ impl<const INTEGRAL: bool, const COULOMB: bool> BlockRhs<11> for Closed<'_, '_, 
             for j in 0..3 {
                 dy[j][l] = w[j];
                 dy[3 + j][l] = a[j];
-                if INTEGRAL {
+                if terms.integral {
                     dy[INTEGRAL0 + j][l] = b.q0[j][l] - q[j];
                 }
             }
