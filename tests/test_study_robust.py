@@ -13,10 +13,11 @@ from peginsert.planner import SETTINGS
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.verify import verify_rows
 from peginsert.study import ROBUST_FORMS, PlanEvaluator, StudyConfig, ToleranceSpec, find_robust_plans
+from peginsert.study.certify import design_target
 from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.plan_evaluator import scenario_rows_of
 from peginsert.study.report import study_report
-from peginsert.study.robust import FORM_NAMES, RobustForms, design_target
+from peginsert.study.robust import FORM_NAMES, RobustForms
 from peginsert.study.sampling import case_keys, sample_inputs
 
 DEFAULT = StudyConfig.default()

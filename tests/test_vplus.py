@@ -215,7 +215,7 @@ def test_a_study_exports_its_answer_and_verify_reproduces_its_judgement(tmp_path
         ("n", "512"),
         ("robust_samples", "512"),
         ("robust_heldout", "512"),
-        ("robust_probability", "0.95"),
+        ("robust_probability", "0.9"),  # certified on 512 held-out rows (0.95 is not)
         ("robust_forms", '["touch_varying", "touch_segments"]'),
     ):
         text, k = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)

@@ -193,8 +193,8 @@ class Verification:
 
 def verify_plan(plan: LoadedPlan, *, study: Any = None, n: int | None = None, progress: bool = True) -> Verification:
     """Verify ``plan`` on its cell's nominal part and, with a ``study``
-    (:class:`~peginsert.study.StudyConfig`), judge it on the study's held-out rows (the first
-    ``min(n, robust_heldout)``; ``n`` rows instead when given), as the study judges a robust
+    (:class:`~peginsert.study.StudyConfig`), judge it on the study's held-out rows (its first
+    :func:`~peginsert.study.certify.heldout_size`; ``n`` rows instead when given), as the study judges a robust
     form: the same rows and noise keys, the same evaluator, so the same figure."""
     s = plan.scenario
     motion = verify_motion(s, plan.program.command(s.timing), plan.window_start_s, plan.cycle_time_s, plan.program)

@@ -45,6 +45,18 @@ def timeout(text: str) -> float:
     return value
 
 
+def probability(text: str) -> float:
+    """A probability, as a fraction (``0.999``) or a percentage (``99.9%``)."""
+    t = text.strip()
+    scale = 1.0
+    if t.endswith("%"):
+        t, scale = t[:-1].strip(), 0.01
+    try:
+        return float(t) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a probability (e.g. 0.999 or 99.9%)") from None
+
+
 def count(text: str) -> int:
     """A whole number, written as digits or in scientific notation (``1e6``)."""
     try:

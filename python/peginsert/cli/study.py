@@ -10,7 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from peginsert.cli.common import count, exit_codes_text, timeout
+from peginsert.cli.common import count, exit_codes_text, probability, timeout
 from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, write_text_atomic
@@ -61,9 +61,10 @@ def add_parser(commands: Any) -> None:
     )
     p.add_argument(
         "--robust",
-        type=float,
+        type=probability,
         metavar="P",
-        help="design, per form, the fastest plan inserting with probability P, judged on held-out rows (0 to skip)",
+        help="design, per form, the fastest plan inserting with probability P (0.999 or 99.9%%), judged on held-out "
+        "rows; the recommended one is certified: the lower end of its 95 %% interval is at least P (0 to skip)",
     )
     p.add_argument("--no-worst-case", action="store_true", help="skip the worst-case search")
     p.add_argument(

@@ -79,7 +79,8 @@ def chosen_of_study(report: Any, form: str | None = None) -> Chosen:
             raise ParameterError(
                 "--form",
                 None,
-                f"a form meeting the request ({100 * robust.probability:g} %): none did; name one with --form",
+                f"a form certified at the request ({100 * robust.probability:g} %, the lower end of its held-out "
+                "interval): none is; name one with --form",
             )
         form = best.form
     if form not in robust.forms:

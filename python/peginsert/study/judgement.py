@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from peginsert._json import finite_or_none
 from peginsert.scenario import Scenario
+from peginsert.study.certify import heldout_size
 from peginsert.study.config import StudyConfig
 from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.plan_evaluator import PlanEvaluator
@@ -71,10 +72,10 @@ class Judgement:
 def heldout_rows(
     config: StudyConfig, n: int | None = None
 ) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.uint64]]:
-    """The inputs and case keys of the study's held-out rows: its first ``min(config.n,
-    config.robust_heldout)`` rows (those a robust form is judged on), or its first ``n`` (of a
-    study of ``max(n, config.n)`` rows)."""
-    h = min(config.n, config.robust_heldout) if n is None else int(n)
+    """The inputs and case keys of the study's held-out rows: its first
+    :func:`~peginsert.study.certify.heldout_size` rows (those a robust form is judged on), or its
+    first ``n`` (of a study of ``max(n, config.n)`` rows)."""
+    h = heldout_size(config) if n is None else int(n)
     total = max(h, config.n)
     sampler = check_sampler(config.sampler)
     inputs = sample_inputs(config.tolerances, sampler=sampler, seed=config.seed, n=total, start=0, stop=h)

@@ -49,11 +49,14 @@ def study_dict(
     directory, elapsed time), the plan studied (``plan_form``: ``"varying"``, ``"segments"`` or
     ``"baseline"``, ``plan_touch_triggered``, and its cycle time), the ``worst_case`` (its inputs
     and outcome), and the robust plans: ``robust``, one entry per form (``cycle_time_s``,
-    ``success_probability`` and ``success_ci`` on the held-out rows, ``peak_force_p99_n``,
+    ``success_probability``, ``success_ci`` and its ``lower_bound`` on the held-out rows,
+    ``certified`` (the lower bound at least the request) and ``parts_to_certify`` (held-out parts
+    that would certify it at its rate, None if none would), ``peak_force_p99_n``,
     ``design_samples``, ``heldout_samples``, the design's parameters and candidates; see
     :meth:`~peginsert.study.robust.RobustPlan.to_dict`) and ``robust_plan``, the request and
-    its answer (``probability``, ``design_target``, ``capture_probability``, ``recommended``
-    form, ``speedup`` over the robust safe constant speed), and ``simulation``: how its rows were
+    its answer (``probability``, ``confidence``, ``design_target``, ``capture_probability``,
+    ``recommended`` form: the fastest certified, ``speedup`` over the robust safe constant
+    speed), and ``simulation``: how its rows were
     simulated (the scenario's ``[simulation]`` table: ``integrator``, ``dt`` and, for
     ``"rk4-adaptive"``, ``rtol``, ``atol``, ``force_tol``), None when not given, and
     ``contributors``: :meth:`~peginsert.study.contributors.ContributorsResult.to_dict`, None
@@ -283,19 +286,37 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
         mark = "  <- recommended" if f["form"] == r["recommended"] else ""
         if f["success_probability"] < r["probability"]:
             mark += "  (short of the request)"
+        elif not f.get("certified", True):
+            mark += f"  (not certified: lower bound {100 * ci[0]:.2f} %)"
         lines.append(f"    {name:<42}{f['cycle_time_s']:>10.3f}   {success:<30}{_f(f['peak_force_p99_n']):>12}{mark}")
         if f["judged"] != "the whole motion":
             notes.append(f"    ({name}: judged on {f['judged']})")
     lines += notes
     if r["recommended"] is None:
-        lines.append(
-            f"  robust plan      none inserts {p:g} % of the held-out parts"
-            + (
-                f" (capture alone allows {100 * r['capture_probability']:.2f} %)"
-                if r["capture_probability"] < r["probability"]
-                else ""
+        shown = [f for f in forms.values() if f["achieved"] and f["success_probability"] >= r["probability"]]
+        if shown:
+            # Meets the request on the point estimate, not on its interval's lower end.
+            f = min(shown, key=lambda f: f["cycle_time_s"])
+            need = f.get("parts_to_certify")
+            lines.append(
+                f"  robust plan      none is certified to insert {p:g} % (the lower end of its held-out interval at "
+                f"least {p:g} %): {FORM_NAMES[f['form']]} shows {100 * f['success_probability']:.2f} %, lower bound "
+                f"{100 * f['success_ci'][0]:.2f} %"
+                + (
+                    f"; about {need} held-out parts at that rate would certify it (robust_heldout, at most n)"
+                    if need is not None
+                    else ""
+                )
             )
-        )
+        else:
+            lines.append(
+                f"  robust plan      none inserts {p:g} % of the held-out parts"
+                + (
+                    f" (capture alone allows {100 * r['capture_probability']:.2f} %)"
+                    if r["capture_probability"] < r["probability"]
+                    else ""
+                )
+            )
     elif r.get("speedup") is not None:
         best = forms[r["recommended"]]
         base = forms["constant"]

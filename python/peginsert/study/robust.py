@@ -15,7 +15,9 @@ Each is designed on ``robust_samples`` parts drawn from the study's tolerances a
 ``n`` on (never the study's own rows), demanding the requested probability plus 1.64 binomial
 standard errors of the design sample, so that a plan that just meets it there meets the request
 on new parts with about 95 % confidence; then every form is judged on the same held-out rows,
-the study's first ``robust_heldout`` rows, with the Clopper-Pearson interval of its success.
+the study's first ``robust_heldout`` rows, with the Clopper-Pearson interval of its success. The
+recommendation is the fastest form *certified* at the request, the lower end of that interval at
+least the request; both samples grow with a high request (:mod:`peginsert.study.certify`).
 """
 
 from __future__ import annotations
@@ -47,6 +49,13 @@ from peginsert.planner.search import fastest_meeting
 from peginsert.planner.verify import verify_rows
 from peginsert.program import Program
 from peginsert.scenario import Scenario
+from peginsert.study.certify import (
+    HELDOUT_CONFIDENCE,
+    design_size,
+    design_target,
+    heldout_size,
+    parts_to_certify,
+)
 from peginsert.study.config import StudyConfig
 from peginsert.study.judgement import heldout_rows, judge_command
 from peginsert.study.plan_evaluator import scenario_rows_of
@@ -58,8 +67,6 @@ __all__ = ["FORM_NAMES", "ROBUST_FORMS", "RobustForms", "RobustPlan", "find_robu
 #: How reports name each robust form, in the order they are reported (the table is
 #: :data:`peginsert.plan_file.FORMS`).
 FORM_NAMES: dict[str, str] = {f: FORMS[f] for f in ROBUST_FORMS}
-#: Standard errors of the design sample's success the design demands above the request.
-_DESIGN_Z = 1.64
 #: What of the slow constant-speed form is judged (see ``constant_depth_into_bore``).
 _CONSTANT_JUDGED = f"the chamfer crossing and {1e3 * SETTINGS.constant_depth_into_bore:g} mm of the bore"
 
@@ -96,7 +103,8 @@ class RobustPlan:
     heldout_success : float
         Its success fraction on them (NaN without a plan).
     heldout_ci : (float, float)
-        Clopper-Pearson 95 % interval of that fraction.
+        Clopper-Pearson 95 % interval of that fraction; its lower end is what certifies the form
+        (:attr:`lower_bound`, :meth:`certifies`).
     peak_force_p99_n : float
         99th percentile of the peak force over the held-out rows that ran (N).
     cycle_time_p50_s : float
@@ -128,6 +136,16 @@ class RobustPlan:
     tried: list[tuple[str, float, float]] = field(default_factory=list)
     program: Program | None = None
 
+    @property
+    def lower_bound(self) -> float:
+        """The lower end of the held-out success's interval (NaN without a judgement)."""
+        return self.heldout_ci[0]
+
+    def certifies(self, probability: float) -> bool:
+        """Whether the held-out rows show at least ``probability``: the interval's lower end is
+        at least it (the point estimate alone does not)."""
+        return self.achieved and self.lower_bound >= probability
+
     def to_dict(self) -> dict[str, Any]:
         """Plain data (NaN as None)."""
         return {
@@ -138,6 +156,7 @@ class RobustPlan:
             "cycle_time_s": finite_or_none(self.cycle_time_s),
             "success_probability": finite_or_none(self.heldout_success),
             "success_ci": [finite_or_none(v) for v in self.heldout_ci],
+            "lower_bound": finite_or_none(self.lower_bound),
             "peak_force_p99_n": finite_or_none(self.peak_force_p99_n),
             "cycle_time_p50_s": finite_or_none(self.cycle_time_p50_s),
             "design_samples": self.design_samples,
@@ -180,9 +199,16 @@ class RobustForms:
 
     @property
     def recommended(self) -> RobustPlan | None:
-        """The fastest form whose held-out success meets the request (None if none does)."""
-        ok = [f for f in self.forms.values() if f.achieved and f.heldout_success >= self.probability]
+        """The fastest form certified at the request (:meth:`RobustPlan.certifies`: the lower end
+        of its held-out interval at least ``probability``); None if none is."""
+        ok = [f for f in self.forms.values() if f.certifies(self.probability)]
         return min(ok, key=lambda f: f.cycle_time_s) if ok else None
+
+    def parts_to_certify(self, form: str) -> int | None:
+        """Held-out parts that would certify ``form`` at its observed success rate (None: that
+        rate does not exceed the request, or the form has no plan)."""
+        f = self.forms[form]
+        return parts_to_certify(f.heldout_success, self.probability) if f.achieved else None
 
     @property
     def speedup(self) -> float:
@@ -204,13 +230,16 @@ class RobustForms:
             "speedup": finite_or_none(self.speedup),
             "design_rows": list(self.design_rows),
             "heldout_rows": list(self.heldout_rows),
-            "forms": [f.to_dict() for f in self.forms.values()],
+            "confidence": HELDOUT_CONFIDENCE,
+            "forms": [
+                {
+                    **f.to_dict(),
+                    "certified": f.certifies(self.probability),
+                    "parts_to_certify": self.parts_to_certify(f.form),
+                }
+                for f in self.forms.values()
+            ],
         }
-
-
-def design_target(probability: float, samples: int) -> float:
-    """What a design demands of its design sample: the request plus 1.64 standard errors."""
-    return min(1.0, probability + _DESIGN_Z * math.sqrt(probability * (1.0 - probability) / samples))
 
 
 def find_robust_plans(
@@ -222,13 +251,14 @@ def find_robust_plans(
 ) -> RobustForms:
     """Every robust form of ``forms`` for the study ``config`` (see the module docstring):
     designed on ``config.robust_samples`` parts drawn at indices from ``config.n`` on, judged on
-    the study's first ``min(config.n, config.robust_heldout)`` rows. The touch-triggered forms use
-    the study's sensor (``config.sensor``); without one they are reported as not available.
-    ``forms`` defaults to the study's ``robust_forms``."""
+    the study's first ``min(config.n, config.robust_heldout)`` rows, each grown for a high request
+    (:func:`~peginsert.study.certify.design_size`, :func:`~peginsert.study.certify.heldout_size`).
+    The touch-triggered forms use the study's sensor (``config.sensor``); without one they are
+    reported as not available. ``forms`` defaults to the study's ``robust_forms``."""
     p = config.robust_probability if probability is None else probability
     forms = config.robust_forms if forms is None else forms
     s = config.scenario
-    m = config.robust_samples
+    m = design_size(config, p)
     sampler = check_sampler(config.sampler)
     inputs = sample_inputs(
         config.tolerances, sampler=sampler, seed=config.seed, n=config.n + m, start=config.n, stop=config.n + m
@@ -237,12 +267,12 @@ def find_robust_plans(
     keys = case_keys(config.seed, config.n, config.n + m)
     captured = _captured(rows)
     capture = float(np.mean(captured))
-    target = design_target(p, m)
+    h = heldout_size(config, p)
+    target = design_target(p, m, h)
     rows_c, keys_c = rows[captured], keys[captured]
     # The designs run on the captured parts: the fraction they must insert of those.
     target_c = target * m / max(int(captured.sum()), 1)
-    h = min(config.n, config.robust_heldout)
-    held_inputs, held_keys = heldout_rows(config)
+    held_inputs, held_keys = heldout_rows(config, h)
     feasible = check_feasibility(s)
     out: dict[str, RobustPlan] = {}
     for form in forms:
