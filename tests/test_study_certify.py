@@ -165,7 +165,7 @@ def test_a_certified_decision_is_wrong_at_most_at_its_stated_rate() -> None:
 
 def test_the_command_line_reads_a_probability_as_a_fraction_or_a_percentage() -> None:
     assert probability("0.999") == 0.999
-    assert probability("99.9%") == pytest.approx(0.999)
-    assert probability(" 99.99 % ") == pytest.approx(0.9999)
+    assert probability("99.9%") == 0.999  # as written, not 99.9 * 0.01
+    assert probability(" 99.99 % ") == 0.9999
     with pytest.raises(Exception, match="not a probability"):
         probability("high")

@@ -7,11 +7,12 @@ import argparse
 import math
 import os
 from collections.abc import Sequence
+from decimal import Decimal
 
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, check_output_file
 
-__all__ = ["EXIT_CODES", "check_paths", "count", "exit_codes_text", "timeout"]
+__all__ = ["EXIT_CODES", "check_paths", "count", "exit_codes_text", "probability", "timeout"]
 
 #: Every exit code of the ``peginsert`` commands and what it means (each command's --help, the
 #: module docstring of :mod:`peginsert.cli` and the README list these).
@@ -48,12 +49,11 @@ def timeout(text: str) -> float:
 def probability(text: str) -> float:
     """A probability, as a fraction (``0.999``) or a percentage (``99.9%``)."""
     t = text.strip()
-    scale = 1.0
-    if t.endswith("%"):
-        t, scale = t[:-1].strip(), 0.01
+    percent = t.endswith("%")
     try:
-        return float(t) * scale
-    except ValueError:
+        # Decimal, so that 99.9% is 0.999 exactly as written, not 0.9990000000000001.
+        return float(Decimal(t[:-1].strip()) / 100) if percent else float(t)
+    except (ValueError, ArithmeticError):
         raise argparse.ArgumentTypeError(f"{text!r} is not a probability (e.g. 0.999 or 99.9%)") from None
 
 
