@@ -1,5 +1,5 @@
 """What a robust plan must show to be recommended, and the samples sized to show it
-(docs/method.md, "Certified recommendations").
+(docs/method.md, "The robust plans": the certified recommendation).
 
 A robust form is *certified* at the request ``p`` when the lower end of its held-out success's
 Clopper-Pearson interval (:data:`HELDOUT_CONFIDENCE`, two-sided) is at least ``p``: the point

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from peginsert._json import finite_or_none
 from peginsert.scenario import Scenario
-from peginsert.study.certify import heldout_size
+from peginsert.study.certify import HELDOUT_CONFIDENCE, heldout_size
 from peginsert.study.config import StudyConfig
 from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.plan_evaluator import PlanEvaluator
@@ -110,7 +110,7 @@ def judge_command(
         n,
         k,
         k / n if n else math.nan,
-        clopper_pearson(k, n) if n else (math.nan, math.nan),
+        clopper_pearson(k, n, HELDOUT_CONFIDENCE) if n else (math.nan, math.nan),
         {name: int(np.sum(status == i)) for i, name in enumerate(STUDY_STATUSES)},
         float(np.percentile(peaks, 99)) if peaks.size else math.nan,
         float(np.median(cycles)) if cycles.size else math.nan,

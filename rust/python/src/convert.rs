@@ -1,10 +1,23 @@
-//! Argument extraction with errors that name the argument: vectors of 3, `(N, k)` float64
-//! arrays, and 3x3 matrices out.
+//! Argument extraction with errors that name the argument: vectors of 3, 1-D arrays, `(N, k)`
+//! float64 arrays, and 3x3 matrices out.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    Element, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 
 use crate::errors::{parameter_error, shape_error};
+
+/// The elements of a C-contiguous 1-D array (a `ShapeError` naming `field` otherwise).
+pub fn slice1<'a, T: Element>(
+    py: Python<'_>,
+    array: &'a PyReadonlyArray1<'_, T>,
+    field: &str,
+) -> PyResult<&'a [T]> {
+    array
+        .as_slice()
+        .map_err(|_| shape_error(py, field, "non-contiguous", "a C-contiguous 1-D array"))
+}
 
 /// A length-3 vector of finite floats from any sequence or array.
 pub fn vec3(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<[f64; 3]> {

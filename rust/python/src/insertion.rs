@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::alloc;
-use crate::convert::{rows, vec3};
+use crate::convert::{rows, slice1, vec3};
 use crate::errors::{IntoPyResult, parameter_error, shape_error};
 use crate::robot::PyScara;
 
@@ -135,12 +135,8 @@ pub fn reaction_times<'py>(
         unreachable!("a spec gives a sensor")
     };
     sensor.steps_per_sample(dt).into_py_result(py)?;
-    let contiguous =
-        |name: &str| shape_error(py, name, "non-contiguous", "a C-contiguous 1-D array");
-    let t = detect_time
-        .as_slice()
-        .map_err(|_| contiguous("detect_time"))?;
-    let keys = case_keys.as_slice().map_err(|_| contiguous("case_keys"))?;
+    let t = slice1(py, &detect_time, "detect_time")?;
+    let keys = slice1(py, &case_keys, "case_keys")?;
     if t.len() != keys.len() {
         return Err(shape_error(
             py,
@@ -192,12 +188,8 @@ pub fn simulate_insertion<'py>(
     let rows = rows::<N_COLUMNS>(scenarios, "scenarios")?;
     let sensor = sensor(py, sensor_)?;
     let commands = commands(py, commands_, sensor.as_ref())?;
-    let contiguous =
-        |name: &str| shape_error(py, name, "non-contiguous", "a C-contiguous 1-D array");
-    let ids_raw = command_ids
-        .as_slice()
-        .map_err(|_| contiguous("command_ids"))?;
-    let keys = case_keys.as_slice().map_err(|_| contiguous("case_keys"))?;
+    let ids_raw = slice1(py, &command_ids, "command_ids")?;
+    let keys = slice1(py, &case_keys, "case_keys")?;
     let mut ids = Vec::with_capacity(ids_raw.len());
     for (i, &p) in ids_raw.iter().enumerate() {
         let Ok(p) = usize::try_from(p) else {
