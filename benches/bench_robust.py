@@ -51,7 +51,7 @@ def end_to_end(repeat: int) -> dict[str, object]:
 def parts() -> dict[str, object]:
     """Each part of ``peginsert study`` timed in this process."""
     from peginsert.planner import plan_insertion
-    from peginsert.study import PlanEvaluator, StudyConfig, find_robust_plans, find_worst_case, run_study
+    from peginsert.study import ROBUST_FORMS, PlanEvaluator, StudyConfig, find_robust_plans, find_worst_case, run_study
 
     config = StudyConfig.default()
     times: dict[str, float] = {}
@@ -68,7 +68,7 @@ def parts() -> dict[str, object]:
     find_worst_case(config.tolerances, evaluator, seed=config.seed)
     times["worst case"] = time.perf_counter() - t
     robust = {}
-    for form in ("touch_varying", "touch_segments", "segments", "constant"):
+    for form in ROBUST_FORMS:
         t = time.perf_counter()
         r = find_robust_plans(config, forms=[form])
         times[f"robust {form}"] = time.perf_counter() - t

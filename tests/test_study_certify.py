@@ -22,7 +22,7 @@ from peginsert.study.certify import (
     parts_to_certify,
 )
 from peginsert.study.report import _robust_lines
-from peginsert.study.robust import ROBUST_FORMS, RobustForms, RobustPlan
+from peginsert.study.robust import FORM_NAMES, ROBUST_FORMS, RobustForms, RobustPlan
 from peginsert.study.statistics import clopper_pearson
 
 DEFAULT = StudyConfig.default()
@@ -169,3 +169,26 @@ def test_the_command_line_reads_a_probability_as_a_fraction_or_a_percentage() ->
     assert probability(" 99.99 % ") == 0.9999
     with pytest.raises(Exception, match="not a probability"):
         probability("high")
+
+
+def _report(forms: dict[str, RobustPlan], p: float = 0.99) -> str:
+    d = RobustForms(p, 1.0, 1.0, forms).to_dict()
+    return "\n".join(_robust_lines({"robust_plan": d, "robust": {f["form"]: f for f in d["forms"]}}))
+
+
+def test_the_summary_says_what_a_cell_without_a_sensor_should_run() -> None:
+    """Where the recommended form needs the sensor, the summary names the fastest certified
+    unguarded form; where it does not, it adds nothing; where no unguarded form is certified, it
+    says so."""
+    touch = _plan("touch_varying", 0.40, 2045, 2048)
+    slow, fast = _plan("segments", 0.73, 2043, 2048), _plan("varying", 0.49, 2041, 2048)
+    text = _report({"touch_varying": touch, "varying": fast, "segments": slow})
+    line = next(x for x in text.splitlines() if x.strip().startswith("without a sensor"))
+    assert FORM_NAMES["varying"] in line and "0.490 s" in line and "99.66 %" in line
+    # The unguarded form recommended: nothing to add.
+    assert "without a sensor" not in _report(
+        {"touch_varying": _plan("touch_varying", 0.6, 2045, 2048), "varying": fast}
+    )
+    # No unguarded form certified (2,010 of 2,048 is 98.1 %).
+    text = _report({"touch_varying": touch, "varying": _plan("varying", 0.49, 2010, 2048)})
+    assert "without a sensor none of the unguarded forms asked for is certified at 99 %" in text

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from quill_limits import assert_within_quill_limits
 
 from peginsert.planner import SETTINGS
 from peginsert.planner.search import fastest_meeting
@@ -95,7 +96,7 @@ def test_the_touch_triggered_plan_holds_on_held_out_parts_of_variants(config: St
     assert f.heldout_success >= config.robust_probability, f
 
 
-def test_every_form_holds_on_the_default_study_and_the_touch_triggered_one_is_fastest(
+def test_every_form_holds_on_the_default_study_and_the_unguarded_varying_one_is_fastest(
     default_forms: RobustForms,
 ) -> None:
     r = default_forms
@@ -108,16 +109,32 @@ def test_every_form_holds_on_the_default_study_and_the_touch_triggered_one_is_fa
         )
         assert f.heldout_success >= p and f.heldout_ci[0] <= f.heldout_success <= f.heldout_ci[1]
         assert f.peak_force_p99_n <= DEFAULT.scenario.force_limit
+    # The unguarded varying speed (issue 25): faster than the touch-triggered plan under V+, which
+    # waits for its signal's major cycle and stops; within the paper's 1.2 s.
     best = r.recommended
-    assert best is not None and best.form == "touch_varying"
-    # The target under the Adept One's V+ timing (a signal seen at the next 16 ms major cycle,
-    # REACTI stopping the robot): at most 0.7 s at 99 % held out.
+    assert best is not None and best.form == "varying" and best.cycle_time_s <= 1.2
+    # The touch-triggered target under the Adept One's V+ timing (a signal seen at the next 16 ms
+    # major cycle, REACTI stopping the robot): at most 0.7 s at 99 % held out.
     assert DEFAULT.scenario.controller.kind == "vplus" and DEFAULT.scenario.controller.cycle == 0.016
-    assert best.cycle_time_s <= 0.7
     times = {f.form: f.cycle_time_s for f in r.forms.values()}
+    assert times["touch_varying"] <= 0.7
     assert times["touch_varying"] < times["touch_segments"] < times["constant"]
-    assert times["segments"] < times["constant"]
-    assert r.speedup == pytest.approx(times["constant"] / times["touch_varying"])
+    assert times["varying"] <= times["segments"] < times["constant"]
+    assert r.speedup == pytest.approx(times["constant"] / times["varying"])
+
+
+def test_the_unguarded_varying_form_on_the_default_study(default_forms: RobustForms) -> None:
+    """Issue 25's target at 99 %: at most the paper's 1.2 s, certified, with the bore at full
+    speed (the crossing ends at the bore entry); never slower than the segments, whose crossing
+    speed is its floor; both within the quill's limits."""
+    s = DEFAULT.scenario
+    v, seg = default_forms.forms["varying"], default_forms.forms["segments"]
+    assert v.cycle_time_s <= 1.2 and v.certifies(DEFAULT.robust_probability)
+    assert v.parameters["bore_speed_mps"] == seg.parameters["bore_speed_mps"] == s.robot.quill_full_speed
+    assert v.cycle_time_s <= seg.cycle_time_s
+    assert v.parameters["slowest_crossing_speed_mps"] >= seg.parameters["crossing_speed_mps"] - 1e-12
+    for f in (v, seg):
+        assert_within_quill_limits(f.command, s.robot.quill_full_speed, s.robot.quill_acceleration, s.insertion_depth)
 
 
 def test_design_and_held_out_rows_do_not_overlap_and_the_judgement_is_reproducible(default_forms: RobustForms) -> None:
@@ -162,7 +179,7 @@ def test_the_report_and_json_put_every_form_side_by_side(default_forms: RobustFo
     from peginsert.study.report import study_dict
 
     d = default_forms.to_dict()
-    assert d["recommended"] == "touch_varying" and d["probability"] == DEFAULT.robust_probability
+    assert d["recommended"] == "varying" and d["probability"] == DEFAULT.robust_probability
     forms = {f["form"]: f for f in d["forms"]}
     for f in forms.values():
         for key in (
@@ -191,7 +208,7 @@ def test_the_report_and_json_put_every_form_side_by_side(default_forms: RobustFo
         line = next(x for x in text.splitlines() if x.strip().startswith(FORM_NAMES[form]))
         f = forms[form]
         assert f"{f['cycle_time_s']:.3f}" in line and f"{100 * f['success_probability']:.2f} %" in line
-    assert "<- recommended" in next(x for x in text.splitlines() if FORM_NAMES["touch_varying"] in x)
+    assert "<- recommended" in next(x for x in text.splitlines() if x.strip().startswith(FORM_NAMES["varying"]))
     assert f"{default_forms.speedup:.1f}x on real parts" in text
 
 

@@ -38,7 +38,7 @@ SCHEMA = "peginsert-plan/1"
 #: The forms of ``peginsert plan`` (the nominal plan's motions) and of ``peginsert study`` (the
 #: robust forms, designed on a sample and judged on held-out parts).
 PLAN_FORMS: tuple[str, ...] = ("varying", "segments", "baseline")
-ROBUST_FORMS: tuple[str, ...] = ("touch_varying", "touch_segments", "segments", "constant")
+ROBUST_FORMS: tuple[str, ...] = ("touch_varying", "touch_segments", "varying", "segments", "constant")
 #: Every form a plan file holds, and how reports name it (a nominal plan with a sensor is
 #: ``touch_varying`` or ``touch_segments``).
 FORMS: dict[str, str] = {

@@ -8,6 +8,7 @@ The package, by concern: :mod:`~peginsert.planner.results` (what a plan is),
 :mod:`~peginsert.planner.crossing` (the paper's crossing profile),
 :mod:`~peginsert.planner.motions` (the unguarded programs and their command profiles),
 :mod:`~peginsert.planner.touch` (the touch-triggered ones and their design),
+:mod:`~peginsert.planner.unguarded_design` (the unguarded varying plan designed on a set of parts),
 :mod:`~peginsert.planner.verify` (verifying and judging), :mod:`~peginsert.planner.search`
 (the speed searches), :mod:`~peginsert.planner.settings` (the tunables) and
 :mod:`~peginsert.planner.plan` (the planner itself).
@@ -34,6 +35,7 @@ from peginsert.planner.plan import plan_insertion, plan_touch_triggered
 from peginsert.planner.results import Feasibility, Motion, Plan, Segment
 from peginsert.planner.settings import SETTINGS, PlannerSettings
 from peginsert.planner.touch import TOUCH_PHASES, GuardWindow, TouchDesign, design_touch_plan
+from peginsert.planner.unguarded_design import VaryingDesign, design_varying_plan
 from peginsert.planner.verify import RowVerdicts, verify_motion, verify_rows
 
 __all__ = [
@@ -48,12 +50,14 @@ __all__ = [
     "RowVerdicts",
     "Segment",
     "TouchDesign",
+    "VaryingDesign",
     "baseline_profile",
     "baseline_program",
     "chamfer_forces",
     "check_feasibility",
     "crossing_profile",
     "design_touch_plan",
+    "design_varying_plan",
     "guard_speed_limit",
     "guiding_chamfer_angle",
     "plan_insertion",

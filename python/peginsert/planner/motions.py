@@ -26,6 +26,9 @@ __all__ = [
     "PHASES",
     "approach_profile",
     "baseline_profile",
+    "command_of",
+    "program_moves",
+    "scenario_program",
     "baseline_program",
     "segments_profile",
     "segments_program",
@@ -55,7 +58,7 @@ def _speed(s: Scenario, v: float) -> float:
     return program_speed(v, s.robot.quill_full_speed)
 
 
-def _moves(
+def program_moves(
     s: Scenario, depths: list[float], speeds: list[float], stops: list[bool], phases: list[str]
 ) -> tuple[Move, ...]:
     """Moves to ``depths`` (command depths, m), each at least :data:`_MIN_MOVE` below the one
@@ -69,7 +72,9 @@ def _moves(
     return tuple(out)
 
 
-def _program(s: Scenario, moves: tuple[Move, ...]) -> Program:
+def scenario_program(s: Scenario, moves: tuple[Move, ...]) -> Program:
+    """The program of ``moves`` from rest at the scenario's start height, at the quill's
+    acceleration."""
     return Program(program_distance(s.start_height), s.robot.quill_acceleration, moves)
 
 
@@ -85,8 +90,8 @@ def baseline_program(
     face = max(0.0 - float(s.misalignment.dz), z_so)
     marks = [z_so, face, max(z_end, face)]
     depths = [min(z, s.insertion_depth - (3 - i) * _MIN_MOVE) for i, z in enumerate(marks)] + [s.insertion_depth]
-    return _program(
-        s, _moves(s, depths, [v] * 4, [False, False, False, True], ["approach", "touch", "chamfer", "bore"])
+    return scenario_program(
+        s, program_moves(s, depths, [v] * 4, [False, False, False, True], ["approach", "touch", "chamfer", "bore"])
     )
 
 
@@ -96,10 +101,11 @@ def baseline_profile(
     """:func:`baseline_program`'s command, its window start (at the stand-off, where the quill
     cruises on its command) and its end (s)."""
     program = baseline_program(s, v, standoff_depth=standoff_depth, crossing_end=crossing_end)
-    return _command(program), program.window_start(), program.cycle_time()
+    return command_of(program), program.window_start(), program.cycle_time()
 
 
-def _command(program: Program) -> CommandProfile:
+def command_of(program: Program) -> CommandProfile:
+    """An unguarded program's command profile."""
     command = program.command()
     assert isinstance(command, CommandProfile)
     return command
@@ -155,7 +161,7 @@ def varying_program(
         v.append(max(v_bore, 1e-6))
         phases.append("bore")
     stops = [True, True, *[False] * (len(ends) - 1), True] + ([True] if v_bore is not None else [])
-    return _program(s, _moves(s, depths, v, stops, phases))
+    return scenario_program(s, program_moves(s, depths, v, stops, phases))
 
 
 def varying_profile(
@@ -169,7 +175,7 @@ def varying_profile(
     """:func:`varying_program`'s command, its window start (the approach's stop) and its end (s;
     without a bore, ``SETTINGS.hold`` after the crossing, holding there as ``bore``)."""
     program = varying_program(s, t_cross, z_cross, v_touch, v_bore, lead)
-    profile = _command(program)
+    profile = command_of(program)
     start = program.window_start()
     if v_bore is not None:
         return profile, start, program.cycle_time()
@@ -197,7 +203,9 @@ def segments_program(
     z_touch = min(max(s.contact_depth, z_so + _MIN_MOVE), z_cross - _MIN_MOVE)
     depths = [z_so, z_touch, z_cross, s.insertion_depth]
     v = [s.robot.quill_full_speed, v_cross, v_cross, v_bore]
-    return _program(s, _moves(s, depths, v, [True, False, True, True], ["approach", "touch", "chamfer", "bore"]))
+    return scenario_program(
+        s, program_moves(s, depths, v, [True, False, True, True], ["approach", "touch", "chamfer", "bore"])
+    )
 
 
 def segments_profile(
@@ -205,4 +213,4 @@ def segments_profile(
 ) -> tuple[CommandProfile, float, float]:
     """:func:`segments_program`'s command, its window start (the approach's stop) and its end (s)."""
     program = segments_program(s, v_cross, v_bore, crossing_margin, standoff_depth=standoff_depth)
-    return _command(program), program.window_start(), program.cycle_time()
+    return command_of(program), program.window_start(), program.cycle_time()

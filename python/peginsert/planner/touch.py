@@ -42,6 +42,9 @@ __all__ = [
     "design_touch_plan",
     "guarded_command",
     "guarded_program",
+    "margin_envelope",
+    "piece_speeds",
+    "sampled_force",
 ]
 
 #: Phases of a touch-triggered motion.
@@ -67,13 +70,19 @@ class GuardWindow:
         plus the quill's compression at the force limit and a margin.
     crossing_end_depth : float
         By this depth every part has crossed its chamfer: the deepest crossing end, with a
-        margin (where an unguarded plan's crossing ends).
+        margin.
+    bore_entry_depth : float
+        Where an unguarded plan's crossing ends and its bore may speed up: the crossing end
+        depth plus the quill's compression at the force limit. A command leads its peg by the
+        quill's compression under the contact force; a bore begun at the crossing end itself
+        would accelerate the parts that end deepest into their chamfer's edge.
     """
 
     standoff_depth: float
     no_touch_depth: float
     descent: float
     crossing_end_depth: float
+    bore_entry_depth: float
 
     @classmethod
     def nominal(cls, s: Scenario) -> GuardWindow:
@@ -96,7 +105,8 @@ class GuardWindow:
         margin = SETTINGS.touch_margin
         compression = s.force_limit / s.robot.quill_stiffness
         descent = float(np.max(end - contact)) + compression + margin
-        return cls(float(standoff), float(np.max(contact)) + margin, descent, float(np.max(end)) + margin)
+        crossing_end = float(np.max(end)) + margin
+        return cls(float(standoff), float(np.max(contact)) + margin, descent, crossing_end, crossing_end + compression)
 
 
 def contact_depths(rows: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -169,19 +179,32 @@ def crossing_moves(
     phase ``chamfer``. Starting at the guard's speed, the first move slows down to its own at the
     quill's acceleration (so it may run above ``v`` at its start)."""
     v_full = s.robot.quill_full_speed
+    moves: list[Move] = []
+    for hi, speed in piece_speeds(r, v, pieces):
+        to = program_distance(hi)
+        if moves and to <= moves[-1].to:
+            continue
+        moves.append(Move(to, program_speed(speed, v_full), False, CROSSING))
+    return tuple(moves)
+
+
+def piece_speeds(
+    r: NDArray[np.float64], v: NDArray[np.float64], pieces: int | None = None
+) -> list[tuple[float, float]]:
+    """A speed limit ``v[i]`` (m/s) along a path ``r[i]`` (m, increasing) as ``pieces`` pieces of
+    equal length (default ``SETTINGS.crossing_pieces``; one where ``v`` is constant), each at the
+    slowest speed ``v`` asks for over it, interpolated at its ends, and no slower than
+    ``SETTINGS.slowest_crossing``: ``[(end of the piece, its speed), ...]``."""
     r = np.asarray(r, dtype=np.float64)
     v = np.maximum(np.asarray(v, dtype=np.float64), SETTINGS.slowest_crossing)
     k = 1 if np.ptp(v) == 0 else (SETTINGS.crossing_pieces if pieces is None else pieces)
     bounds = np.linspace(float(r[0]), float(r[-1]), k + 1)
-    moves: list[Move] = []
+    out: list[tuple[float, float]] = []
     for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
         inside = (r >= lo) & (r <= hi)
         speeds = np.concatenate([v[inside], np.interp([lo, hi], r, v)])
-        to = program_distance(float(hi))
-        if moves and to <= moves[-1].to:
-            continue
-        moves.append(Move(to, program_speed(float(np.min(speeds)), v_full), False, CROSSING))
-    return tuple(moves)
+        out.append((float(hi), float(np.min(speeds))))
+    return out
 
 
 @dataclass(frozen=True)
@@ -224,7 +247,7 @@ def measure_margin(
         duration=latest - start + 1e-3,
         sample_every=10,
     )
-    force = np.linalg.norm(batch.force_hand, axis=2) if s.force_limit_kind == "resultant" else _kind_force(batch, s)
+    force = sampled_force(batch, s)
     _, end = contact_depths(rows)
     react = react_times(s, batch.detect_time, keys)
     # The crossing's moves start where the reaction finds the robot: under a controller that
@@ -242,27 +265,41 @@ def measure_margin(
         fi = np.maximum.accumulate(force[i][on])
         inside = r <= ri[-1]
         per_part[i, inside] = np.interp(r[inside], ri, fi)
+    margin, kept = margin_envelope(per_part, limit, keep)
+    return ForceMargin(r, margin, kept)
+
+
+def margin_envelope(per_part: NDArray[np.float64], limit: float, keep: float) -> tuple[NDArray[np.float64], float]:
+    """The force margin a set of parts leaves along a path, from ``per_part`` (N, M): each part's
+    force (its running peak, N) at the path's ``M`` points while it is on its chamfer, NaN
+    elsewhere. The parts whose largest force is above the ``keep`` quantile of those measured are
+    dropped (a design at that success may give them up); at each point the margin is the least
+    ``limit - force`` of the others still on their chamfer there, beyond the last of them its last
+    value, ``limit`` where none is, never below 0. Returns the margin (M,) and the fraction kept."""
     worst = np.nanmax(np.where(np.isnan(per_part), -np.inf, per_part), axis=1)
     measured = np.isfinite(worst)
+    m = per_part.shape[1]
     if not measured.any():
-        return ForceMargin(r, np.full(r.shape, limit), 1.0)
+        return np.full(m, limit), 1.0
     cut = np.quantile(worst[measured], keep)
     kept = measured & (worst <= cut)
     margin = np.nanmin(np.where(kept[:, None] & np.isfinite(per_part), limit - per_part, np.inf), axis=0)
     last = np.flatnonzero(np.isfinite(margin))
-    margin = np.where(np.arange(r.size) > last[-1], margin[last[-1]], margin) if last.size else np.full(r.shape, limit)
+    margin = np.where(np.arange(m) > last[-1], margin[last[-1]], margin) if last.size else np.full(m, limit)
     margin = np.where(np.isfinite(margin), margin, limit)
-    return ForceMargin(r, np.maximum(margin, 0.0), float(np.mean(kept[measured])))
+    return np.maximum(margin, 0.0), float(np.mean(kept[measured]))
 
 
-def _kind_force(batch: object, s: Scenario) -> NDArray[np.float64]:
-    """The sampled force of the scenario's limit kind (axial or lateral; N)."""
+def sampled_force(batch: object, s: Scenario) -> NDArray[np.float64]:
+    """The sampled force of the scenario's limit kind (resultant, axial or lateral; N), shape
+    (N, S) of a batch run with samples."""
     f = np.asarray(batch.force_hand, dtype=np.float64)  # type: ignore[attr-defined]
+    if s.force_limit_kind == "resultant":
+        return np.asarray(np.linalg.norm(f, axis=2), dtype=np.float64)
     if s.force_limit_kind == "axial":
         return np.asarray(np.abs(f[:, :, 2]), dtype=np.float64)
-    return np.asarray(
-        np.hypot(f[:, :, 0], f[:, :, 1]), dtype=np.float64
-    )  # lateral; "normal" is bounded by the resultant
+    # lateral; "normal" is bounded by the resultant
+    return np.asarray(np.hypot(f[:, :, 0], f[:, :, 1]), dtype=np.float64)
 
 
 @dataclass(frozen=True)

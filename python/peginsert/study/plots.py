@@ -32,6 +32,7 @@ HISTORY_PARTS = 4
 _FORM_COLOURS = {
     "touch_varying": "tab:green",
     "touch_segments": "tab:blue",
+    "varying": "tab:purple",
     "segments": "tab:orange",
     "constant": "tab:gray",
 }

@@ -324,7 +324,27 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
             f"  speed-up         {r['speedup']:.1f}x on real parts: {base['cycle_time_s']:.3f} s at the robust safe constant "
             f"speed against {best['cycle_time_s']:.3f} s ({FORM_NAMES[best['form']]})"
         )
+    lines += _without_a_sensor(r, forms)
     return lines
+
+
+def _without_a_sensor(r: dict[str, Any], forms: dict[str, Any]) -> list[str]:
+    """Where the recommendation needs the wrist sensor: what a cell without one should run."""
+    best = r["recommended"]
+    if best is None or not best.startswith("touch_"):
+        return []
+    unguarded = [
+        f for f in forms.values() if not f["form"].startswith("touch_") and f["achieved"] and f.get("certified", True)
+    ]
+    if not unguarded:
+        return [
+            f"  without a sensor none of the unguarded forms asked for is certified at {100 * r['probability']:g} %"
+        ]
+    f = min(unguarded, key=lambda f: f["cycle_time_s"])
+    return [
+        f"  without a sensor {FORM_NAMES[f['form']]}, {f['cycle_time_s']:.3f} s "
+        f"({100 * f['success_probability']:.2f} % of the held-out parts)"
+    ]
 
 
 def _simulation(sim: dict[str, Any]) -> str:

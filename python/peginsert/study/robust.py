@@ -42,6 +42,7 @@ from peginsert.planner import (
     baseline_program,
     check_feasibility,
     design_touch_plan,
+    design_varying_plan,
     segments_profile,
     segments_program,
 )
@@ -275,7 +276,8 @@ def find_robust_plans(
     held_inputs, held_keys = heldout_rows(config, h)
     feasible = check_feasibility(s)
     out: dict[str, RobustPlan] = {}
-    for form in forms:
+    # The segments form first: its crossing speed is the varying form's floor.
+    for form in sorted(forms, key=lambda f: f != "segments"):
         if form not in FORM_NAMES:
             raise ValueError(form)
         if not feasible.feasible:
@@ -283,9 +285,12 @@ def find_robust_plans(
         elif target_c > 1.0:
             out[form] = _failed(form, m, f"capture alone allows {100 * capture:.2f} % of the design sample")
         else:
-            plan = _design(form, config, rows_c, keys_c, target_c, m, threads)
+            seg = out.get("segments")
+            floor = seg.parameters.get("crossing_speed_mps") if seg is not None and seg.achieved else None
+            plan = _design(form, config, rows_c, keys_c, target_c, m, threads, floor)
             out[form] = _judge(plan, config, held_inputs, held_keys, threads) if plan.achieved else plan
-    return RobustForms(p, target, capture, out, (config.n, config.n + m), (0, h))
+    ordered = {f: out[f] for f in forms}
+    return RobustForms(p, target, capture, ordered, (config.n, config.n + m), (0, h))
 
 
 def _design(
@@ -296,8 +301,11 @@ def _design(
     target: float,
     m: int,
     threads: int | None,
+    floor: float | None = None,
 ) -> RobustPlan:
     s = config.scenario
+    if form == "varying":
+        return _design_varying(s, rows, keys, target, m, threads, floor)
     if form.startswith("touch_"):
         sensor = config.sensor if config.sensor is not None else s.sensor
         if sensor is None:
@@ -315,24 +323,70 @@ def _design(
         }
         if d.command is None:
             return _failed(form, m, "no candidate met the design target", params, d.tried)
-        return RobustPlan(
-            form,
-            True,
-            None,
-            d.command,
-            d.window_start,
-            d.cycle_time_s,
-            params,
-            m,
-            _design_fraction(d.success, rows, m),
-            tried=d.tried,
-            program=d.program,
+        return _achieved(
+            form, d.command, d.window_start, d.cycle_time_s, params, m, d.success, rows, d.tried, d.program
         )
     return _design_unguarded(form, s, rows, keys, target, m, threads)
 
 
-def _design_fraction(success_of_captured: float, rows: NDArray[np.float64], m: int) -> float:
-    return success_of_captured * len(rows) / m
+def _design_varying(
+    s: Scenario,
+    rows: NDArray[np.float64],
+    keys: NDArray[np.uint64],
+    target: float,
+    m: int,
+    threads: int | None,
+    floor: float | None,
+) -> RobustPlan:
+    """The unguarded varying form (:func:`~peginsert.planner.unguarded_design.design_varying_plan`),
+    its floor the segments form's crossing speed when that was designed."""
+    d = design_varying_plan(s, rows, keys, target, floor=floor, threads=threads)
+    params = {
+        "standoff_depth_m": d.window.standoff_depth,
+        "bore_entry_depth_m": d.window.bore_entry_depth,
+        "floor_speed_mps": d.floor_speed,
+        "margin_gain_mps_per_n": d.gain,
+        "slowest_crossing_speed_mps": min(d.crossing_speeds, default=math.nan),
+        "fastest_crossing_speed_mps": max(d.crossing_speeds, default=math.nan),
+        "bore_speed_mps": d.bore_speed,
+    }
+    if d.command is None:
+        return _failed("varying", m, "no margin gain met the design target", params, d.tried)
+    return _achieved(
+        "varying", d.command, d.window_start, d.cycle_time_s, params, m, d.success, rows, d.tried, d.program
+    )
+
+
+def _achieved(
+    form: str,
+    command: Command,
+    window_start: float,
+    cycle_time_s: float,
+    params: dict[str, float],
+    m: int,
+    success_of_captured: float,
+    rows: NDArray[np.float64],
+    tried: list[tuple[str, float, float]],
+    program: Program | None,
+    judged: str = "the whole motion",
+) -> RobustPlan:
+    """A designed form, before its judgement: its design success as a fraction of all ``m``
+    design parts (the search ran on the captured ones, ``rows``)."""
+    fraction = success_of_captured * len(rows) / m
+    return RobustPlan(
+        form,
+        True,
+        None,
+        command,
+        window_start,
+        cycle_time_s,
+        params,
+        m,
+        fraction,
+        judged=judged,
+        tried=tried,
+        program=program,
+    )
 
 
 def _design_unguarded(
@@ -351,7 +405,9 @@ def _design_unguarded(
     v_full = s.robot.quill_full_speed
     gentle = SETTINGS.gentle_fraction * v_full
     slowest = SETTINGS.slowest_fraction * v_full
-    margin = max(window.crossing_end_depth - SETTINGS.touch_margin - s.crossing_end, 0.0)
+    # The crossing runs to the bore entry: the deepest crossing end and the quill's compression
+    # (the command leads the peg), so that no part is still on its chamfer when the bore speeds up.
+    margin = max(window.bore_entry_depth - s.crossing_end, 0.0)
     tried: list[tuple[str, float, float]] = []
 
     def run(
@@ -384,19 +440,7 @@ def _design_unguarded(
         program = segments_program(s, vc, bore[0], margin, standoff_depth=window.standoff_depth)
         params |= {"crossing_speed_mps": program.moves[1].speed, "bore_speed_mps": program.moves[-1].speed}
         command, start, end = seg(vc, bore[0])
-        return RobustPlan(
-            form,
-            True,
-            None,
-            command,
-            start,
-            end,
-            params,
-            m,
-            _design_fraction(bore[1], rows, m),
-            tried=tried,
-            program=program,
-        )
+        return _achieved(form, command, start, end, params, m, bore[1], rows, tried, program)
 
     params = {"standoff_depth_m": window.standoff_depth, "crossing_end_m": window.crossing_end_depth}
 
@@ -413,20 +457,7 @@ def _design_unguarded(
     )
     params["speed_mps"] = program.moves[0].speed
     command, start, end = base(found[0])
-    return RobustPlan(
-        form,
-        True,
-        None,
-        command,
-        start,
-        end,
-        params,
-        m,
-        _design_fraction(found[1], rows, m),
-        judged=_CONSTANT_JUDGED,
-        tried=tried,
-        program=program,
-    )
+    return _achieved(form, command, start, end, params, m, found[1], rows, tried, program, _CONSTANT_JUDGED)
 
 
 def _judge(
