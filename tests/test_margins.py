@@ -49,26 +49,64 @@ def test_a_row_with_the_assumed_stiffness_is_the_plain_run_bit_for_bit(plan: obj
     assert v.peak_force_n[0] == pytest.approx(m.peak_force_n, rel=1e-9)
 
 
+def _assert_ends_match_a_scan(s: Scenario, motion: object, m: object) -> None:
+    """Each end of a margin against the direct scan, one case per call: at the end safe, one
+    resolution step beyond it not (the safe set need not be an interval further out: a peak is
+    not monotone in the stiffness, as the impact's timing shifts); an end with nothing unsafe
+    beyond it safe at the furthest value tried."""
+    from peginsert.planner.margins import NONE_FOUND
+
+    q, r = m.quantity, m.resolution  # type: ignore[attr-defined]
+    assert _scan(s, motion, q, np.array([m.assumed])).all()  # type: ignore[attr-defined]
+    if m.status_above == NONE_FOUND:  # type: ignore[attr-defined]
+        assert _scan(s, motion, q, np.array([m.verified_up_to])).all()  # type: ignore[attr-defined]
+    else:
+        up = m.upper * np.array([1.0, 1 + r])  # type: ignore[attr-defined]
+        assert _scan(s, motion, q, up).tolist() == [True, False], (q, "upper")
+    if m.status_below == NONE_FOUND:  # type: ignore[attr-defined]
+        assert _scan(s, motion, q, np.array([m.verified_from])).all()  # type: ignore[attr-defined]
+    else:
+        down = m.lower * np.array([1.0, 1 / (1 + r)])  # type: ignore[attr-defined]
+        assert _scan(s, motion, q, down).tolist() == [True, False], (q, "lower")
+
+
 @pytest.mark.parametrize("variant", ["default", "looser limit"])
 def test_the_margin_search_agrees_with_a_direct_scan(variant: str) -> None:
     s = Scenario.default() if variant == "default" else Scenario.default().replace(force_limit=150.0)
     p = plan_insertion(s, baseline=False)
     m = p.margins["contact_stiffness"]
-    assert m.assumed == s.contact.stiffness and 1.0 < m.factor < 16.0
-    # Just below the boundary safe, just above it not, within the stated resolution.
-    below = m.safe_up_to * np.array([0.9, 1.0])
-    above = m.safe_up_to * (1 + m.resolution) * np.array([1.0, 1.1])
-    safe = _scan(s, p.recommended, "contact_stiffness", np.concatenate([below, above]))
-    assert safe.tolist() == [True, True, False, False]
+    assert m.assumed == s.contact.stiffness and 1.0 < m.upper_factor < 16.0
+    _assert_ends_match_a_scan(s, p.recommended, m)
     assert m.peak_at_half_n < p.recommended.peak_force_n < m.peak_at_double_n
+
+
+def test_two_sided_margins_with_the_sensor_find_both_ends_and_say_thin_margin() -> None:
+    """Issue 24: with the README's [sensor] table the touch-triggered plan is fragile to a softer
+    contact as well as to a stiffer one. Both ends of every margin agree with a direct scan, the
+    verdict says THIN MARGIN naming the end, and the report and JSON give both ends."""
+    from peginsert.report import margin_lines
+    from peginsert.sensor import WristSensor
+
+    s = Scenario.default().replace(sensor=WristSensor())
+    p = plan_insertion(s, baseline=False)
+    assert p.recommended is not None and p.recommended.touch_triggered
+    k = p.margins["contact_stiffness"]
+    assert 1.0 < k.lower_factor < 1.5 and k.status_below == "over_force_limit"
+    for m in p.margins.values():
+        _assert_ends_match_a_scan(s, p.recommended, m)
+    assert "THIN MARGIN on the contact stiffness (safe only from" in p.verdict
+    line = next(x for x in margin_lines(p.margins, "", "") if x.startswith("contact stiffness"))
+    assert f"safe from {k.lower:.3g} to {k.upper:.3g} N/m" in line and "over force limit below" in line
+    d = k.to_dict()
+    assert d["lower"] == {"value": k.lower, "factor": k.lower_factor, "status": "over_force_limit"}
+    assert d["upper"]["value"] == k.upper and d["factor"] == min(k.lower_factor, k.upper_factor)
 
 
 def test_friction_margin_and_the_verdict_names_a_thin_margin(plan: object) -> None:
     f = plan.margins["friction"]  # type: ignore[attr-defined]
     assert f.assumed == Scenario.default().friction and (f.factor > 1.0 or math.isinf(f.factor))
-    k = plan.margins["contact_stiffness"]  # type: ignore[attr-defined]
     thin = "THIN MARGIN" in plan.verdict  # type: ignore[attr-defined]
-    assert thin == (k.factor < 1.5 or f.factor < 1.5)
+    assert thin == any(m.factor < 1.5 for m in plan.margins.values())  # type: ignore[attr-defined]
 
 
 def test_a_stiff_contact_is_verified_at_a_finer_step_not_refused() -> None:
@@ -83,11 +121,11 @@ def test_margins_in_json_and_vplus(plan: object) -> None:
     from peginsert.export import chosen_of_plan, plan_to_dict, vplus_text
 
     d = plan_to_dict(plan)["margins"]  # type: ignore[arg-type]
-    assert set(d) == {"contact_stiffness", "friction"}
+    assert set(d) == {"contact_stiffness", "friction", "contact_damping"}
     assert {"contact_stiffness_n_per_m", "peak_at_half_n", "peak_at_double_n"} <= set(d["contact_stiffness"])
     chosen = chosen_of_plan(plan)  # type: ignore[arg-type]
     text = vplus_text(chosen.plan_file, chosen.margins)
-    assert "contact stiffness: safe up to" in text and "; " in text
+    assert "contact stiffness: safe from" in text and "; " in text
 
 
 def test_loguniform_samples_follow_scipy() -> None:
@@ -116,7 +154,7 @@ def test_a_study_with_the_stiffness_varied_fails_where_the_scan_says(plan: objec
 
     s = Scenario.default()
     m = plan.margins["contact_stiffness"]  # type: ignore[attr-defined]
-    lo, hi = 0.5 * m.safe_up_to, 2.0 * m.safe_up_to
+    lo, hi = 0.5 * m.upper, 2.0 * m.upper
     spec = ToleranceSpec([Tolerance.loguniform("contact_stiffness", lo, hi)])
     evaluator = PlanEvaluator.from_plan(plan)
     result = run_study(spec, evaluator, n=64, sampler="sobol", seed=3, progress=False, out_dir=None)
@@ -126,7 +164,7 @@ def test_a_study_with_the_stiffness_varied_fails_where_the_scan_says(plan: objec
     x = draw(spec, sampler="sobol", seed=3, n=64, start=0, stop=64)["contact_stiffness"]
     out = evaluator.evaluate({"contact_stiffness": x})
     inserted = out["status"] == 0
-    boundary = m.safe_up_to * (1 + m.resolution)
-    assert inserted[x <= m.safe_up_to].all() and not inserted[x > boundary].any()
+    boundary = m.upper * (1 + m.resolution)
+    assert inserted[x <= m.upper].all() and not inserted[x > boundary].any()
     assert result.counts["inserted"] == int(inserted.sum())
     del s

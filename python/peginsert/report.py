@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from peginsert.geometry import clearance
 from peginsert.planner import Motion, Plan
 from peginsert.planner.guard import guard_stop
-from peginsert.planner.margins import Margin
+from peginsert.planner.margins import NONE_FOUND, Margin
 
 __all__ = ["margin_lines", "plan_report"]
 
@@ -181,19 +181,36 @@ def _peak(x: float, status: str) -> str:
 
 
 def margin_lines(margins: Mapping[str, Margin] | None, first: str, rest: str) -> list[str]:
-    """A plan's margins on its assumptions, one line each (none without margins)."""
+    """A plan's margins on its assumptions, one line each (none without margins): the interval
+    of values over which the same motion stays safe, both ends, and the peaks at half and twice
+    the assumed value."""
     out: list[str] = []
-    for q, m in (margins or {}).items():
-        name = "contact stiffness" if q == "contact_stiffness" else "friction"
-        unit = f" {m.unit}" if m.unit != "1" else ""
-        if math.isnan(m.safe_up_to):
-            up = "not safe at the assumed value"
-        elif math.isinf(m.safe_up_to):
-            up = f"safe up to at least {m.verified_up_to:.3g}{unit}, the largest tried"
-        else:
-            up = f"safe up to {m.safe_up_to:.3g}{unit} ({m.factor:.2f}x the assumed {m.assumed:.3g}, within {100 * m.resolution:.0f} %)"
+    for m in (margins or {}).values():
         out.append(
-            f"{first if not out else rest}{name}: {up}; peak {_peak(m.peak_at_half_n, m.status_at_half)} at half, "
+            f"{first if not out else rest}{m.name}: {margin_span(m)}; peak "
+            f"{_peak(m.peak_at_half_n, m.status_at_half)} at half, "
             f"{_peak(m.peak_at_double_n, m.status_at_double)} at twice the assumed value"
         )
     return out
+
+
+def margin_span(m: Margin) -> str:
+    """Where a margin's motion stays safe, in words."""
+    unit = f" {m.unit}" if m.unit != "1" else ""
+    if math.isnan(m.factor):
+        return f"not safe at the assumed {m.assumed:.3g}{unit} ({m.status_below.replace('_', ' ')})"
+    lo = f"{m.lower:.3g}" + (" (the smallest tried)" if m.status_below == NONE_FOUND and m.lower > 0 else "")
+    if m.assumed == 0:
+        lo = "0"
+    hi = f"{m.verified_up_to:.3g} (the largest tried)" if math.isinf(m.upper) else f"{m.upper:.3g}"
+    span = f"safe from {lo} to {hi}{unit}"
+    if m.assumed > 0:
+        span += f", {m.factors_text()} the assumed {m.assumed:.3g}"
+    beyond = [
+        f"{status.replace('_', ' ')} {side}"
+        for status, side in ((m.status_below, "below"), (m.status_above, "above"))
+        if status != NONE_FOUND
+    ]
+    if beyond:
+        span += f" (each end within {100 * m.resolution:.0f} %; beyond it: {', '.join(beyond)})"
+    return span

@@ -275,8 +275,8 @@ class Plan:
         from peginsert.planner.settings import SETTINGS
 
         thin = [
-            f"{'the contact stiffness' if q == 'contact_stiffness' else 'the friction'} only {m.factor:.2f}x"
-            for q, m in (self.margins or {}).items()
+            f"the {m.name} (safe only from {m.factors_text()} the assumed value)"
+            for m in (self.margins or {}).values()
             if not m.factor >= SETTINGS.margin_warn_factor
         ]
-        return f"; THIN MARGIN on {' and '.join(thin)} the assumed value" if thin else ""
+        return f"; THIN MARGIN on {' and '.join(thin)}" if thin else ""
