@@ -323,3 +323,9 @@ def test_the_prismatic_joints_velocity_limit_is_the_quills_full_speed(tmp_path: 
     assert text != path.read_text()
     (tmp_path / "slow.urdf").write_text(text)
     assert robot_from_urdf(tmp_path / "slow.urdf", SERVO).quill_full_speed == default
+
+
+def test_a_servo_file_that_is_a_device_is_refused_not_read(tmp_path: Path) -> None:
+    """Issue 24: ``servo=`` naming a device (or a FIFO) was read forever; it is refused, named."""
+    with pytest.raises(ConfigError, match=r"/dev/zero.*this is a device"):
+        robot_from_urdf(scara_urdf(tmp_path / "arm.urdf"), "/dev/zero")

@@ -22,6 +22,7 @@ __all__ = [
     "atomic_path",
     "check_input_file",
     "check_output_file",
+    "not_regular",
     "read_text_checked",
     "write_text_atomic",
 ]
@@ -41,10 +42,24 @@ def check_input_file(field: str, path: _Path) -> Path:
         mode = p.stat().st_mode
     except OSError as e:
         raise ParameterError(field, fspath(path), f"an existing, readable file ({e.strerror})") from None
-    if not stat.S_ISREG(mode):
-        kind = "a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else "not a regular file"
+    kind = not_regular(mode)
+    if kind is not None:
         raise ParameterError(field, fspath(path), f"a regular file (this is {kind})")
     return p
+
+
+def not_regular(mode: int) -> str | None:
+    """What a file of ``st_mode`` ``mode`` is, in words, when it is not a regular file (None when
+    it is): one that would be read forever or not at all."""
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "not a regular file"
 
 
 def read_text_checked(field: str, path: _Path, *, max_bytes: int = MAX_INPUT_BYTES) -> str:

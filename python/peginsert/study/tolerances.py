@@ -225,7 +225,12 @@ class Tolerance:
             return np.asarray(np.clip(lo + uu * (hi - lo), lo, hi), dtype=np.float64)
         if self.distribution == "loguniform":
             lo, hi = cast(tuple[float, float], self.bounds)
-            return np.asarray(np.clip(lo * np.exp(uu * math.log(hi / lo)), lo, hi), dtype=np.float64)
+            ratio = hi / lo
+            if math.isfinite(ratio):
+                return np.asarray(np.clip(lo * np.exp(uu * math.log(ratio)), lo, hi), dtype=np.float64)
+            # Bounds whose ratio overflows (1e-300 and 1e300): in log space, where it does not.
+            log_lo, log_hi = math.log(lo), math.log(hi)
+            return np.asarray(np.clip(np.exp(log_lo + uu * (log_hi - log_lo)), lo, hi), dtype=np.float64)
         mean, sigma = cast(float, self.mean), cast(float, self.sigma)
         if self.bounds is None:
             return np.asarray(mean + sigma * special.ndtri(uu), dtype=np.float64)
