@@ -155,6 +155,31 @@ def test_the_cli_prints_json_and_writes_the_robot(tmp_path: Path, capsys: pytest
     assert "Kp1" in capsys.readouterr().out
 
 
+def test_the_cli_never_writes_over_its_inputs_or_one_output_over_another(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 24: ``--write`` onto the prior robot it reads, ``--write`` and ``--plot`` onto one
+    file, and ``--write`` onto an existing file without ``--force`` are refused before any work,
+    naming the flag; nothing is written."""
+    static = str(static_csv(tmp_path))
+    prior = tmp_path / "prior.toml"
+    prior.write_text(PRIOR.to_toml(), encoding="utf-8")
+    before = prior.read_bytes()
+    assert main(["identify", "--static", static, "--robot", str(prior), "--write", str(prior)]) == 2
+    err = capsys.readouterr().err
+    assert "--write" in err and "another file than the input" in err and prior.read_bytes() == before
+    same = tmp_path / "same.png"
+    assert main(["identify", "--static", static, "--write", str(same), "--plot", str(same)]) == 2
+    err = capsys.readouterr().err
+    assert "--plot" in err and "both would be written" in err and not same.exists()
+    existing = tmp_path / "mine.toml"
+    existing.write_text("# mine\n", encoding="utf-8")
+    assert main(["identify", "--static", static, "--write", str(existing)]) == 2
+    assert "add --force" in capsys.readouterr().err and existing.read_text(encoding="utf-8") == "# mine\n"
+    assert main(["identify", "--static", static, "--write", str(existing), "--force"]) == 0
+    assert pg.Scara.from_toml(existing).name
+
+
 # -- bad input ----------------------------------------------------------------------------------
 
 

@@ -24,6 +24,7 @@ __all__ = [
     "check_output_file",
     "not_regular",
     "read_text_checked",
+    "same_file",
     "write_text_atomic",
 ]
 
@@ -78,8 +79,8 @@ def read_text_checked(field: str, path: _Path, *, max_bytes: int = MAX_INPUT_BYT
 
 def check_output_file(field: str, path: _Path, *, overwrite: bool = True, inputs: Sequence[_Path | None] = ()) -> Path:
     """``path`` as a :class:`~pathlib.Path`, checked before any work: a file name (not a
-    directory) in an existing, writable directory, not one of ``inputs``, and, unless
-    ``overwrite``, not an existing file. ``ParameterError`` on ``field`` otherwise."""
+    directory) in an existing, writable directory, not one of ``inputs`` (existing or not:
+    :func:`same_file`), and, unless ``overwrite``, not an existing file. ``ParameterError`` on ``field`` otherwise."""
     p = Path(fspath(path))
     value = fspath(path)
     if p.is_dir():
@@ -89,15 +90,24 @@ def check_output_file(field: str, path: _Path, *, overwrite: bool = True, inputs
         raise ParameterError(field, value, f"a file in an existing directory ({fspath(parent)} is not one)")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ParameterError(field, value, f"a file in a writable directory ({fspath(parent)} is not writable)")
+    for other in inputs:
+        if other is not None and same_file(p, Path(fspath(other))):
+            raise ParameterError(field, value, f"another file than the input {fspath(other)}")
     if p.exists():
         if not p.is_file():
             raise ParameterError(field, value, "a regular file (this exists and is not one)")
         if not overwrite:
             raise ParameterError(field, value, "a file that does not exist yet (add --force to replace it)")
-        for other in inputs:
-            if other is not None and Path(fspath(other)).exists() and os.path.samefile(p, fspath(other)):
-                raise ParameterError(field, value, f"another file than the input {fspath(other)}")
     return p
+
+
+def same_file(a: _Path, b: _Path) -> bool:
+    """Whether ``a`` and ``b`` name one file: the same file where both exist (links included),
+    the same absolute path where either does not yet."""
+    pa, pb = Path(fspath(a)), Path(fspath(b))
+    if pa.exists() and pb.exists():
+        return os.path.samefile(pa, pb)
+    return pa.resolve() == pb.resolve()
 
 
 @contextlib.contextmanager

@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 from collections.abc import Sequence
 from decimal import Decimal
 
 from peginsert.errors import ParameterError
-from peginsert.files import check_input_file, check_output_file
+from peginsert.files import check_input_file, check_output_file, same_file
 
 __all__ = ["EXIT_CODES", "check_paths", "count", "exit_codes_text", "probability", "timeout"]
 
@@ -98,6 +97,6 @@ def check_paths(args: argparse.Namespace, inputs: Sequence[tuple[str, str]] = IN
             overwrite = name != "write_config" or bool(getattr(args, "force", False))
             check_output_file(flag, value, overwrite=overwrite, inputs=given)
             for other_flag, other in written:
-                if os.path.realpath(value) == os.path.realpath(other):
+                if same_file(value, other):
                     raise ParameterError(flag, value, f"another file than {other_flag} {other} (both would be written)")
             written.append((flag, value))

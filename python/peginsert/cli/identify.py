@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from peginsert.cli.common import exit_codes_text
-from peginsert.files import check_input_file, check_output_file
+from peginsert.errors import ParameterError
+from peginsert.files import check_input_file, check_output_file, same_file
 
 __all__ = ["add_parser", "run"]
 
@@ -52,6 +53,7 @@ def add_parser(commands: Any) -> None:
     )
     p.add_argument("--write", metavar="FILE.toml", help="write the identified robot")
     p.add_argument("--plot", metavar="FILE.png", help="draw the measured and fitted responses (needs peginsert[plot])")
+    p.add_argument("--force", action="store_true", help="let --write and --plot replace existing files")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
     p.set_defaults(run=run)
 
@@ -73,14 +75,19 @@ def run(args: argparse.Namespace) -> int:
     for flag, f in (("--static", args.static), ("--step", args.step), ("--modal", args.modal)):
         if f is not None:
             check_input_file(flag, f)
+    robot_file = args.robot_source is not None and args.robot_source not in robot_names()
+    if robot_file:
+        inputs.append(args.robot_source)
     if args.write is not None:
-        check_output_file("--write", args.write, inputs=inputs)
+        check_output_file("--write", args.write, overwrite=args.force, inputs=inputs)
     if args.plot is not None:
         from peginsert.plots import check_plot_path
 
-        check_output_file("--plot", args.plot, inputs=inputs + ([args.write] if args.write else []))
+        check_output_file("--plot", args.plot, overwrite=args.force, inputs=inputs)
+        if args.write is not None and same_file(args.plot, args.write):
+            raise ParameterError("--plot", args.plot, f"another file than --write {args.write} (both would be written)")
         check_plot_path(args.plot, field="--plot")
-    if args.robot_source is None or args.robot_source in robot_names() or not Path(args.robot_source).exists():
+    if not robot_file or not Path(args.robot_source).exists():
         robot = load_robot(args.robot_source or "adept_one", field="--robot")
     else:
         check_input_file("--robot", args.robot_source)
