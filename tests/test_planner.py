@@ -115,8 +115,9 @@ def test_the_verified_plans_are_under_the_limit(plans: dict[str, Plan], name: st
         assert m.safe
         assert m.peak_force_n <= s.force_limit
         assert m.verification.ok
-        # The same number again from an independent run of the same command.
-        assert reverify(s, m) == m.peak_force_n
+        # The same number again from an independent run of the same command, at the step it
+        # was verified at (finer than the scenario's where its peak came near the limit).
+        assert m.verified_dt <= s.dt and reverify(s.replace(dt=m.verified_dt), m) == m.peak_force_n
         assert max(v for v in m.peak_by_phase_n.values() if not math.isnan(v)) == m.peak_force_n
     # The varying plan is the point: faster than the safe constant speed.
     assert p.varying.cycle_time_s < p.baseline.cycle_time_s and p.speedup > 1.0

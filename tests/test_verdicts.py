@@ -174,3 +174,35 @@ def test_a_response_that_did_not_run_crosses_nothing() -> None:
     assert not r.ok
     t, z, t_cross = crossing_profile(DEFAULT, r)
     assert t_cross == math.inf and t.shape == z.shape
+
+
+# -- converged verdicts (issue 24) ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("cell", ["no sensor", "sensor"])
+def test_the_default_plans_verdicts_hold_at_a_tenth_of_the_step(cell: str) -> None:
+    """Every form of the default plan, with and without the README's sensor, re-verified at
+    dt/10 gets the same verdict; a motion whose peak came within the converge band of the limit
+    was verified at a finer step than the scenario's, and the report says so."""
+    from peginsert.planner.verify import verify_motion
+    from peginsert.report import plan_report
+    from peginsert.sensor import WristSensor
+
+    s = DEFAULT if cell == "no sensor" else DEFAULT.replace(sensor=WristSensor())
+    plan = plan_insertion(s)
+    fine = s.replace(dt=s.dt / 10)
+    near = []
+    for form in ("varying", "segments", "baseline"):
+        m = getattr(plan, form)
+        if m is None:
+            continue
+        again = verify_motion(fine, m.commanded, m.window_start, m.cycle_time_s, m.program)
+        assert again.safe == m.safe, (form, m.peak_force_n, again.peak_force_n)
+        close = abs(m.peak_force_n - s.force_limit) <= SETTINGS.converge_band * s.force_limit
+        assert (m.verified_dt < s.dt) == close and m.verified_dt >= s.dt / 2**SETTINGS.converge_halvings
+        if m.verified_dt < s.dt:
+            near.append(m)
+    if cell == "no sensor":
+        # The default segments plan peaks within 2 % of the limit: verified finer, and said so.
+        assert plan.segments is not None and plan.segments in near
+        assert f"verified at dt = {plan.segments.verified_dt:g} s" in plan_report(plan)

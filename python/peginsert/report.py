@@ -11,6 +11,7 @@ from peginsert.geometry import clearance
 from peginsert.planner import Motion, Plan
 from peginsert.planner.guard import guard_stop
 from peginsert.planner.margins import NONE_FOUND, Margin
+from peginsert.planner.settings import SETTINGS
 
 __all__ = ["margin_lines", "plan_report"]
 
@@ -90,10 +91,12 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan", form: str | None =
     lines.append("")
     touch = "touch-triggered " if s.sensor is not None else ""
     if plan.varying is not None:
-        lines += _motion_table(f"{touch}varying-speed plan (verified)", plan.varying, s.force_limit_kind)
+        lines += _motion_table(f"{touch}varying-speed plan (verified)", plan.varying, s.force_limit_kind, s.dt)
         lines += _touch_lines(plan, plan.varying)
     if plan.segments is not None:
-        lines += _motion_table(f"{touch}constant-speed segments, V+ form (verified)", plan.segments, s.force_limit_kind)
+        lines += _motion_table(
+            f"{touch}constant-speed segments, V+ form (verified)", plan.segments, s.force_limit_kind, s.dt
+        )
         lines += _touch_lines(plan, plan.segments)
     if plan.baseline is not None:
         b = plan.baseline
@@ -159,9 +162,15 @@ def _touch_lines(plan: Plan, m: Motion) -> list[str]:
     ]
 
 
-def _motion_table(title: str, m: Motion, kind: str) -> list[str]:
+def _motion_table(title: str, m: Motion, kind: str, dt: float) -> list[str]:
+    converged = (
+        f", verified at dt = {m.verified_dt:g} s (its peak within {100 * SETTINGS.converge_band:g} % of the limit at "
+        f"{dt:g} s; the verdict no longer changes)"
+        if m.verified_dt < dt
+        else ""
+    )
     lines = [
-        f"  {title}: cycle {m.cycle_time_s:.3f} s, peak {m.peak_force_n:.1f} N",
+        f"  {title}: cycle {m.cycle_time_s:.3f} s, peak {m.peak_force_n:.1f} N{converged}",
         f"    {'phase':<10}{'depth (mm)':>20}{'time (s)':>18}{'speed (max)':>22}{f'peak {kind}':>16}",
     ]
     for seg in m.segments:

@@ -125,6 +125,9 @@ class Motion:
         and its command is the one verified.
     react_time : float
         Profile time at which the controller reacted to the detected touch (s; NaN if none).
+    verified_dt : float
+        The step of the verification (s): the scenario's, or a fraction of it where the peak
+        came within ``SETTINGS.converge_band`` of the limit (NaN: not recorded).
     """
 
     profile: CommandProfile
@@ -140,6 +143,7 @@ class Motion:
     command: TouchTriggered | None = None
     program: Program | None = None
     react_time: float = math.nan
+    verified_dt: float = math.nan
 
     @property
     def touch_triggered(self) -> bool:

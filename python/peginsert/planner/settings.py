@@ -76,6 +76,13 @@ class PlannerSettings:
         A plan whose margin on either is below this factor says so in its verdict line.
     margin_friction_floor : float, default 0.05
         The friction scan's base when the scenario assumes no friction at all.
+    converge_band : float, default 0.02
+        A verified motion whose peak comes within this fraction of the force limit (either
+        side) is verified again at half the step, a quarter, ... until its verdict no longer
+        changes (:func:`~peginsert.planner.verify.verify_motion`): a verdict at the limit that
+        the step does not resolve is not given.
+    converge_halvings : int, default 4
+        At most this many halvings (a sixteenth of the scenario's step).
     crossing_pieces : int, default 8
         A varying crossing is run as this many straight-line moves at constant speeds (what a
         controller program executes): the unguarded plan's at the mean speed of its designed
@@ -107,6 +114,8 @@ class PlannerSettings:
     margin_max_factor: float = 16.0
     margin_warn_factor: float = 1.5
     margin_friction_floor: float = 0.05
+    converge_band: float = 0.02
+    converge_halvings: int = 4
     crossing_pieces: int = 8
 
 

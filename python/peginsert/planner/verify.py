@@ -81,6 +81,35 @@ def judge(scenario: Scenario, batch: InsertionBatch, i: int, depth: float | None
     return safe, peak, moment
 
 
+def _converged(
+    scenario: Scenario, command: Command, start: float, end: float
+) -> tuple[Scenario, InsertionBatch, tuple[bool, float, float]]:
+    """The verification of ``command`` at the scenario's step and, where its peak comes within
+    ``SETTINGS.converge_band`` of the force limit (either side), again at half the step, a
+    quarter, ... (at most ``SETTINGS.converge_halvings`` times) until two successive steps give
+    the same verdict and the peak moves less between them than its distance to the limit: the
+    scenario at the step used, its batch and ``judge``'s verdict there. Under error-controlled
+    steps, the scenario's own (its tolerances decide the step)."""
+    batch = verify_batch(scenario, [command], [start], [end], samples=True)
+    verdict = judge(scenario, batch, 0)
+    if scenario.error_control is not None:
+        return scenario, batch, verdict
+    limit = scenario.force_limit
+    s = scenario
+    for _ in range(SETTINGS.converge_halvings):
+        peak = verdict[1]
+        if not (math.isfinite(peak) and abs(peak - limit) <= SETTINGS.converge_band * limit):
+            break
+        finer = s.replace(dt=s.dt / 2)
+        finer_batch = verify_batch(finer, [command], [start], [end], samples=True)
+        finer_verdict = judge(finer, finer_batch, 0)
+        stable = finer_verdict[0] == verdict[0] and abs(finer_verdict[1] - peak) < abs(peak - limit)
+        s, batch, verdict = finer, finer_batch, finer_verdict
+        if stable:
+            break
+    return s, batch, verdict
+
+
 def verify_motion(
     scenario: Scenario, command: Command, start: float, end: float, program: Program | None = None
 ) -> Motion:
@@ -88,8 +117,7 @@ def verify_motion(
     ``program`` it comes from, if given). For a touch-triggered command ``end`` is its latest
     end; the motion's profile, cycle time and phases are those the verified case followed, with
     its reaction."""
-    batch = verify_batch(scenario, [command], [start], [end], samples=True)
-    safe, peak, moment = judge(scenario, batch, 0)
+    scenario, batch, (safe, peak, moment) = _converged(scenario, command, start, end)
     run = batch[0]
     triggered = command if isinstance(command, TouchTriggered) else None
     react = math.nan
@@ -114,7 +142,20 @@ def verify_motion(
             )
         )
     return Motion(
-        profile, run, start, end, peak, by_phase, moment, run.final_depth, safe, segments, triggered, program, react
+        profile,
+        run,
+        start,
+        end,
+        peak,
+        by_phase,
+        moment,
+        run.final_depth,
+        safe,
+        segments,
+        triggered,
+        program,
+        react,
+        scenario.dt,
     )
 
 
