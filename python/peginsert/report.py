@@ -103,7 +103,7 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan", form: str | None =
         v = b.segments[0].speed if b.segments else math.nan
         lines.append(
             f"  safe constant speed (baseline): {v * 1e3:.2f} mm/s = {100 * v / s.robot.quill_full_speed:.2f} % of full speed, "
-            f"cycle {b.cycle_time_s:.3f} s, verified peak {b.peak_force_n:.1f} N"
+            f"cycle {b.cycle_time_s:.3f} s, verified peak {b.peak_force_n:.1f} N{_converged(b, s.dt)}"
         )
     best = plan.recommended
     if best is not None and plan.baseline is not None and best is not plan.baseline:
@@ -162,15 +162,19 @@ def _touch_lines(plan: Plan, m: Motion) -> list[str]:
     ]
 
 
-def _motion_table(title: str, m: Motion, kind: str, dt: float) -> list[str]:
-    converged = (
+def _converged(m: Motion, dt: float) -> str:
+    """Where a motion was verified at a finer step than the scenario's ``dt``, what and why."""
+    if not m.verified_dt < dt:
+        return ""
+    return (
         f", verified at dt = {m.verified_dt:g} s (its peak within {100 * SETTINGS.converge_band:g} % of the limit at "
         f"{dt:g} s; the verdict no longer changes)"
-        if m.verified_dt < dt
-        else ""
     )
+
+
+def _motion_table(title: str, m: Motion, kind: str, dt: float) -> list[str]:
     lines = [
-        f"  {title}: cycle {m.cycle_time_s:.3f} s, peak {m.peak_force_n:.1f} N{converged}",
+        f"  {title}: cycle {m.cycle_time_s:.3f} s, peak {m.peak_force_n:.1f} N{_converged(m, dt)}",
         f"    {'phase':<10}{'depth (mm)':>20}{'time (s)':>18}{'speed (max)':>22}{f'peak {kind}':>16}",
     ]
     for seg in m.segments:
