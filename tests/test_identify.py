@@ -180,6 +180,26 @@ def test_the_cli_never_writes_over_its_inputs_or_one_output_over_another(
     assert pg.Scara.from_toml(existing).name
 
 
+def test_copied_rows_count_once_and_one_push_repeated_is_refused(tmp_path: Path) -> None:
+    """Issue 24: rows that repeat an earlier row exactly are copies, not measurements. Five copies
+    of every row give the fit and the standard errors of the rows once (they used to shrink the
+    errors by sqrt(5)), and the report names the rows; one push written twenty times is fewer
+    distinct rows than parameters, refused, saying so (it used to be "determined" at 1e-13)."""
+    rows = static_rows(np.random.default_rng(0))
+    once = identify(PRIOR, static=write_csv(tmp_path / "once.csv", list(STATIC_COLUMNS), rows))
+    copied = identify(PRIOR, static=write_csv(tmp_path / "copies.csv", list(STATIC_COLUMNS), rows * 5))
+    for a, b in zip(once.parameters, copied.parameters):
+        assert b.value == pytest.approx(a.value, rel=1e-9) and b.standard_error == pytest.approx(
+            a.standard_error, rel=1e-6, nan_ok=True
+        )
+    assert len(copied.duplicate_rows["static"]) == 4 * len(rows) and once.duplicate_rows == {}
+    assert copied.duplicate_rows["static"][0] == len(rows) + 2  # the file's row number (header = 1)
+    assert any(line.startswith("  duplicates    static: rows") for line in copied.lines())
+    with pytest.raises(pg.ConfigError) as e:
+        identify(PRIOR, static=write_csv(tmp_path / "one.csv", list(STATIC_COLUMNS), [rows[0]] * 20))
+    assert "distinct data rows" in str(e.value) and "19 rows that repeat an earlier row" in str(e.value)
+
+
 # -- bad input ----------------------------------------------------------------------------------
 
 

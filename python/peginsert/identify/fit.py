@@ -140,6 +140,14 @@ def identify(
     s = static if isinstance(static, StaticData) or static is None else read_static_csv(static, prior)
     m = modal if isinstance(modal, ModalData) or modal is None else read_modal_csv(modal, prior)
     st = step if isinstance(step, StepData) or step is None else read_step_csv(step, prior, cfg)
+    # A row that repeats an earlier one exactly is a copy, not a second measurement: counted
+    # once, so that copies neither shrink the standard errors nor count as data.
+    duplicates: dict[str, tuple[int, ...]] = {}
+    if s is not None:
+        s, duplicates["static"] = _distinct(s, np.column_stack([s.q, s.wrench_hand, s.deflection_hand]))
+    if m is not None:
+        m, duplicates["modal"] = _distinct(m, np.column_stack([m.q, m.mode, m.frequency_hz, m.damping_ratio]))
+    duplicates = {k: v for k, v in duplicates.items() if v}
     fitted: list[tuple[str, int]] = [("servo_stiffness", j) for j in range(3)]
     if m is not None or st is not None:
         fitted += [("servo_damping", j) for j in range(3)]
@@ -149,7 +157,7 @@ def identify(
         )
     for g in dict.fromkeys(groups):
         fitted += list(FIT_GROUPS[g])
-    _check_counts(s, m, st, fitted)
+    _check_counts(s, m, st, fitted, duplicates)
 
     base: dict[str, Any] = prior.to_dict()
     x0 = np.log([base[f][j] for f, j in fitted])
@@ -205,7 +213,7 @@ def identify(
     jac = _jacobian(lambda y: raw(y)[0] / sigma, x, cfg.jacobian_step, workers)
     r_w = r_units / sigma
     n, p = r_w.size, x.size
-    s2 = float(r_w @ r_w) / max(n - p, 1)
+    s2 = float(r_w @ r_w) / (n - p) if n > p else math.nan
     inputs = None
     if st is not None and st.wrench_covariance is not None:
         a = np.zeros((n, 3 * len(st.tests)))
@@ -242,7 +250,12 @@ def identify(
         i = fitted.index(key)
         names.append(label)
         reasons = []
-        if unseen[i]:
+        if n <= p:
+            reasons.append(
+                f"no residual degrees of freedom ({n} residuals for {p} parameters): the fit is exact and its "
+                "uncertainty unknown; add tests at other poses or loads"
+            )
+        elif unseen[i]:
             reasons.append("the data does not see it: a null direction of the residuals' Jacobian")
         elif not se[i] <= values[i]:
             reasons.append(f"standard error {se[i]:.3g} > value {values[i]:.3g}")
@@ -283,6 +296,7 @@ def identify(
         modal=m,
         step=st,
         settings=cfg,
+        duplicate_rows=duplicates,
     )
 
 
@@ -504,8 +518,25 @@ def _workers(settings: IdentifySettings) -> int:
     return max(1, settings.threads if settings.threads is not None else (os.cpu_count() or 1))
 
 
+def _distinct(data: Any, key: _F64) -> tuple[Any, tuple[int, ...]]:
+    """``data`` (static or modal) without the rows whose ``key`` row repeats an earlier one
+    exactly, and the file row numbers of those left out."""
+    _, first = np.unique(key, axis=0, return_index=True)
+    keep = np.sort(first)
+    if keep.size == key.shape[0]:
+        return data, ()
+    dropped = np.setdiff1d(np.arange(key.shape[0]), keep)
+    fields = {f: getattr(data, f) for f in data.__dataclass_fields__}
+    out = type(data)(**{f: v[keep] if isinstance(v, np.ndarray) else v for f, v in fields.items()})
+    return out, tuple(int(r) for r in data.rows[dropped])
+
+
 def _check_counts(
-    s: StaticData | None, m: ModalData | None, st: StepData | None, fitted: list[tuple[str, int]]
+    s: StaticData | None,
+    m: ModalData | None,
+    st: StepData | None,
+    fitted: list[tuple[str, int]],
+    duplicates: dict[str, tuple[int, ...]] | None = None,
 ) -> None:
     data = [d for d in (s, st, m) if d is not None]
     n_rows = sum(int(d.rows.size) for d in data)
@@ -513,10 +544,13 @@ def _check_counts(
     n_params = len(fitted)
     if n_rows < n_params:
         labels = ", ".join(_PARAMETERS[k][0] for k in fitted)
+        copies = sum(len(v) for v in (duplicates or {}).values())
+        also = f" (besides {copies} rows that repeat an earlier row exactly, counted once)" if copies else ""
         raise ConfigError(
             "rows",
             n_rows,
-            f"at least {n_params} data rows in all, one per fitted parameter ({labels}); add rows at other poses",
+            f"at least {n_params} distinct data rows in all{also}, one per fitted parameter ({labels}); "
+            "add rows at other poses",
             ", ".join(sources),
         )
     if m is not None and st is None and m.q.shape[0] < 3:

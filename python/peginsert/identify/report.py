@@ -4,7 +4,7 @@ the figure of the measured and fitted responses."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from os import PathLike
 from typing import TYPE_CHECKING, Any
 
@@ -90,6 +90,8 @@ class IdentificationReport:
         The data fitted (for :meth:`figure`).
     settings : IdentifySettings
         The tunables of the fit (the step model's time step).
+    duplicate_rows : dict of str to tuple of int
+        Per kind of data, the file rows left out as exact repeats of an earlier row.
     """
 
     robot: Scara
@@ -108,6 +110,7 @@ class IdentificationReport:
     modal: ModalData | None = None
     step: StepData | None = None
     settings: IdentifySettings = IdentifySettings()
+    duplicate_rows: dict[str, tuple[int, ...]] = field(default_factory=dict)
 
     def parameter(self, label: str) -> ParameterEstimate:
         """The estimate labelled ``label`` (``"Kp1"``)."""
@@ -155,6 +158,7 @@ class IdentificationReport:
             "not_determined_by_this_data": list(self.not_seen),
             "converged": self.converged,
             "message": self.message,
+            "duplicate_rows": {k: list(v) for k, v in self.duplicate_rows.items()},
         }
 
     def lines(self) -> list[str]:
@@ -177,6 +181,10 @@ class IdentificationReport:
             out.append(f"  undetermined  {', '.join(self.undetermined)}: fix them, or add tests at other poses")
         if self.not_seen:
             out.append(f"  not determined by this data  {', '.join(self.not_seen)} (left at the prior's values)")
+        for kind, rows in self.duplicate_rows.items():
+            out.append(
+                f"  duplicates    {kind}: rows {', '.join(map(str, rows))} repeat an earlier row exactly: counted once"
+            )
         if not self.converged:
             out.append(f"  warning       the fit did not converge: {self.message}")
         return out
