@@ -26,7 +26,8 @@ from study_double import assert_tables_identical
 
 from peginsert.geometry import Misalignment, capture
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion_batch
-from peginsert.planner import Plan, check_feasibility, plan_insertion, verify_motion
+from peginsert.planner import Plan, check_feasibility, plan_insertion
+from peginsert.planner.verify import judge, verify_batch
 from peginsert.status import Status
 from peginsert.study import (
     STUDY_STATUSES,
@@ -215,20 +216,27 @@ def _scenario_values(config: StudyConfig, names: tuple[str, ...]) -> dict[str, f
 
 @pytest.mark.parametrize("form", ["varying", "segments", "baseline"])
 def test_nominal_inputs_replay_the_plans_verification(config: StudyConfig, plan: Plan, form: str) -> None:
-    s = config.scenario
     motion = getattr(plan, form)
+    # A motion whose peak came near the limit was verified at a finer step (verify_motion's
+    # convergence): a study at the scenario's own step judges its nominal part the same.
+    assert (
+        replay(PlanEvaluator.from_plan(plan, form=form), _scenario_values(config, config.tolerances.names)).status
+        == "inserted"
+    ) == motion.safe
+    s = config.scenario.replace(dt=motion.verified_dt)
     nominal = _scenario_values(config, config.tolerances.names)
-    # With the scenario's settle time the evaluator runs the very simulation that verified the
-    # motion: the same window start (the motion's), step and duration; a case does not depend on
-    # its batch or on whether samples are recorded. The peak is then the verified one bit for bit.
-    full = replay(PlanEvaluator.from_plan(plan, form=form, settle_time=s.settle_time), nominal)
+    # At the motion's step and with the scenario's settle time the evaluator runs the very
+    # simulation that verified the motion: the same window start (the motion's), step and
+    # duration; a case does not depend on its batch or on whether samples are recorded. The peak
+    # is then the verified one bit for bit.
+    full = replay(PlanEvaluator.from_plan(plan, form=form, scenario=s, settle_time=s.settle_time), nominal)
     assert full.captured
     assert (full.status == "inserted") == motion.safe
     assert full.peak_force_n == motion.peak_force_n
     # With the evaluator's default, shorter settle (0.01 s instead of the scenario's 0.05 s) the
     # run is a prefix of that one: its peak is at most the verified peak, and equal to it when the
     # verified peak does not come in the part of the settle phase it leaves out.
-    short = replay(PlanEvaluator.from_plan(plan, form=form), nominal)
+    short = replay(PlanEvaluator.from_plan(plan, form=form, scenario=s), nominal)
     assert (short.status == "inserted") == motion.safe
     assert short.peak_force_n <= motion.peak_force_n
     before_settle = max(v for k, v in motion.peak_by_phase_n.items() if k != "settle" and math.isfinite(v))
@@ -239,8 +247,11 @@ def test_nominal_inputs_replay_the_plans_verification(config: StudyConfig, plan:
 
     # The other direction of "inserted iff safe": judged against a limit just under the verified
     # peak, the same motion is not safe and the same simulation is over the limit.
+    # (At that one step: verify_motion itself would go on to finer steps, the peak so close to the
+    # limit.)
     strict = s.replace(force_limit=motion.peak_force_n * (1 - 1e-9))
-    assert not verify_motion(strict, motion.profile, motion.window_start, motion.cycle_time_s).safe
+    batch = verify_batch(strict, [motion.profile], [motion.window_start], [motion.cycle_time_s], samples=False)
+    assert not judge(strict, batch, 0)[0]
     over = replay(PlanEvaluator.from_plan(plan, form=form, scenario=strict, settle_time=s.settle_time), nominal)
     assert over.status == "over_force_limit" and over.peak_force_n == motion.peak_force_n
     assert math.isnan(over.cycle_time_s)
