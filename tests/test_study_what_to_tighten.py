@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 from cli_call import run_cli as _main
 
-from peginsert.study.report import study_report
+from peginsert.study.report import DISPLAY_UNITS, study_report
 
 WHAT_IF = "peg_chamfer_width.sigma*=0.5"
 
@@ -84,6 +84,66 @@ def test_the_summary_leads_with_the_table_and_analyze_reprints_it(default_study:
     rc, text, err = _main("study", "--analyze", out, "--json")
     assert rc == 0, err
     assert json.loads(text)["contributors"] == d["contributors"]
+
+
+def test_analyze_draws_what_to_tighten_from_the_table_it_prints(
+    default_study: tuple[dict[str, Any], Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--analyze DIR --plot F`` writes a figure (it wrote none before, and said nothing): the
+    tornado in the printed table's order, one success-by-decile panel per failure region, each
+    panel's points the region's own success."""
+    pytest.importorskip("matplotlib")
+    import numpy as np
+
+    import peginsert.study.plots as study_plots
+
+    d, out = default_study
+    png = tmp_path / "tighten.png"
+    rc, text, err = _main("study", "--analyze", out, "--plot", png)
+    assert rc == 0, err
+    assert text.splitlines()[-1] == f"wrote the contributors' figure to {png}"
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    drawn: list[Any] = []
+    monkeypatch.setattr(study_plots, "_save", lambda fig, path: drawn.append(fig))
+    assert _main("study", "--analyze", out, "--plot", png, "--json")[0] == 0
+    (fig,) = drawn
+    c = d["contributors"]
+    (tornado,) = [a for a in fig.axes if a.get_title().startswith("what to tighten")]
+    labels = sorted(zip(tornado.get_yticks(), tornado.get_yticklabels()), key=lambda p: -p[0])
+    assert [t.get_text().split(" (")[0] for _, t in labels] == [q["name"] for q in c["quantities"]]
+    assert all(t.get_fontsize() >= 9 for _, t in labels)
+    panels = [a for a in fig.axes if a.get_title().startswith("success by decile")]
+    assert [a.get_title() for a in panels] == [f"success by decile: {r['name']}" for r in c["regions"]]
+    for ax, region in zip(panels, c["regions"], strict=True):
+        (line,) = ax.get_lines()[:1]
+        np.testing.assert_allclose(line.get_ydata(), 100 * np.asarray(region["success"]), rtol=1e-12)
+        unit = DISPLAY_UNITS.get(region["name"], ("", 1.0))[0]
+        assert ax.get_xlabel() == (f"{region['name']} ({unit})" if unit else region["name"])
+
+
+@pytest.mark.parametrize(
+    "option",
+    [
+        ("--n", "100"),
+        ("--seed", "3"),
+        ("--out", "{tmp}/x"),
+        ("--resume",),
+        ("--what-if", WHAT_IF),
+        ("--vplus", "{tmp}/p.v2"),
+    ],
+    ids=lambda o: o[0],
+)
+def test_analyze_refuses_the_options_it_cannot_honour(
+    default_study: tuple[dict[str, Any], Path], tmp_path: Path, option: tuple[str, ...]
+) -> None:
+    """Before, ``--analyze`` ignored ``--n``, ``--what-if`` and the rest without a word."""
+    _, out = default_study
+    given = [o.format(tmp=tmp_path) for o in option]
+    rc, text, err = _main("study", "--analyze", out, *given)
+    assert rc == 2 and text == "", err
+    assert err.startswith(f"peginsert study: error: {option[0]}") and f"does not apply with --analyze {out}" in err
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,18 @@ from decimal import Decimal
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, check_output_file, same_file
 
-__all__ = ["EXIT_CODES", "check_paths", "count", "exit_codes_text", "probability", "timeout"]
+__all__ = ["EXIT_CODES", "NotTogether", "check_paths", "count", "exit_codes_text", "probability", "timeout"]
+
+
+class NotTogether(ParameterError):
+    """An option that does not apply together with the others given: ``field`` is the option,
+    ``value`` what it was given (True for a flag), ``allowed`` why it does not apply and what
+    does (exit code 2)."""
+
+    def _message(self) -> str:
+        given = self.field if self.value is True else f"{self.field} {self.value!r}"
+        return f"{given} does not apply {self.allowed}"
+
 
 #: Every exit code of the ``peginsert`` commands and what it means (each command's --help, the
 #: module docstring of :mod:`peginsert.cli` and the README list these).

@@ -10,7 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from peginsert.cli.common import count, exit_codes_text, probability, timeout
+from peginsert.cli.common import NotTogether, count, exit_codes_text, probability, timeout
 from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, write_text_atomic
@@ -87,6 +87,43 @@ def add_parser(commands: Any) -> None:
     p.set_defaults(run=run)
 
 
+#: The options that change how a study runs, which ``--analyze DIR`` (no simulation, the rows
+#: already in DIR) cannot honour: refused rather than ignored.
+_NOT_WITH_ANALYZE = (
+    ("config", "--config"),
+    ("n", "--n"),
+    ("sampler", "--sampler"),
+    ("seed", "--seed"),
+    ("chunk_size", "--chunk-size"),
+    ("out", "--out"),
+    ("resume", "--resume"),
+    ("scheduler", "--scheduler"),
+    ("scheduler_file", "--scheduler-file"),
+    ("no_worst_case", "--no-worst-case"),
+    ("what_if", "--what-if"),
+    ("form", "--form"),
+    ("vplus", "--vplus"),
+    ("csv", "--csv"),
+    ("plan_out", "--plan-out"),
+)
+
+
+def _refuse_with_analyze(args: argparse.Namespace) -> None:
+    """``--analyze DIR`` reads the rows of a study already run; an option that would change the
+    study (its config, sampling, where it runs, its what-if, its exports) is refused, naming it."""
+    for name, flag in _NOT_WITH_ANALYZE:
+        value = getattr(args, name, None)
+        if value:
+            shown = ",".join(value) if isinstance(value, list) else value
+            raise NotTogether(
+                flag,
+                True if value is True else shown,
+                f"with --analyze {args.analyze}, which reads the rows already in that directory without "
+                "simulating (its what-ifs re-weight those rows): run the study again to change them; "
+                "--analyze takes --robust P (the request of its failure regions), --json and --plot",
+            )
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``peginsert study``; returns the exit code."""
     from peginsert.study.config import StudyConfig
@@ -101,6 +138,8 @@ def run(args: argparse.Namespace) -> int:
         write_text_atomic(args.write_config, text)
         print(f"wrote the default study to {args.write_config}")
         return 0
+    if args.analyze:
+        _refuse_with_analyze(args)
     if args.resume and not args.out:
         print("peginsert study: error: --resume needs --out DIR (the study to continue)", file=sys.stderr)
         return 2
@@ -114,10 +153,17 @@ def run(args: argparse.Namespace) -> int:
     if args.analyze:
         p = args.robust if args.robust else None
         table = contributors_of(args.analyze, probability=p).to_dict()
+        if args.plot:
+            from peginsert.study.plots import plot_contributors
+
+            plot_contributors(table, args.plot, source=f"the {table['n']} rows in {args.analyze}")
         if args.json:
             print(json.dumps({"contributors": table}, indent=2))
         else:
-            print("\n".join([f"peginsert study: the {table['n']} rows in {args.analyze}", *contributors_lines(table)]))
+            lines = [f"peginsert study: the {table['n']} rows in {args.analyze}", *contributors_lines(table)]
+            if args.plot:
+                lines.append(f"wrote the contributors' figure to {args.plot}")
+            print("\n".join(lines))
         return 0
     config = StudyConfig.default() if args.config is None else StudyConfig.from_toml(args.config)
     changes = {
@@ -144,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
             "> 0 with --vplus, --csv, --plan-out or --form: they hold a robust plan",
         )
     if args.form and not wants_exports(args):
-        raise ParameterError("--form", args.form, "with --vplus, --csv or --plan-out: it names the plan they hold")
+        raise NotTogether("--form", args.form, "without --vplus, --csv or --plan-out: it names the plan they hold")
     what_if = None
     if args.what_if:
         what_if = ",".join(args.what_if)

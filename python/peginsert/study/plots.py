@@ -37,7 +37,7 @@ _FORM_COLOURS = {
     "constant": "tab:gray",
 }
 
-__all__ = ["plot_study"]
+__all__ = ["plot_contributors", "plot_study"]
 
 
 def plot_study(
@@ -114,6 +114,30 @@ def plot_study(
     return fig
 
 
+def plot_contributors(contributors: dict[str, Any], path: str | PathLike[str], *, source: str) -> Figure:
+    """Draw what to tighten, from a contributors table (``ContributorsResult.to_dict()``, as
+    ``peginsert study --analyze DIR --json`` prints it): the tornado chart of every varied
+    quantity's share of failure and of the peak force's variance, then the success by decile of
+    each leading contributor with the requested probability. ``source`` says what the rows are
+    (in the title). Returns the figure written (on its own Agg canvas)."""
+    figure_cls, canvas_cls = _matplotlib()
+    regions = contributors["regions"]
+    cols = 3
+    bin_rows = (len(regions) + cols - 1) // cols
+    n_quantities = max(len(contributors["quantities"]), 1)
+    tornado_height = max(3.2, 0.45 * n_quantities + 1.2)
+    fig = figure_cls(figsize=(11.0, tornado_height + 3.2 * bin_rows))
+    canvas_cls(fig)
+    grid = fig.add_gridspec(1 + bin_rows, cols, height_ratios=[tornado_height] + [3.2] * bin_rows)
+    _plot_tornado(fig.add_subplot(grid[0, :]), contributors)
+    for i, region in enumerate(regions):
+        _plot_bins(fig.add_subplot(grid[1 + i // cols, i % cols]), region, contributors["confidence"])
+    fig.suptitle(f"what to tighten: {source}", fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+    return fig
+
+
 def _plot_tornado(ax: Any, c: dict[str, Any]) -> None:
     """The contributors as a tornado chart: per quantity (ranked, largest at the top), its share
     of failure and of the peak force's variance, with their intervals."""
@@ -137,7 +161,7 @@ def _plot_tornado(ax: Any, c: dict[str, Any]) -> None:
             lw=0.8,
         )
     ax.set_yticks(y)
-    ax.set_yticklabels([f"{q['name']} (more: {trend_word(q)})" for q in qs], fontsize=7)
+    ax.set_yticklabels([f"{q['name']} (more: {trend_word(q)})" for q in qs], fontsize=9)
     ax.axvline(0.0, color="0.3", lw=0.8)
     ax.set_xlabel(f"first-order share ({100 * c['confidence']:.0f} % CI)")
     ax.set_title(f"what to tighten: contributors to failure and to peak force ({c['method']})")
