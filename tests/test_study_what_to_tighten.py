@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 from cli_call import run_cli as _main
 
-from peginsert.study.report import DISPLAY_UNITS, study_report
+from peginsert.study.report import DISPLAY_UNITS, study_report, what_if_lines
 
 WHAT_IF = "peg_chamfer_width.sigma*=0.5"
 
@@ -81,6 +81,15 @@ def test_the_summary_leads_with_the_table_and_analyze_reprints_it(default_study:
     lines = study_report(d).splitlines()
     assert lines[1].startswith("  what to tighten") and lines[3].split()[0] == "dx"
     assert any(line.startswith("  what-if          " + WHAT_IF) for line in lines)
+    # Studied with --robust 0: no robust plan row in the what-if (it printed "-" and "-" before);
+    # with the robust plans designed, the row, "-" where none met the request.
+    assert d["what_if"]["studied"]["robust_probability"] is None
+    assert not any("robust plan cycle" in line for line in lines)
+    w = json.loads(json.dumps(d["what_if"]))
+    w["studied"] |= {"robust_probability": 0.99, "robust_form": "varying", "robust_cycle_time_s": 0.488}
+    w["changed"] |= {"robust_probability": 0.99}
+    (row,) = [line for line in what_if_lines(w) if "robust plan cycle" in line]
+    assert row.split()[4:] == ["0.488", "(varying)", "-"]
     rc, text, err = _main("study", "--analyze", out, "--json")
     assert rc == 0, err
     assert json.loads(text)["contributors"] == d["contributors"]

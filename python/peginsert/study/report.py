@@ -206,7 +206,8 @@ def what_if_dict(
 ) -> dict[str, Any]:
     """The what-if of ``peginsert study --what-if``: the change, the studied and the changed
     study side by side (``success_probability``, ``success_ci``, ``peak_force_n``, the robust
-    plan's ``robust_cycle_time_s`` and ``robust_form``), and the re-weighted estimate from the
+    plans' request ``robust_probability`` (None: not designed) and the recommended one's
+    ``robust_cycle_time_s`` and ``robust_form``), and the re-weighted estimate from the
     studied rows (:meth:`~peginsert.study.what_if.ReweightedEstimate.to_dict`)."""
 
     def side(d: dict[str, Any]) -> dict[str, Any]:
@@ -216,6 +217,7 @@ def what_if_dict(
             "success_probability": d["success_probability"],
             "success_ci": d["success_ci"],
             "peak_force_n": d["peak_force_n"],
+            "robust_probability": r.get("probability"),
             "robust_form": best,
             "robust_cycle_time_s": None if best is None else d["robust"][best]["cycle_time_s"],
             "config_hash": d["config_hash"],
@@ -249,8 +251,10 @@ def what_if_lines(w: dict[str, Any]) -> list[str]:
         f"    {'inserted safely (95 % CI)':<30}{_pct(a['success_probability'], a['success_ci']):<32}"
         f"{_pct(b['success_probability'], b['success_ci']):<32}",
         f"    {'peak force p50/p90/p99 (N)':<30}{force(a):<32}{force(b):<32}",
-        f"    {'robust plan cycle (s)':<30}{robust(a):<32}{robust(b):<32}",
     ]
+    if a.get("robust_probability") is not None or b.get("robust_probability") is not None:
+        # Only when the robust plans were designed ("-": none met the request).
+        lines.append(f"    {'robust plan cycle (s)':<30}{robust(a):<32}{robust(b):<32}")
     r = w.get("reweighted")
     if r:
         est = (
