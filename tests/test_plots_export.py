@@ -375,9 +375,31 @@ def test_plot_plan_feasible(plan: Plan, tmp_path: Path) -> None:
         )
         _assert_line(depth, "actual tip depth", t, 1e3 * m.verification.depth)
         _assert_line(depth, "commanded depth", t, 1e3 * m.verification.depth_cmd)
-        assert speed.get_ylabel() == "speed (% of full)" and speed.get_yscale() == "log"
-        pct = np.asarray(_line(speed, "commanded speed").get_ydata(), dtype=float)
-        assert np.nanmax(pct) <= 100.0 + 1e-9 and np.nanmin(pct) > 0.0
+        # The command's speed on a linear axis: exactly the profile's, stops drawn as zero.
+        assert speed.get_ylabel() == "commanded speed (mm/s)" and speed.get_yscale() == "linear"
+        line = _line(speed, "commanded speed")
+        tt, mmps = (np.asarray(a, dtype=float) for a in line.get_data())
+        t_contact = m.window_start + m.verification.first_contact
+        np.testing.assert_allclose(mmps, 1e3 * m.profile.sample(tt + t_contact)[1], rtol=1e-12, atol=1e-12)
+        assert np.all(np.isfinite(mmps)) and mmps.min() >= 0.0
+        assert mmps.max() <= 1e3 * s.robot.quill_full_speed * (1 + 1e-12) and speed.get_ylim()[0] == 0.0
+        if label == "varying-speed plan":
+            assert (mmps == 0.0).any()  # its crossing is stop-and-go: the stops are on the axis
+
+        # The phases: one shade each over the force and the depth panels (each over its own
+        # time range), named in the force panel's own legend, in order (none clipped: no text is
+        # written at a phase).
+        def shown(ax: Any, m: Any = m, t_contact: float = t_contact) -> list[str]:
+            lo, hi = ax.get_xlim()
+            spans = m.profile.phase_spans(m.cycle_time_s)
+            return [name for name, a, b in spans if min(b - t_contact, hi) > max(a - t_contact, lo)]
+
+        legends = [c for c in force.get_children() if type(c).__name__ == "Legend"]
+        names = [[t.get_text() for t in lg.get_texts()] for lg in legends]
+        assert shown(force) in names and len(shown(force)) >= 2, names
+        assert not force.texts
+        assert [p.get_label() for p in depth.patches] == [f"_{n}" for n in shown(depth)]
+        assert force.get_xlim()[0] >= -0.05 - 1e-12  # from shortly before the first contact
     title = fig._suptitle.get_text()
     assert f"varying-speed plan {plan.varying.cycle_time_s:.3f} s" in title
     assert f"speedup {plan.speedup:.1f}x" in title and "NOT SAFE" not in title
@@ -430,7 +452,7 @@ def test_plot_response(plan: Plan, tmp_path: Path) -> None:
     r = plan.response
     assert r is not None and plan.step_wrench is not None
     path = tmp_path / "response.png"
-    fig = plot_response(r, path, wrench=plan.step_wrench)
+    fig = plot_response(r, path, wrench=plan.step_wrench, q0=plan.scenario.q0)
     _assert_png(path)
     assert len(fig.axes) == 4
     top, bottom, top_twin, bottom_twin = fig.axes
@@ -444,6 +466,8 @@ def test_plot_response(plan: Plan, tmp_path: Path) -> None:
     title = fig._suptitle.get_text()
     assert title.startswith(f"step response to (Fx, Fy, tau_z) = ({plan.step_wrench[0]:.1f} N, ")
     assert "run ended" not in title
+    pose = ", ".join(f"{np.degrees(a):.1f}" for a in plan.scenario.q0)
+    assert f"in the hand frame at theta = ({pose}) deg" in title.splitlines()[0]
     # A title given is the title drawn.
     assert plot_response(r, tmp_path / "r.png", title="mine")._suptitle.get_text() == "mine"
 

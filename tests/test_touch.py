@@ -438,3 +438,41 @@ def test_simulate_insertion_refuses_a_reaction_without_a_sensor(touch_plan: Plan
     with pytest.raises(ParameterError) as err:
         simulate_insertion(DEFAULT.robot, DEFAULT.q0, DEFAULT.row(), m.command.window(m.window_start), DEFAULT.contact)
     assert err.value.field == "commands[0].reaction"
+
+
+def test_the_figure_of_a_touch_triggered_plan_marks_the_threshold_the_detection_and_the_reaction(
+    touch_plan: Plan, tmp_path: Path
+) -> None:
+    """Before, the figure could not show when the sensor fired: no threshold, no marks, and
+    titles that did not say the plan was touch-triggered."""
+    pytest.importorskip("matplotlib")
+    from peginsert.plots import plot_plan
+
+    fig = plot_plan(touch_plan, tmp_path / "touch.png")
+    s = touch_plan.scenario
+    assert s.sensor is not None
+    assert "touch-triggered varying-speed plan" in fig._suptitle.get_text()
+    forces = [a for a in fig.axes if a.get_ylabel() == "contact force (N)"]
+    motions = [touch_plan.varying, touch_plan.segments]
+    assert len(forces) == len(motions)
+    for ax, m in zip(forces, motions, strict=True):
+        assert m is not None and m.command is not None
+        assert ax.get_title().startswith("touch-triggered ")
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        threshold = lines[f"sensor threshold {s.sensor.threshold_n:g} N ({s.sensor.measure})"]
+        assert set(threshold.get_ydata()) == {s.sensor.threshold_n}
+        contact = m.window_start + m.verification.first_contact
+        for when, what in ((m.detect_time, "detected"), (m.react_time, "reaction")):
+            assert math.isfinite(when)
+            (mark,) = [ln for label, ln in lines.items() if label.startswith(f"{what} ")]
+            assert mark.get_xdata()[0] == pytest.approx(when - contact, abs=1e-12)
+            assert label_ms(mark.get_label()) == pytest.approx(1e3 * (when - contact), abs=0.05)
+        # The detection comes after the first contact and before the reaction; the panel starts
+        # shortly before the contact, not at the guard's start.
+        assert 0.0 <= m.detect_time - contact < m.react_time - contact
+        assert ax.get_xlim()[0] >= -0.05 - 1e-12
+
+
+def label_ms(label: str) -> float:
+    """The milliseconds in a mark's legend label ("detected 0.9 ms after contact")."""
+    return float(label.split()[1])

@@ -28,6 +28,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from peginsert.sensor import WristSensor
+
 __all__ = ["check_plot_path", "matplotlib_classes", "plot_plan", "plot_response", "save_figure"]
 
 #: Figure width (in) and the default resolution (dots per inch).
@@ -45,14 +47,24 @@ _C = {
     "depth": "tab:blue",
     "speed": "tab:green",
     "phase": "0.55",
+    "sensor": "tab:brown",
 }
+#: How long before the first contact the force panels begin (s).
+_BEFORE_CONTACT_S = 0.05
 _MOTIONS = (
     ("varying", "varying-speed plan"),
     ("segments", "constant-speed segments"),
     ("baseline", "baseline (constant speed)"),
 )
-#: The slowest speed the speed axes show (% of full; the planner's slowest is 0.1 %).
-_SPEED_FLOOR = 0.1
+#: The shade of each phase behind the force and depth panels.
+_PHASE_COLOURS = {
+    "approach": "#e8e8e8",
+    "guard": "#e8e8e8",
+    "touch": "#fde2c8",
+    "chamfer": "#fbd0d0",
+    "bore": "#d6e9f8",
+    "settle": "#e0f0e0",
+}
 
 
 def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> Figure:
@@ -64,9 +76,12 @@ def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> Figu
     varying plan's commanded and actual depth through the crossing. Then one row per verified
     motion -- the varying-speed plan, its constant-speed segments, the baseline -- as in the
     paper's Fig. 4: left, the contact force of the limit's kind and the axial force (N) with the
-    limit; right, the commanded and actual tip depth (mm) and the commanded speed (% of full
-    speed, log scale). Each motion's time axis is its own, zero at its first contact; phase
-    boundaries are marked and named. A plan without a motion (infeasible, or no safe plan)
+    limit (from 50 ms before the first contact); right, the commanded and actual tip depth (mm)
+    and the commanded speed (mm/s, a linear axis: a stop is a zero). Each motion's time axis is
+    its own, zero at its first contact; the phases are shaded and named in a legend. A
+    touch-triggered motion (a scenario with a wrist sensor) is titled so, and its force panel
+    marks the sensor's threshold, the sample that detected the touch and the controller's
+    reaction. A plan without a motion (infeasible, or no safe plan)
     gets a panel saying why, with the capture and floor-force numbers.
 
     Parameters
@@ -110,6 +125,8 @@ def plot_plan(plan: Plan, path: str | PathLike[str], *, dpi: int = _DPI) -> Figu
         _draw_crossing(fig.add_subplot(grid[row, 1]), plan)
         row += 1
     for label, m in motions:
+        if m.command is not None:
+            label = f"touch-triggered {label}"
         _draw_force(fig.add_subplot(grid[row, 0]), plan, m, label)
         _draw_depth(fig.add_subplot(grid[row, 1]), plan, m)
         row += 1
@@ -126,6 +143,7 @@ def plot_response(
     *,
     wrench: Any = None,
     frame: str = "hand",
+    q0: Any = None,
     title: str | None = None,
     dpi: int = _DPI,
 ) -> Figure:
@@ -143,8 +161,10 @@ def plot_response(
         The step wrench ``(Fx, Fy, tau_z)`` (N, N, N m), for the title.
     frame : str, default "hand"
         The wrench's frame, for the title.
+    q0 : array_like, shape (3,), optional
+        The pose the servo holds ``(theta1, theta2, theta4)`` (rad), for the title (in degrees).
     title : str, optional
-        The figure's title (default: one naming the wrench and the status).
+        The figure's title (default: one naming the wrench, the pose and the status).
     dpi : int, default 120
         Resolution of raster formats.
 
@@ -180,7 +200,10 @@ def plot_response(
             if wrench is None
             else "step response to " + _wrench_text(np.asarray(wrench, dtype=float), frame)
         )
-        title = f"{what}: tool deflection, hand frame (cf. the paper's Fig. 3)"
+        if q0 is not None:
+            pose = ", ".join(f"{math.degrees(float(a)):.1f}" for a in np.asarray(q0, dtype=float))
+            what += f" at theta = ({pose}) deg"
+        title = f"{what}\ntool deflection in the hand frame (cf. the paper's Fig. 3)"
         if not response.ok:
             title += f" -- run ended: {response.status.label}"
     fig.suptitle(title, fontsize=11)
@@ -302,7 +325,10 @@ def _draw_force(ax: Axes, plan: Plan, m: Motion, label: str) -> None:
     )
     ax.set_ylim(0.0, 1.22 * top)
     if t.size:
-        ax.set_xlim(float(t[0]), float(t[-1]))
+        # From shortly before the first contact: a guarded descent creeps for most of the window.
+        ax.set_xlim(max(float(t[0]), -_BEFORE_CONTACT_S), float(t[-1]))
+    if m.command is not None and s.sensor is not None:
+        _mark_touch(ax, s.sensor, m, t0)
     _mark_phases(ax, m, t0)
     verdict = "safe" if m.safe else "NOT safe"
     ax.set_title(f"{label}: {m.cycle_time_s:.3f} s, verified peak {kind} {m.peak_force_n:.4g} N, {verdict}", fontsize=9)
@@ -328,12 +354,11 @@ def _draw_depth(ax: Axes, plan: Plan, m: Motion) -> None:
         knots = m.profile.knots[:, 0]
         tt = np.unique(np.concatenate([np.linspace(lo, hi, 2000), knots[(knots >= lo) & (knots <= hi)]]))
         _, v = m.profile.sample(tt)
-        pct = 100 * v / s.robot.quill_full_speed
+        # A linear axis, so that a stop (the varying crossing is stop-and-go) shows as zero.
         twin = ax.twinx()
-        twin.plot(tt - t0, np.where(pct > 0, pct, np.nan), color=_C["speed"], lw=1, alpha=0.9, label="commanded speed")
-        twin.set_yscale("log")
-        twin.set_ylim(_SPEED_FLOOR, 200.0)
-        twin.set_ylabel("speed (% of full)", color=_C["speed"])
+        twin.plot(tt - t0, 1e3 * v, color=_C["speed"], lw=1, alpha=0.9, label="commanded speed")
+        twin.set_ylim(0.0, 1.08 * max(1e3 * float(np.max(v)), 1e-9))
+        twin.set_ylabel("commanded speed (mm/s)", color=_C["speed"])
         twin.tick_params(axis="y", colors=_C["speed"])
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = twin.get_legend_handles_labels()
@@ -370,26 +395,46 @@ def _draw_reasons(ax: Axes, plan: Plan) -> None:
     ax.text(0.01, 0.95, "\n".join(lines), transform=ax.transAxes, va="top", ha="left", family="monospace", fontsize=9)
 
 
+def _mark_touch(ax: Axes, sensor: WristSensor, m: Motion, t0: float) -> None:
+    """A touch-triggered motion: the sensor's threshold (of its measure), the sample that
+    detected the touch and the controller's reaction, on the force panel's time axis."""
+    ax.axhline(
+        sensor.threshold_n,
+        color=_C["sensor"],
+        ls="-.",
+        lw=1.0,
+        label=f"sensor threshold {sensor.threshold_n:g} N ({sensor.measure})",
+    )
+    for when, what, style in ((m.detect_time, "detected", "-"), (m.react_time, "reaction", "--")):
+        if math.isfinite(when):
+            ax.axvline(
+                when - t0,
+                color=_C["sensor"],
+                ls=style,
+                lw=1.0,
+                label=f"{what} {1e3 * (when - t0):.1f} ms after contact",
+            )
+
+
 def _mark_phases(ax: Axes, m: Motion, t0: float, *, labels: bool = True) -> None:
-    """Dotted lines at the phase boundaries inside the axes' time range; the phases' names
-    written beside them."""
+    """Each phase inside the axes' time range shaded in its own colour (:data:`_PHASE_COLOURS`),
+    dotted lines at the boundaries; with ``labels``, the phases named in a legend of their own
+    (a name written at its phase would be clipped or overlap where phases are short)."""
     lo, hi = ax.get_xlim()
+    handles, names = [], []
     for name, a, b in m.profile.phase_spans(m.cycle_time_s):
         x = a - t0
         if lo < x < hi:
             ax.axvline(x, color=_C["phase"], ls=":", lw=0.9)
-        if labels and b > a and (b - t0) > lo and x < hi:
-            ax.annotate(
-                name,
-                (max(x, lo), 1.0),
-                xycoords=("data", "axes fraction"),
-                xytext=(2, -3),
-                textcoords="offset points",
-                fontsize=7,
-                color="0.3",
-                va="top",
-                rotation=90,
-            )
+        start, end = max(x, lo), min(b - t0, hi)
+        if end > start:
+            colour = _PHASE_COLOURS.get(name, "0.9")
+            # "_": not in the panel's own legend, which the caller draws.
+            handles.append(ax.axvspan(start, end, color=colour, alpha=0.35, lw=0, zorder=0, label=f"_{name}"))
+            names.append(name)
+    if labels and handles:
+        phases = ax.legend(handles, names, fontsize=6, loc="lower right", ncol=len(handles))
+        ax.add_artist(phases)  # kept when the caller's ax.legend() replaces the axes' legend
 
 
 # -- helpers ---------------------------------------------------------------------------------------
@@ -431,7 +476,8 @@ def _plan_title(plan: Plan) -> str:
     if plan.varying is None:
         return head + "\n" + ("INFEASIBLE" if not plan.feasibility.feasible else "NO SAFE PLAN")
     full = s.robot.quill_full_speed
-    parts = [f"varying-speed plan {plan.varying.cycle_time_s:.3f} s"]
+    touch = "touch-triggered " if plan.varying.command is not None else ""
+    parts = [f"{touch}varying-speed plan {plan.varying.cycle_time_s:.3f} s"]
     if plan.segments is not None:
         parts.append(f"segments {plan.segments.cycle_time_s:.3f} s")
     if plan.baseline is not None:

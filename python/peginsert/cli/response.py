@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from peginsert.plots import plot_response
 
-        plot_response(res, args.plot)
+        plot_response(res, args.plot, wrench=wrench, frame=args.frame, q0=q0)
     return 0 if res.ok else 1
 
 
