@@ -257,8 +257,9 @@ def test_the_figure_shows_the_measured_and_the_fitted_responses(tmp_path: Path) 
     )  # type: ignore[arg-type]
     report = identify(PRIOR, static=push, step=step_csv(tmp_path), modal=modal)
     fig = report.figure()
-    axes = [ax for ax in fig.axes]
-    assert len(axes) == 1 + 3 + 1  # static, one per step test, modal
+    # static, one per step test, modal; then a residual panel under each, in the same order.
+    axes, residuals = fig.axes[:5], fig.axes[5:]
+    assert len(residuals) == 5 and all(r.get_title(loc="left") == "residual" for r in residuals)
     titles = [ax.get_title() for ax in axes]
     assert titles[0].startswith("static push") and titles[-1].startswith("modal")
     assert [t.split(":")[0] for t in titles[1:4]] == [
@@ -288,8 +289,19 @@ def test_the_figure_shows_the_measured_and_the_fitted_responses(tmp_path: Path) 
     np.testing.assert_array_equal(line(axes[-1], "measured frequency")[1], report.modal.frequency_hz)
     f_fit = [sorted(report.robot.natural_modes(q)[0])[m] for q, m in zip(report.modal.q, report.modal.mode)]
     np.testing.assert_allclose(line(axes[-1], "fitted frequency")[1], f_fit, rtol=1e-12)
+    # Each residual is the measured minus the fitted of the panel above, on its horizontal axis.
+    for data, res in zip(axes, residuals, strict=True):
+        for name in ("dx", "dy", "frequency"):
+            labels = {ln.get_label() for ln in data.get_lines()}
+            if f"measured {name}" not in labels:
+                continue
+            x, measured = line(data, f"measured {name}")
+            rx, ry = line(res, f"residual {name}")
+            np.testing.assert_array_equal(rx, x)
+            np.testing.assert_allclose(ry, measured - line(data, f"fitted {name}")[1], rtol=1e-9, atol=1e-9)
+        assert res.get_shared_x_axes().joined(res, data) and res.get_ylabel().startswith("measured - fitted")
     only_step = dataclasses.replace(report, static=None, modal=None).figure()
-    assert len(only_step.axes) == 3 and only_step.axes[0].get_title().startswith("step response pose1")
+    assert len(only_step.axes) == 2 * 3 and only_step.axes[0].get_title().startswith("step response pose1")
 
 
 def test_the_cli_fits_a_step_writes_the_robot_and_the_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
