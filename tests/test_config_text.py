@@ -52,6 +52,37 @@ def check_layout(text: str) -> None:
             assert value.startswith("[") and value.endswith("]"), (table, key, value)
 
 
+def test_write_config_shows_every_key_and_each_optional_one_reads_back_uncommented(tmp_path: Any) -> None:
+    """``peginsert plan --write-config`` writes every key SCENARIO_KEYS documents: the ones the
+    default sets, and the optional ones (a moment limit, the guard speed, the adaptive
+    integrator's tolerances, a [sensor] table) commented out with the values they would take.
+    As written it reads back to the default; uncommented, to the default with those values."""
+    from cli_call import run_cli
+
+    from peginsert.cli.plan import optional_keys
+
+    path = tmp_path / "scenario.toml"
+    assert run_cli("plan", "--write-config", path)[0] == 0
+    text = path.read_text(encoding="utf-8")
+    assert Scenario.from_toml(path) == DEFAULT
+    uncommented = re.sub(r"^# (\[[a-z]+\]$|[a-z_0-9]+ = )", r"\1", text, flags=re.M)
+    uncommented = uncommented.replace('integrator = "rk4"', 'integrator = "rk4-adaptive"')
+    check_layout(uncommented)
+    written = {(t, k) for t, k, _, _ in key_lines(uncommented)}
+    assert written == {(t, k) for t, keys in SCENARIO_KEYS.items() for k in keys}
+    every = tmp_path / "every.toml"
+    every.write_text(uncommented, encoding="utf-8")
+    extra = optional_keys(DEFAULT)
+    assert Scenario.from_toml(every) == DEFAULT.replace(
+        moment_limit=extra["limits"][1]["moment"],
+        guard_speed=extra["motion"][1]["guard_speed"],
+        error_control=ErrorControl(),
+        sensor=WristSensor(),
+    )
+    # The commented guard speed is the one the planner takes for the default sensor.
+    assert extra["motion"][1]["guard_speed"] == pytest.approx(0.0017876, rel=1e-4)
+
+
 def test_the_default_reads_back_equal_and_documents_every_key(tmp_path: Any) -> None:
     path = tmp_path / "scenario.toml"
     text = DEFAULT.to_toml(path)

@@ -135,7 +135,11 @@ SCENARIO_KEYS: dict[str, dict[str, Key]] = {
 
 
 def toml_text(
-    tables: Mapping[str, Mapping[str, Any]], keys: Mapping[str, Mapping[str, Key]], *, header: str = ""
+    tables: Mapping[str, Mapping[str, Any]],
+    keys: Mapping[str, Mapping[str, Key]],
+    *,
+    header: str = "",
+    commented: Mapping[str, tuple[str, Mapping[str, Any]]] | None = None,
 ) -> str:
     """TOML text of ``tables``, one ``[table]`` each in their order, every key with its comment.
 
@@ -148,6 +152,11 @@ def toml_text(
         The comment of each key, e.g. :data:`SCENARIO_KEYS`.
     header : str, default ""
         Comment lines (each starting ``#``, ending in a newline) written first.
+    commented : mapping of str to (str, mapping), optional
+        ``{table: (note, {key: value})}``: keys written commented out (``# key = value  # ...``)
+        under the line ``# note``, for the optional keys a file may add: after the table's own
+        keys, or as a whole ``# [table]`` where ``tables`` has no such table. Tables are then
+        written in the order of ``keys``.
 
     Returns
     -------
@@ -162,11 +171,20 @@ def toml_text(
         For a value that is not a number, string, bool or sequence of them.
     """
     out = [header] if header else []
-    for i, (table, values) in enumerate(tables.items()):
-        out.append(("\n" if i or header else "") + f"[{table}]\n")
+    extra = {} if commented is None else dict(commented)
+    for table in extra:
+        keys[table]  # a KeyError for a table no comment describes
+    order = list(tables) if not extra else [t for t in keys if t in tables or t in extra]
+    for i, table in enumerate(order):
         docs = keys[table]
-        for key, value in values.items():
-            out.append(_key_line(key, value, docs[key]))
+        gap = "\n" if i or header else ""
+        if table in tables:
+            out.append(f"{gap}[{table}]\n")
+            out.extend(_key_line(key, value, docs[key]) for key, value in tables[table].items())
+        if table in extra:
+            note, values = extra[table]
+            out.append(f"# {note}\n" if table in tables else f"{gap}# {note}\n# [{table}]\n")
+            out.extend("# " + _key_line(key, value, docs[key]) for key, value in values.items())
     return "".join(out)
 
 

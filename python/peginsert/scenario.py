@@ -353,10 +353,17 @@ class Scenario:
             cls_e = ConfigError if e.field.startswith(("sensor.", "controller.")) else type(e)
             raise cls_e(_toml_key(e.field), e.value, e.allowed, source) from None
 
-    def to_toml(self, path: str | PathLike[str] | None = None) -> str:
+    def to_toml(
+        self,
+        path: str | PathLike[str] | None = None,
+        *,
+        commented: Mapping[str, tuple[str, Mapping[str, Any]]] | None = None,
+    ) -> str:
         """The scenario as TOML text (written to ``path`` too when given); the robot is inlined
         as a ``[robot]`` table so that the file stands alone. Every key carries a comment with
-        its unit, and short arrays are on one line (:mod:`peginsert.config_text`)."""
+        its unit, and short arrays are on one line (:mod:`peginsert.config_text`).
+        ``commented`` (``{table: (note, {key: value})}``) adds keys the scenario does not set,
+        commented out (``peginsert plan --write-config`` shows every optional key so)."""
         from peginsert.config_text import SCENARIO_KEYS, toml_text
 
         mis = self.misalignment
@@ -404,7 +411,7 @@ class Scenario:
             "# (a plan of fine steps says how long it will take); contact.stiffness: see docs/method.md,\n"
             '# "Choosing the contact stiffness"; every value is checked, and an error names its key.\n'
         )
-        text = toml_text(data, SCENARIO_KEYS, header=header)
+        text = toml_text(data, SCENARIO_KEYS, header=header, commented=commented)
         if path is not None:
             write_text_atomic(path, text)
         return text

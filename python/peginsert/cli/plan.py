@@ -6,13 +6,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peginsert.cli.common import exit_codes_text
 from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.plan_file import PLAN_FORMS
 
-__all__ = ["add_parser", "run"]
+if TYPE_CHECKING:
+    from peginsert.scenario import Scenario
+
+__all__ = ["add_parser", "optional_keys", "run"]
 
 
 def add_parser(commands: Any) -> None:
@@ -38,6 +41,30 @@ def add_parser(commands: Any) -> None:
     p.set_defaults(run=run)
 
 
+def optional_keys(s: Scenario) -> dict[str, tuple[str, dict[str, Any]]]:
+    """The keys a scenario file may add to ``s``'s, as ``--write-config`` writes them (commented
+    out): the moment limit (here the force limit's moment at the sensor's height), the guard
+    speed (the one a plan with the default sensor takes), the error-controlled integrator's
+    tolerances (their defaults) and a ``[sensor]`` table (the sensor's defaults)."""
+    from peginsert.integrator import ErrorControl
+    from peginsert.planner import SETTINGS, guard_speed_limit
+    from peginsert.sensor import WristSensor
+
+    uncomment = 'remove "# " to use'
+    sensed = s.replace(sensor=WristSensor())
+    v_guard = min(guard_speed_limit(sensed, SETTINGS.guard_force_fraction * s.force_limit), s.robot.quill_full_speed)
+    return {
+        "limits": (f"optional ({uncomment}): a limit on the moment at the wrist sensor; without it, reported only",
+                   {"moment": s.force_limit * s.contact.sensor_height}),
+        "motion": (f"optional ({uncomment}), with a [sensor]: without it, the largest whose stop takes "
+                   f"{100 * SETTINGS.guard_force_fraction:g} % of the limit (this value)", {"guard_speed": v_guard}),
+        "simulation": (f'optional ({uncomment}), with integrator = "rk4-adaptive": its tolerances (their defaults)',
+                       ErrorControl().to_dict()),
+        "sensor": (f"optional ({uncomment}): a wrist force sensor, for touch-triggered plans (its defaults)",
+                   WristSensor().to_dict()),
+    }  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``peginsert plan``; returns the exit code."""
     from peginsert.errors import ParameterError
@@ -48,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
     from peginsert.scenario import Scenario
 
     if args.write_config:
-        Scenario.default().to_toml(args.write_config)
+        default = Scenario.default()
+        default.to_toml(args.write_config, commented=optional_keys(default))
         print(f"wrote the default scenario to {args.write_config}")
         return 0
     if args.form == "baseline" and args.no_baseline:
