@@ -18,6 +18,7 @@ from peginsert.errors import ConfigError, ParameterError
 from peginsert.study import StudyDirectoryError, StudyWarning, Tolerance, ToleranceSpec, read_manifest, run_study
 from peginsert.study import contributors as contributors_module
 from peginsert.study.contributors import ContributorSettings, contributors_of, find_contributors
+from peginsert.study.report import contributors_lines
 from peginsert.study.what_if import apply_changes, parse_changes, reweighted_success, scaled_spread
 
 N = 4096
@@ -67,6 +68,19 @@ def test_shares_match_the_known_weights_within_their_intervals(weighted_dir: Pat
     assert [q["name"] for q in d["quantities"]] == list(r.names)
     assert d["quantities"][0]["failure_share"] == pytest.approx(float(r.failure_share[0]))
     json.dumps(d, allow_nan=False)
+    # What the table, the figure and --json show: shares and interval ends clipped at 0 (a share
+    # of variance is not negative), each estimate kept, the noise below 0 stated.
+    raw = np.concatenate([r.force_share, r.failure_share])
+    assert d["share_noise"] == (float(-raw[raw < 0].min()) if (raw < 0).any() else 0.0)
+    for i, q in enumerate(d["quantities"]):
+        for key, share, ci in (("force", r.force_share, r.force_ci), ("failure", r.failure_share, r.failure_ci)):
+            assert q[f"{key}_share_estimate"] == float(share[i])
+            assert q[f"{key}_share"] == max(float(share[i]), 0.0)
+            assert q[f"{key}_ci"] == [max(float(x), 0.0) for x in ci[i]]
+    text = "\n".join(contributors_lines(d))
+    assert "not what to tighten first" in text
+    assert ("estimator's noise" in text) == (d["share_noise"] > 0)
+    assert " -0." not in text.split("(a share ranks")[0]  # no negative share printed
 
 
 def test_without_salib_the_table_is_rank_correlations_and_says_so(

@@ -243,7 +243,10 @@ class ContributorsResult:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (NaN as None): ``method``, ``note``, the counts, ``quantities`` (one entry
-        per quantity, ranked), ``regions`` and ``what_if``."""
+        per quantity, ranked), ``regions`` and ``what_if``. The shares and their intervals are
+        clipped at 0 (a share of variance is not negative: an estimate below 0 is the
+        estimator's noise), each share's own estimate kept as ``*_share_estimate``, and
+        ``share_noise`` is the largest excursion of an estimate below 0 (0 if none)."""
         what = {w.quantities[0]: w for w in self.what_if if w.quantities}
         rows = []
         for i, name in enumerate(self.names):
@@ -252,20 +255,25 @@ class ContributorsResult:
                 {
                     "name": name,
                     "unit": QUANTITIES[name].unit,
-                    "force_share": finite_or_none(self.force_share[i]),
-                    "force_ci": [finite_or_none(x) for x in self.force_ci[i]],
+                    "force_share": _at_least_zero(self.force_share[i]),
+                    "force_ci": [_at_least_zero(x) for x in self.force_ci[i]],
+                    "force_share_estimate": finite_or_none(self.force_share[i]),
                     "force_rho": finite_or_none(self.force_rho[i]),
                     "force_sign": self.force_sign[i],
-                    "failure_share": finite_or_none(self.failure_share[i]),
-                    "failure_ci": [finite_or_none(x) for x in self.failure_ci[i]],
+                    "failure_share": _at_least_zero(self.failure_share[i]),
+                    "failure_ci": [_at_least_zero(x) for x in self.failure_ci[i]],
+                    "failure_share_estimate": finite_or_none(self.failure_share[i]),
                     "failure_rho": finite_or_none(self.failure_rho[i]),
                     "failure_sign": self.failure_sign[i],
                     "what_if": None if w is None else w.to_dict(),
                 }
             )
+        estimates = np.concatenate([self.force_share, self.failure_share])
+        below = estimates[np.isfinite(estimates) & (estimates < 0)]
         return {
             "method": self.method,
             "note": self.note,
+            "share_noise": float(-below.min()) if below.size else 0.0,
             "n": self.n,
             "n_force_rows": self.n_force,
             "rows_analysed": self.rows_analysed,
@@ -611,3 +619,9 @@ def contributors_of(
         settings=settings,
         probability=probability,
     )
+
+
+def _at_least_zero(x: float) -> float | None:
+    """A share (or an interval end) for display: NaN as None, below 0 as 0."""
+    v = finite_or_none(x)
+    return None if v is None else max(v, 0.0)

@@ -186,6 +186,17 @@ def contributors_lines(c: dict[str, Any] | None) -> list[str]:
         f"    (studied success {_pct(c['success_probability'])}; sign: more of it raises (+) or lowers (-) the "
         "peak force, ~ no monotone trend; what-if by re-weighting the rows, same mean)"
     )
+    noise = c.get("share_noise") or 0.0
+    clipped = (
+        f"; estimates below 0 (down to -{noise:.3f} here) and interval ends below 0 are the estimator's noise, "
+        "shown as 0"
+        if noise
+        else ""
+    )
+    lines.append(
+        f"    (a share ranks what makes the force or the outcome vary, not what to tighten first: the what-if "
+        f"column, the success with that spread x{k:g}, answers that{clipped})"
+    )
     for r in c["regions"]:
         bins = " ".join(f"{100 * s:.0f}" if s is not None else "-" for s in r["success"])
         rng = (
