@@ -92,7 +92,7 @@ class GuardWindow:
 
     @classmethod
     def of_rows(cls, s: Scenario, rows: NDArray[np.float64]) -> GuardWindow:
-        """For parts given as scenario rows (N, 13): the stand-off above the earliest contact
+        """For parts given as scenario rows (N, 15): the stand-off above the earliest contact
         of the captured ones, less the margin."""
         contact, end = contact_depths(rows)
         keep = np.isfinite(contact)

@@ -213,7 +213,7 @@ def verify_rows(
     abort: bool = False,
     threads: int | None = None,
 ) -> RowVerdicts:
-    """Verify ``command`` on the parts of scenario rows ``rows`` (N, 13), their sensor noise
+    """Verify ``command`` on the parts of scenario rows ``rows`` (N, 15), their sensor noise
     keyed by ``keys`` (N,), simulated from profile time ``window_start`` until ``cycle_time_s``
     (the command's latest end) or ``stop_time`` if sooner, plus ``settle``; each part is judged
     against where its own command then is. With ``abort``, a part stops as soon as its force

@@ -1,8 +1,9 @@
 //! # peginsert-core
 //!
 //! The numerical core of peginsert: a compliant SCARA robot (joint-servo compliance, closed-form
-//! kinematics and dynamics), fixed-step RK4, and batched drivers that integrate many cases at
-//! once across SIMD lanes and threads. Pure Rust; the Python bindings live in a separate crate.
+//! kinematics and dynamics), classic RK4 (a fixed step, or each case's own error-controlled
+//! step), and batched drivers that integrate many cases at once across SIMD lanes and threads.
+//! Pure Rust; the Python bindings live in a separate crate.
 //!
 //! Conventions (docs/method.md, "Frames" and "The arm"): SI units; joint angles `(theta1, theta2, theta4)`
 //! in rad, positive counter-clockwise seen from above; the base frame `0` has z up; the hand

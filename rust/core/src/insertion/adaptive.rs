@@ -13,8 +13,8 @@ use crate::status::Status;
 use super::N_KINDS;
 use super::block::{Block, BlockOut, Cursors, DEPTH, KernelSetup, Record, State, park, soonest};
 use super::bounds::{all_stopped, mark_failures, mark_over_limit, out_of_bounds};
-use super::kernel::Closed;
 use super::record::{SQUARED_KINDS, advance_lane, kind_values, over_abort, write_sample_lane};
+use super::rhs::Closed;
 use super::trigger::sense_lane;
 
 /// How deep above the real top face (m) a tip must be for the step to use the bound clear of

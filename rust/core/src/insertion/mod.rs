@@ -5,7 +5,8 @@
 //! scenario's misalignment `(dx, dy, dyaw)`. Penalty contact between peg and hole
 //! ([`contact`](crate::contact)) pushes the compliant arm sideways and the quill back, through
 //! `tau = J_0^T F` on the arm (eq 8) and `m_z z'' = k_z (z_cmd - z) + c_z (z_cmd' - z') - F_z`
-//! on the quill. Classic RK4, fixed step.
+//! on the quill. Classic RK4, at a fixed step or with every case's own error-controlled step
+//! ([`crate::integrator`]).
 //!
 //! Per case the kernel records, every step, the peak of several force measures in each phase of
 //! the command profile, and at the sampled steps the contact wrench in the hand frame, the
@@ -18,8 +19,10 @@
 //! first sample whose measured force exceeds the threshold (see [`crate::command`]); each case's
 //! sensor noise comes from its own key, so results do not depend on the batch.
 //!
-//! The parts: this module holds the batch's entry point and its validation; `kernel` the RK4
-//! loop and right-hand side of one block of lanes, with the corner-side contact pairs; `block`
+//! The parts: this module holds the batch's entry point and its validation; `rhs` the
+//! right-hand side of one block of lanes, with the corner-side contact pairs; `kernel` the
+//! fixed-step RK4 loop over it, `adaptive` the error-controlled one (each imports `rhs`, neither
+//! the other but for `kernel`'s dispatch); `block`
 //! the block's inputs, state and output slices (a leaf: the other parts build on it, it on none
 //! of them but `soa`); `soa` the per-lane mirrors of the contact types;
 //! `record` the per-step peaks, the samples and the summaries; `bounds` the divergence and
@@ -31,6 +34,7 @@ mod bounds;
 mod kernel;
 mod rate_bound;
 mod record;
+mod rhs;
 mod soa;
 mod trigger;
 
