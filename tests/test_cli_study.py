@@ -443,16 +443,20 @@ def test_the_plot_draws_every_row_with_or_without_out(
     if not keep:  # a reference study to compare the drawn data with
         assert _main(*common, "--out", out)[0] == 0
     rows = load_results(out).to_pydict()
-    (fig,) = drawn
-    titles = ("outcomes", "what to tighten", "success by decile")
+    # One question a figure: the distributions at --plot, what to tighten beside it (no robust
+    # plans here, so no third); the summary names both.
+    fig, tightening = drawn
+    png = tmp_path / "study.png"
+    assert summary["figures"] == [str(png), str(tmp_path / "study-contributors.png")]
+    titles = ("outcomes",)
     hist, *scatters = [a for a in fig.axes if not a.get_title().startswith(titles)]
     peaks = np.asarray(rows["peak_force_n"])
     # The tornado chart lists the contributors in the summary's order; a success panel per leading one.
-    (tornado,) = [a for a in fig.axes if a.get_title().startswith("what to tighten")]
+    (tornado,) = [a for a in tightening.axes if a.get_title().startswith("what to tighten")]
     ranked = [q["name"] for q in summary["contributors"]["quantities"]]
     labels = sorted(zip(tornado.get_yticks(), (t.get_text() for t in tornado.get_yticklabels())), reverse=True)
     assert [text.split(" (")[0] for _, text in labels] == ranked  # the first ranked at the top
-    panels = [a.get_title() for a in fig.axes if a.get_title().startswith("success by decile")]
+    panels = [a.get_title() for a in tightening.axes if a.get_title().startswith("success by decile")]
     assert (
         panels == [f"success by decile: {r['name']}" for r in summary["contributors"]["regions"]] and len(panels) == 3
     )

@@ -237,17 +237,24 @@ def test_the_study_figure_draws_every_form(default_forms: RobustForms, monkeypat
         progress=False,
     )
     summary = study_dict(result, plan_cycle_time_s=0.28, force_limit_n=100.0, worst=None, robust=default_forms)
-    study_plots.plot_study(result, summary, "unused.png", robust=default_forms, config=DEFAULT)
-    (fig,) = drawn
-    histories, tradeoff = fig.axes[-2], fig.axes[-1]  # type: ignore[attr-defined]
-    assert (
-        histories.get_title().startswith("robust plans on 4 held-out parts")
-        and tradeoff.get_title() == "success against cycle time"
-    )
-    for form in ROBUST_FORMS:
-        lines = [ln for ln in histories.get_lines() if ln.get_color() == study_plots._FORM_COLOURS[form]]
+    written = study_plots.plot_study(result, summary, "unused.png", robust=default_forms, config=DEFAULT)
+    # The distributions, then the robust plans' own figure beside them (no contributors here).
+    assert list(written) == ["unused.png", "unused-robust.png"] and list(written.values()) == drawn
+    fig = drawn[-1]
+    *histories, tradeoff = fig.axes  # type: ignore[attr-defined]
+    assert tradeoff.get_title() == "success against cycle time"
+    assert "force histories on 4 held-out parts" in fig._suptitle.get_text()  # type: ignore[attr-defined]
+    # A panel per form, on a linear time axis: its own parts' histories, under the limit.
+    assert [ax.get_title() for ax in histories] == [FORM_NAMES[f] for f in ROBUST_FORMS]
+    for ax, form in zip(histories, ROBUST_FORMS, strict=True):
+        lines = [ln for ln in ax.get_lines() if ln.get_color() == study_plots._FORM_COLOURS[form]]
         assert len(lines) == study_plots.HISTORY_PARTS, form
         assert max(float(np.max(ln.get_ydata())) for ln in lines) <= DEFAULT.scenario.force_limit
+        assert ax.get_xscale() == "linear" and ax.get_xlabel() == "time from first contact (ms)"
+    # The legend of the trade-off sits below its axes: no interval is hidden behind it.
+    fig.canvas.draw()  # type: ignore[attr-defined]
+    box, legend = tradeoff.get_window_extent(), tradeoff.get_legend().get_window_extent()
+    assert legend.y1 <= box.y0
     points = {c.get_label(): c for c in tradeoff.containers}
     for form in ROBUST_FORMS:
         f = default_forms.forms[form]

@@ -81,7 +81,12 @@ def add_parser(commands: Any) -> None:
         help="no simulation: the contributors, failure regions and what-ifs of the study already in DIR",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the distributions")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="draw the study, one question a figure: FILE.png the distributions, FILE-contributors.png what to "
+        "tighten, FILE-robust.png the robust plans (each when there is one); with --analyze, what to tighten",
+    )
     add_export_options(p, ROBUST_FORMS, "the recommended robust plan")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)

@@ -1,14 +1,17 @@
-"""The distributions of a study: peak force (with the limit), outcomes, the peak force
-against each sampled quantity, and (with the contributors) a tornado chart and the success by
-decile of the leading contributors. Drawn on an Agg canvas, never through pyplot (see
-:mod:`peginsert.plots`)."""
+"""The figures of a study, one question each (:func:`plot_study`): how the peak force and the
+outcomes are distributed (with the peak force against each sampled quantity); what to tighten
+(:func:`plot_contributors`: a tornado chart and the success by decile of the leading
+contributors); and the robust plans (each form's force histories, and success against cycle
+time). Drawn on an Agg canvas, never through pyplot (see :mod:`peginsert.plots`)."""
 
 from __future__ import annotations
 
 from os import PathLike
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peginsert.insertion import simulate_insertion_batch
 from peginsert.plots import matplotlib_classes as _matplotlib
@@ -37,7 +40,19 @@ _FORM_COLOURS = {
     "constant": "tab:gray",
 }
 
-__all__ = ["plot_contributors", "plot_study"]
+__all__ = ["plot_contributors", "plot_study", "study_figure_paths"]
+
+
+def study_figure_paths(path: str | PathLike[str]) -> dict[str, Path]:
+    """The files :func:`plot_study` writes for ``path``, by what they show: ``"distributions"``
+    at ``path`` itself, ``"contributors"`` and ``"robust"`` beside it as
+    ``<stem>-contributors<suffix>`` and ``<stem>-robust<suffix>`` (the same format)."""
+    p = Path(path)
+    return {
+        "distributions": p,
+        "contributors": p.with_name(f"{p.stem}-contributors{p.suffix}"),
+        "robust": p.with_name(f"{p.stem}-robust{p.suffix}"),
+    }
 
 
 def plot_study(
@@ -48,25 +63,46 @@ def plot_study(
     max_points: int = 20000,
     robust: RobustForms | None = None,
     config: StudyConfig | None = None,
-) -> Figure:
-    """Draw a finished study: a histogram of the peak force with the limit, the outcome counts,
-    and scatter plots of peak force against each varied quantity (at most ``max_points``
-    points, spread evenly over the indices). Needs the study's rows, read from
-    ``result.out_dir`` at most 8 bytes a row (``peginsert study --plot`` keeps them in a scratch
-    directory when no ``--out`` is given); without them only the summary panels are drawn. With
-    the study's ``robust`` plans and ``config``, a last row: the force histories of every robust
-    form over the same few held-out parts (re-simulated with samples), and each form's held-out
-    success against its cycle time. Returns the figure written (matplotlib's ``Figure``, on its
-    own Agg canvas)."""
+) -> dict[str, Figure]:
+    """Draw a finished study as a set of figures, one question each (their files:
+    :func:`study_figure_paths`):
+
+    - **distributions** (at ``path``): how the peak force is spread against the limit (a
+      histogram), the outcome counts, and the peak force against each varied quantity (at most
+      ``max_points`` points, spread evenly over the indices). Needs the study's rows, read from
+      ``result.out_dir`` at most 8 bytes a row (``peginsert study --plot`` keeps them in a
+      scratch directory when no ``--out`` is given); without them only the summary panels;
+    - **contributors**, with the summary's contributors: what to tighten
+      (:func:`plot_contributors`);
+    - **robust**, with the study's ``robust`` plans and ``config``: each achieved form's force
+      histories over the same few held-out parts (re-simulated with samples), one panel per form
+      on a linear time axis, and each form's held-out success with its interval against its
+      cycle time.
+
+    Returns the figures written, by file name (matplotlib's ``Figure``, each on its own Agg
+    canvas)."""
+    paths = study_figure_paths(path)
+    limit = summary["force_limit_n"]
+    out = {str(paths["distributions"]): _distributions_figure(result, summary, max_points)}
+    _save(out[str(paths["distributions"])], paths["distributions"])
+    contrib = summary.get("contributors")
+    if contrib and contrib["quantities"]:
+        rows = f"the {summary['n']} rows of the study"
+        out[str(paths["contributors"])] = plot_contributors(contrib, paths["contributors"], source=rows)
+    if robust is not None and config is not None and any(f.achieved for f in robust.forms.values()):
+        out[str(paths["robust"])] = _robust_figure(robust, config, limit)
+        _save(out[str(paths["robust"])], paths["robust"])
+    return out
+
+
+def _distributions_figure(result: StudyResult, summary: dict[str, Any], max_points: int) -> Figure:
+    """The peak force's histogram with the limit, the outcomes, and the scatter plots."""
     figure_cls, canvas_cls = _matplotlib()
     rows = None if result.out_dir is None else _plot_rows(result.out_dir, max_points)
     varied = [] if rows is None else [k for k in rows["sample"] if np.ptp(rows["sample"][k]) > 0]
     n_scatter = len(varied)
     cols = 3
-    with_robust = robust is not None and config is not None and any(f.achieved for f in robust.forms.values())
-    contrib = summary.get("contributors")
-    with_contrib = bool(contrib and contrib["quantities"])
-    n_rows = 1 + (n_scatter + cols - 1) // cols + int(with_robust) + 2 * int(with_contrib)
+    n_rows = 1 + (n_scatter + cols - 1) // cols
     fig = figure_cls(figsize=(11.0, 3.2 * n_rows))
     canvas_cls(fig)
     ax = fig.add_subplot(n_rows, cols, (1, 2))
@@ -98,19 +134,8 @@ def plot_study(
             a.locator_params(axis="x", nbins=3)  # long tick labels (19.9925 mm) stay apart
             a.set_xlabel(f"{name} ({unit})" if unit else name)
             a.set_ylabel("peak force (N)")
-    if with_contrib:
-        assert contrib is not None
-        first = (1 + (n_scatter + cols - 1) // cols) * cols + 1
-        _plot_tornado(fig.add_subplot(n_rows, cols, (first, first + cols - 1)), contrib)
-        for i, region in enumerate(contrib["regions"][:cols]):
-            _plot_bins(fig.add_subplot(n_rows, cols, first + cols + i), region, contrib["confidence"])
-    if with_robust:
-        assert robust is not None and config is not None
-        first = (n_rows - 1) * cols + 1
-        _plot_histories(fig.add_subplot(n_rows, cols, (first, first + 1)), robust, config, limit)
-        _plot_tradeoff(fig.add_subplot(n_rows, cols, first + 2), robust)
+    fig.suptitle(f"the study's {summary['n']} cases: the peak force and the outcomes", fontsize=10)
     fig.tight_layout()
-    _save(fig, path)
     return fig
 
 
@@ -194,11 +219,42 @@ def _plot_bins(ax: Any, r: dict[str, Any], confidence: float) -> None:
     ax.legend(fontsize=6)
 
 
-def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: float) -> None:
-    """Each achieved form's contact force over time from its first contact, on the study's first
-    :data:`HISTORY_PARTS` rows (held-out parts), one colour per form."""
+def _robust_figure(robust: RobustForms, config: StudyConfig, limit: float) -> Figure:
+    """Each achieved form's force histories (a panel each, linear time) and the success
+    against cycle time."""
     from peginsert.study.robust import FORM_NAMES
 
+    figure_cls, canvas_cls = _matplotlib()
+    histories = _form_histories(robust, config)
+    cols = 3
+    n_rows = (len(histories) + 1 + cols - 1) // cols
+    fig = figure_cls(figsize=(11.0, 3.4 * n_rows))
+    canvas_cls(fig)
+    parts = 0
+    for i, (form, runs) in enumerate(histories.items()):
+        ax = fig.add_subplot(n_rows, cols, i + 1)
+        for t_ms, force in runs:
+            ax.plot(t_ms, force, color=_FORM_COLOURS[form], lw=0.8, alpha=0.8)
+        parts = max(parts, len(runs))
+        ax.axhline(limit, color="tab:red", ls="--", lw=1, label=f"limit {limit:g} N")
+        ax.set_xlabel("time from first contact (ms)")
+        ax.set_ylabel("resultant contact force (N)")
+        ax.set_title(FORM_NAMES[form], fontsize=8)
+        ax.legend(fontsize=6, loc="lower right")
+    _plot_tradeoff(fig.add_subplot(n_rows, cols, len(histories) + 1), robust)
+    fig.suptitle(
+        f"robust plans ({100 * robust.probability:g} % requested): force histories on {parts} held-out parts, "
+        "and held-out success against cycle time",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def _form_histories(robust: RobustForms, config: StudyConfig) -> dict[str, list[tuple[NDArray[Any], NDArray[Any]]]]:
+    """Per achieved form, the resultant contact force (N) against the time from first contact
+    (ms, from 5 ms before it) on the study's first :data:`HISTORY_PARTS` rows (held-out
+    parts), re-simulated with samples; parts that never touch are left out."""
     s = config.scenario
     inputs = sample_inputs(
         config.tolerances,
@@ -211,10 +267,10 @@ def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: fl
     rows = scenario_rows_of(s, inputs)
     keys = case_keys(config.seed, 0, len(rows))
     sensor = config.sensor if config.sensor is not None else s.sensor
+    out: dict[str, list[tuple[NDArray[Any], NDArray[Any]]]] = {}
     for plan in robust.forms.values():
         if not plan.achieved or plan.command is None:
             continue
-        colour = _FORM_COLOURS[plan.form]
         command = plan.command
         end = plan.cycle_time_s
         if not isinstance(command, TouchTriggered):
@@ -236,19 +292,14 @@ def _plot_histories(ax: Any, robust: RobustForms, config: StudyConfig, limit: fl
             tolerances=s.step_tolerances,
         )
         force = np.linalg.norm(batch.force_hand, axis=2)
+        runs = []
         for i in range(len(rows)):
             t0 = batch.first_contact[i]
-            if not np.isfinite(t0):
-                continue
-            keep = batch.t >= t0 - 5e-3
-            label = FORM_NAMES[plan.form] if i == 0 else None
-            ax.plot(1e3 * (batch.t[keep] - t0), force[i][keep], color=colour, lw=0.8, alpha=0.8, label=label)
-    ax.axhline(limit, color="tab:red", ls="--", lw=1, label=f"limit {limit:g} N")
-    ax.set_xscale("symlog", linthresh=100.0)
-    ax.set_xlabel("time from first contact (ms; log beyond 100 ms)")
-    ax.set_ylabel("resultant contact force (N)")
-    ax.set_title(f"robust plans on {len(rows)} held-out parts: force histories")
-    ax.legend(fontsize=7)
+            if np.isfinite(t0):
+                keep = batch.t >= t0 - 5e-3
+                runs.append((1e3 * (batch.t[keep] - t0), force[i][keep]))
+        out[plan.form] = runs
+    return out
 
 
 def _plot_tradeoff(ax: Any, robust: RobustForms) -> None:
@@ -273,10 +324,11 @@ def _plot_tradeoff(ax: Any, robust: RobustForms) -> None:
         100 * robust.probability, color="tab:red", ls="--", lw=1, label=f"requested {100 * robust.probability:g} %"
     )
     ax.set_xscale("log")
-    ax.set_xlabel("cycle time (s)")
-    ax.set_ylabel("held-out success (%)")
+    ax.set_xlabel("cycle time (s, log)")
+    ax.set_ylabel("held-out success (%, 95 % CI)")
     ax.set_title("success against cycle time")
-    ax.legend(fontsize=6)
+    # Below the axes, so that no interval is hidden.
+    ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2)
 
 
 def _plot_rows(out_dir: str, max_points: int) -> dict[str, Any]:

@@ -125,6 +125,8 @@ def study_report(d: dict[str, Any]) -> str:
     lines += _robust_lines(d)
     if d.get("what_if"):
         lines += what_if_lines(d["what_if"])
+    if d.get("figures"):
+        lines.append(f"  figures          {', '.join(d['figures'])}")
     return "\n".join(lines)
 
 

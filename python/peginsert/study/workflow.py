@@ -14,10 +14,12 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from os import PathLike
+from pathlib import Path
 from typing import Any
 
 from peginsert._toml import tomllib
 from peginsert.errors import ParameterError
+from peginsert.files import check_output_file
 from peginsert.planner import Plan, plan_insertion
 from peginsert.progress import phase_progress, plan_progress
 from peginsert.study.config import StudyConfig
@@ -87,6 +89,9 @@ class StudyReport:
     timings_s : dict of str to float
         Wall time of each phase (s): ``plan``, ``study``, ``worst_case``, ``robust``,
         ``contributors``, ``what_if`` (those that ran), and ``total``.
+    figures : tuple of str
+        The figures written with ``plot`` (:func:`~peginsert.study.plots.study_figure_paths`;
+        empty without).
     """
 
     config: StudyConfig
@@ -97,6 +102,7 @@ class StudyReport:
     contributors: ContributorsResult | None = None
     what_if: WhatIf | None = None
     timings_s: dict[str, float] = field(default_factory=dict)
+    figures: tuple[str, ...] = ()
 
     @property
     def studied(self) -> bool:
@@ -136,6 +142,8 @@ class StudyReport:
         summary["study_elapsed_s"] = summary["elapsed_s"]
         summary["elapsed_s"] = self.timings_s.get("total", summary["elapsed_s"])
         summary["timings_s"] = dict(self.timings_s)
+        if self.figures:
+            summary["figures"] = list(self.figures)
         if self.what_if is not None:
             w = self.what_if
             changed = study_dict(
@@ -230,7 +238,9 @@ def run(
     progress : bool, default True
         Progress bars (stderr, when a terminal) through every long phase.
     plot : path, optional
-        Draw the study (:func:`~peginsert.study.plots.plot_study`) while its rows exist.
+        Draw the study (:func:`~peginsert.study.plots.plot_study`: the distributions at
+        ``plot``, the contributors and the robust plans beside it) while its rows exist; every
+        file is checked before any work.
     plan : Plan, optional
         The nominal scenario's plan, when it is already made (``plan_insertion(config.scenario)``;
         with the baseline for ``config.plan = "baseline"``): step 1 is then skipped.
@@ -257,6 +267,14 @@ def run(
         raise ParameterError("plan", "a plan of another scenario", "the plan of config.scenario")
     if out_dir is not None:  # a directory no study could use is refused before the nominal plan
         check_study_directory(out_dir, resume=resume)
+    if plot is not None:  # every figure's file, before the work
+        from peginsert.plots import check_plot_path
+        from peginsert.study.plots import study_figure_paths
+
+        inputs = [out_dir, what_if if what_if is not None and Path(what_if).is_file() else None]
+        for figure in study_figure_paths(plot).values():
+            check_plot_path(figure, field="plot")
+            check_output_file("plot", figure, inputs=inputs)
     timings: dict[str, float] = {}
     start = time.perf_counter()
 
@@ -321,7 +339,10 @@ def run(
             from peginsert.study.plots import plot_study
 
             with phase("plot"):
-                plot_study(replace(result, out_dir=str(rows)), report.to_dict(), plot, robust=robust, config=config)
+                drawn = plot_study(
+                    replace(result, out_dir=str(rows)), report.to_dict(), plot, robust=robust, config=config
+                )
+            report = replace(report, figures=tuple(drawn))
         timings["total"] = time.perf_counter() - start
         return report
 
