@@ -532,3 +532,14 @@ def test_the_summary_names_the_form_of_the_plan_studied(form: str) -> None:
     assert d["plan_form"] == form and d["plan_cycle_time_s"] == motion.cycle_time_s
     named = {"varying": "varying speed", "segments": "constant-speed segments", "baseline": "safe constant speed"}[form]
     assert f"plan studied     the nominal plan, {named}: cycle {motion.cycle_time_s:.3f} s" in report.summary()
+
+
+def test_every_figure_file_is_checked_before_the_work(tmp_path: Path) -> None:
+    """--plot FILE writes FILE-contributors and FILE-robust beside FILE: one that cannot be
+    written is refused (exit 2, naming it) before anything is simulated or written."""
+    (tmp_path / "study-robust.png").mkdir()
+    rc, stdout, stderr = _main("study", "--n", "16", "--robust", "0", "--no-worst-case", "--no-progress",
+                               "--plot", tmp_path / "study.png")  # fmt: skip
+    assert rc == 2 and stdout == "", stderr
+    assert f"plot = '{tmp_path / 'study-robust.png'}'" in stderr and "not a directory" in stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["study-robust.png"]
