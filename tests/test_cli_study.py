@@ -33,13 +33,20 @@ HERE = Path(__file__).parent
 N_RESUME, CHUNK_RESUME = 2000, 40
 N_CHUNKS = N_RESUME // CHUNK_RESUME
 #: Differs between runs of the same study.
-RUN_FIELDS = ("elapsed_s", "study_elapsed_s", "timings_s", "out_dir", "chunks_evaluated", "chunks_redone")
+RUN_FIELDS = ("elapsed_s", "study_elapsed_s", "timings_s", "out_dir", "chunks_evaluated", "chunks_redone", "figures")
 
 
 @pytest.fixture(scope="module")
 def default_plan() -> Plan:
     """The default study's nominal plan (no baseline), made once for the library calls."""
     return plan_insertion(StudyConfig.default().scenario, baseline=False)
+
+
+@pytest.fixture(scope="module")
+def full_plan() -> Plan:
+    """The default study's nominal plan with its baseline, made once for the tests of what a
+    study reports about the form it studies (not of planning)."""
+    return plan_insertion(StudyConfig.default().scenario)
 
 
 def _study_args(out: Path, *extra: str) -> list[str]:
@@ -473,7 +480,7 @@ def test_the_plot_draws_every_row_with_or_without_out(
 
 
 def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, default_plan: Plan
 ) -> None:
     pytest.importorskip("matplotlib")
     from peginsert.study import run_study
@@ -482,7 +489,7 @@ def test_the_plot_scatters_at_most_max_points_spread_over_the_rows(
 
     drawn = _drawn_figure(monkeypatch)
     config = StudyConfig.default()
-    evaluator = PlanEvaluator.from_plan(plan_insertion(config.scenario, baseline=False))
+    evaluator = PlanEvaluator.from_plan(default_plan)
     result = run_study(
         config.tolerances, evaluator, n=500, seed=3, chunk_size=128, out_dir=tmp_path / "s", progress=False
     )
@@ -524,11 +531,11 @@ def test_a_redone_chunk_is_reported_as_one_line_naming_the_command(tmp_path: Pat
 
 
 @pytest.mark.parametrize("form", ["varying", "segments", "baseline"])
-def test_the_summary_names_the_form_of_the_plan_studied(form: str) -> None:
+def test_the_summary_names_the_form_of_the_plan_studied(form: str, full_plan: Plan) -> None:
     config = StudyConfig.default().replace(n=64, plan=form, robust_probability=0.0)
-    report = run(config, worst_case=False, progress=False)
+    report = run(config, worst_case=False, progress=False, plan=full_plan)
     d = report.to_dict()
-    motion = getattr(plan_insertion(StudyConfig.default().scenario, baseline=form == "baseline"), form)
+    motion = getattr(full_plan, form)
     assert d["plan_form"] == form and d["plan_cycle_time_s"] == motion.cycle_time_s
     named = {"varying": "varying speed", "segments": "constant-speed segments", "baseline": "safe constant speed"}[form]
     assert f"plan studied     the nominal plan, {named}: cycle {motion.cycle_time_s:.3f} s" in report.summary()

@@ -33,9 +33,10 @@ VARIANTS = {
 }
 DEFAULT_COLUMNS = {name: i for i, name in enumerate(SCENARIO_COLUMNS)}
 LIMITS = (60.0, 300.0, 3000.0, 1e6)  # with 100 N, planned by most other tests
-#: The variants' limits: below, far above and beyond the arm (the default scenario takes every
-#: one of LIMITS; 3000 N was the regression, refused by the step check before).
-VARIANT_LIMITS = (60.0, 3000.0, 1e6)
+#: The variants' limits: their own, far above and beyond the arm (the default scenario takes
+#: every one of LIMITS, 60 N below its floor included, whose creeping baseline is the costliest
+#: plan of the suite; 3000 N was the regression, refused by the step check before).
+VARIANT_LIMITS = (100.0, 3000.0, 1e6)
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
