@@ -135,7 +135,7 @@ def test_analyze_draws_what_to_tighten_from_the_table_it_prints(
     "option",
     [
         ("--n", "100"),
-        ("--seed", "3"),
+        ("--seed", "0"),
         ("--out", "{tmp}/x"),
         ("--resume",),
         ("--what-if", WHAT_IF),

@@ -118,7 +118,7 @@ def _refuse_with_analyze(args: argparse.Namespace) -> None:
     study (its config, sampling, where it runs, its what-if, its exports) is refused, naming it."""
     for name, flag in _NOT_WITH_ANALYZE:
         value = getattr(args, name, None)
-        if value:
+        if value is not None and value is not False:  # given (--seed 0 too)
             shown = ",".join(value) if isinstance(value, list) else value
             raise NotTogether(
                 flag,
