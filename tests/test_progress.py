@@ -73,3 +73,45 @@ def test_a_short_plan_is_quiet_and_a_disabled_one_does_nothing() -> None:
         progress.record(10, 0.1, 1e-4)
     assert out.getvalue() == ""
     assert progress._METER.get() is None
+
+
+def test_a_ticking_bar_is_redrawn_while_the_work_between_its_updates_runs() -> None:
+    """One chunk of a study can take many seconds: its bar's elapsed time still moves (issue 27:
+    `peginsert study` was silent for 7 s in its one chunk). A disabled bar is left alone."""
+    import time
+
+    from tqdm import tqdm
+
+    out = _Terminal()
+    with tqdm(total=10, file=out, mininterval=0.0, ncols=80) as bar, progress.ticking(bar):
+        drawn = out.getvalue().count("\r")
+        time.sleep(6 * progress._PHASE_REFRESH_S)
+        redrawn = out.getvalue().count("\r") - drawn
+    assert redrawn >= 3, out.getvalue()
+    quiet = _Terminal()
+    with tqdm(total=10, file=quiet, disable=True) as bar, progress.ticking(bar):
+        time.sleep(2 * progress._PHASE_REFRESH_S)
+    assert quiet.getvalue() == ""
+
+
+def test_every_phase_of_a_study_shows_its_progress(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each phase of `peginsert study` that has no bar of its own (the plan and the Monte Carlo
+    study have theirs) runs inside a phase line, so that stderr is never silent for long."""
+    from peginsert.study import StudyConfig, run, workflow
+
+    lines: list[str] = []
+    real = workflow.phase_progress
+
+    def recording(name: str, **kw: object):  # type: ignore[no-untyped-def]
+        lines.append(name)
+        return real(name, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(workflow, "phase_progress", recording)
+    config = StudyConfig.default().replace(n=64, robust_probability=0.0)
+    report = run(config, progress=True, what_if="dx.sigma*=0.5")
+    phases = set(report.timings_s) - {"total", "plan", "study"}
+    assert phases == {"worst_case", "contributors", "what_if"}, phases
+    shown = {"worst_case": "study: the worst case", "contributors": "study: what to tighten"}
+    for phase, line in shown.items():
+        assert line in lines, (phase, lines)
+    # The what-if's own study has the study's bar (its robust plans, here none, a phase line).

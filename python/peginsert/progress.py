@@ -22,7 +22,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["PLAN_CASE_SECONDS", "estimate_plan_seconds", "phase_progress", "plan_progress", "record"]
+__all__ = ["PLAN_CASE_SECONDS", "estimate_plan_seconds", "phase_progress", "plan_progress", "record", "ticking"]
 
 #: Simulated seconds of motion, summed over the cases, of one plan (measured on the default
 #: scenario with and without the baseline: 585 s; scenarios with slow constant speeds simulate more).
@@ -126,17 +126,28 @@ def phase_progress(name: str, *, enabled: bool = True, stream: TextIO | None = N
         return
     from tqdm import tqdm  # type: ignore[import-untyped, unused-ignore]
 
+    with tqdm(total=None, desc=name, file=out, leave=False, bar_format="{desc}: {elapsed}") as bar, ticking(bar):
+        yield
+
+
+@contextlib.contextmanager
+def ticking(bar: Any) -> Iterator[Any]:
+    """Within this block, ``bar`` (a tqdm bar) is redrawn every :data:`_PHASE_REFRESH_S` s from a
+    thread of its own, so that its elapsed time moves while the work between its updates runs
+    (one chunk of a study can take many seconds). A disabled bar is left alone."""
+    if getattr(bar, "disable", True):
+        yield bar
+        return
     done = threading.Event()
-    with tqdm(total=None, desc=name, file=out, leave=False, bar_format="{desc}: {elapsed}") as bar:
 
-        def tick() -> None:
-            while not done.wait(_PHASE_REFRESH_S):
-                bar.refresh()
+    def tick() -> None:
+        while not done.wait(_PHASE_REFRESH_S):
+            bar.refresh()
 
-        ticker = threading.Thread(target=tick, name="peginsert-phase-progress", daemon=True)
-        ticker.start()
-        try:
-            yield
-        finally:
-            done.set()
-            ticker.join()
+    ticker = threading.Thread(target=tick, name="peginsert-progress-ticker", daemon=True)
+    ticker.start()
+    try:
+        yield bar
+    finally:
+        done.set()
+        ticker.join()

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from peginsert._core import __version__
 from peginsert.errors import ParameterError
+from peginsert.progress import ticking
 from peginsert.study._hashing import canonical_json
 from peginsert.study.evaluator import (
     STUDY_STATUSES,
@@ -329,7 +330,7 @@ def run_study(
         # Lazy: a study of 2**40 rows has 10**8 chunks, and the set-up must not hold them all.
         todo = _ChunksToDo(store)
         try:
-            with _progress_bar(progress, n_int, store.rows_done()) as bar:
+            with _progress_bar(progress, n_int, store.rows_done()) as bar, ticking(bar):
                 results = _results(
                     kind,
                     client,

@@ -328,7 +328,7 @@ def run(
         probability = (
             config.robust_probability if config.robust_probability > 0 else DEFAULT_CONTRIBUTOR_SETTINGS.probability
         )
-        with phase("contributors"):
+        with phase("contributors"), phase_progress("study: what to tighten", enabled=progress):
             found = contributors_of(rows, probability=probability)
         what = None
         if changed is not None:
@@ -338,7 +338,7 @@ def run(
         if plot is not None:
             from peginsert.study.plots import plot_study
 
-            with phase("plot"):
+            with phase("plot"), phase_progress("study: the figures", enabled=progress):
                 drawn = plot_study(
                     replace(result, out_dir=str(rows)), report.to_dict(), plot, robust=robust, config=config
                 )
