@@ -115,3 +115,43 @@ def test_every_phase_of_a_study_shows_its_progress(monkeypatch: pytest.MonkeyPat
     for phase, line in shown.items():
         assert line in lines, (phase, lines)
     # The what-if's own study has the study's bar (its robust plans, here none, a phase line).
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs a pseudo-terminal (POSIX)")
+def test_peginsert_study_is_never_silent_for_long_on_a_terminal() -> None:
+    """`peginsert study` under a pseudo-terminal: after its first line, stderr is never silent for
+    5 s (issue 27; its one chunk of 10,000 rows was 7 s of silence, the contributors 3-4 s). The
+    start-up (imports, the plan's probe) is not counted: it is the same with or without a bar."""
+    import fcntl
+    import os
+    import pty
+    import select
+    import struct
+    import sys
+    import termios
+    import time
+
+    pid, fd = pty.fork()
+    if pid == 0:  # the child: a terminal 100 columns wide (tqdm draws nothing at width 0)
+        fcntl.ioctl(0, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+        args = ["study", "--n", "10000", "--robust", "0", "--no-worst-case"]
+        os.execv(sys.executable, [sys.executable, "-m", "peginsert.cli", *args])
+    reads: list[float] = []
+    text = b""
+    while True:
+        ready, _, _ = select.select([fd], [], [], 60.0)
+        if not ready:
+            break
+        try:
+            data = os.read(fd, 4096)
+        except OSError:  # the child closed its end
+            break
+        if not data:
+            break
+        reads.append(time.monotonic())
+        text += data
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0, text[-2000:]
+    assert b"inserted safely" in text and b"study" in text
+    gaps = [b - a for a, b in zip(reads, reads[1:])]
+    assert len(reads) > 10 and max(gaps) < 5.0, (max(gaps), len(reads))
