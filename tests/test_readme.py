@@ -35,3 +35,28 @@ def test_every_file_the_readme_names_exists() -> None:
     assert len(named) >= 10
     missing = sorted(p for p in named if not (README.parent / p).exists())
     assert not missing, f"README.md names files that do not exist: {missing}"
+
+
+def test_every_help_and_the_readme_list_the_same_exit_codes() -> None:
+    """One table (``peginsert.cli.common.EXIT_CODES``), word for word in every command's
+    ``--help`` and in the README (issue 27: plan --help listed 0/1/2, the README 0/1/2/3, study
+    --help none)."""
+    import contextlib
+    import io
+
+    import pytest
+
+    from peginsert.cli import main
+    from peginsert.cli.common import EXIT_CODES, exit_codes_text
+
+    def words(text: str) -> str:
+        return " ".join(text.replace("`", "").split())
+
+    expected = words(exit_codes_text())
+    assert [code for code, _ in EXIT_CODES] == [0, 1, 2, 3, 130, 141]
+    assert expected in words(README.read_text(encoding="utf-8"))
+    for command in ("plan", "study", "verify", "response", "identify", "robots"):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out), pytest.raises(SystemExit) as e:
+            main([command, "--help"])
+        assert e.value.code == 0 and expected in words(out.getvalue()), command

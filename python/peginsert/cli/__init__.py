@@ -3,12 +3,10 @@
 :mod:`~peginsert.cli.identify`, :mod:`~peginsert.cli.robots`), each of which parses its options,
 calls the library and prints what it returns.
 
-Exit codes (:data:`~peginsert.cli.common.EXIT_CODES`): 0 success; 1 no safe outcome (the
-reason is printed); 2 bad input (a malformed config or argument, an input that is not a regular
-file, an output path that cannot be written, named in the message, all checked before any
-work); 3 a file could not be read or written (the operating system's reason, in one line); 130
-interrupted (Ctrl-C); 141 the reader of the output went away (``peginsert study | head``),
-without a traceback. Every file the commands write is written atomically: a failure leaves the
+Exit codes: one table, :data:`~peginsert.cli.common.EXIT_CODES`, which every command's
+``--help`` and the README list word for word (0 success, 1 no safe outcome, 2 bad input, 3 a
+file could not be read or written, 130 interrupted, 141 the reader of the output went away,
+without a traceback). Every file the commands write is written atomically: a failure leaves the
 old file as it was.
 """
 

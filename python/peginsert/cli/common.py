@@ -28,11 +28,15 @@ class NotTogether(ParameterError):
 #: module docstring of :mod:`peginsert.cli` and the README list these).
 EXIT_CODES: tuple[tuple[int, str], ...] = (
     (0, "success"),
-    (1, "no safe outcome: infeasible, or no verified plan is safe (the reason is printed)"),
+    (
+        1,
+        "no safe outcome: infeasible, no verified plan safe, or a plan short of its study's request (the reason is printed)",
+    ),
     (
         2,
-        "bad input: a config value or argument (named), an input that is not a regular file, an output that "
-        "cannot be written; all checked before any work",
+        "bad input: a config value (named by its TOML key and file) or an argument (named), an input that is not a "
+        "regular file, an output that cannot be written, options that do not apply together; all checked before any "
+        "work",
     ),
     (3, "a file could not be read or written (the system's reason, in one line)"),
     (130, "interrupted (Ctrl-C); a study's rows so far are kept in --out DIR"),
