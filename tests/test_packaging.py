@@ -90,3 +90,29 @@ def test_the_ci_script_enforces_the_style() -> None:
     for check in ("ruff format --check", "ruff check", "cargo fmt --all --check", "cargo clippy"):
         assert check in ci, check
     assert "-D warnings" in ci
+
+
+@pytest.mark.parametrize("failing", ["pip", "cargo", "pytest"])
+def test_a_failure_anywhere_in_the_test_line_fails_ci(tmp_path: Path, failing: str) -> None:
+    """.ci/run with every tool replaced by a stub that logs its call and succeeds, but for one
+    that fails at the README's test line: CI exits non-zero, and nothing after that line runs.
+    (Before, a failed pip install or cargo test skipped the rest of the && list, the script went
+    on to the style checks, and exited 0.)"""
+    import os
+    import stat
+    import subprocess
+
+    log = tmp_path / "calls.log"
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    fails_on = {"pip": "install", "cargo": "test", "pytest": "-n"}[failing]
+    for tool in ("python", "pip", "cargo", "pytest", "ruff"):
+        stub = bin_dir / tool
+        fail = f'case " $* " in *" {fails_on} "*) exit 3;; esac' if tool == failing else ""
+        stub.write_text(f'#!/bin/sh\necho "{tool} $*" >> "{log}"\n{fail}\nexit 0\n', encoding="utf-8")
+        stub.chmod(stub.stat().st_mode | stat.S_IEXEC)
+    env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}/usr/bin{os.pathsep}/bin"}
+    run = subprocess.run(["bash", str(ROOT / ".ci/run")], env=env, capture_output=True, text=True, timeout=60)
+    calls = log.read_text(encoding="utf-8").splitlines()
+    assert run.returncode != 0, calls
+    assert not any(c.startswith(("ruff", "cargo clippy")) for c in calls), calls
