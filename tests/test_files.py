@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import errno
 import os
+import stat
 from pathlib import Path
 
 import pytest
 
 from peginsert import cli
 from peginsert.errors import ParameterError
-from peginsert.files import atomic_output, check_input_file, check_output_file, write_text_atomic
+from peginsert.files import atomic_output, check_input_file, check_output_file, write_bytes_atomic, write_text_atomic
 
 
 def _leftovers(d: Path) -> list[str]:
@@ -145,3 +146,85 @@ def test_a_damaged_manifest_is_a_named_error(
     )
     err = capsys.readouterr().err
     assert code == 2 and reason in err and "manifest.json" in err and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
+def test_a_new_output_takes_the_process_umask(tmp_path: Path, mask: int) -> None:
+    """A file the package writes is created as ``open`` would create it (0o666 less the umask),
+    not 0o600 as its temporary file was."""
+    old = os.umask(mask)
+    try:
+        write_text_atomic(tmp_path / "new.toml", "x = 1\n")
+        write_bytes_atomic(tmp_path / "new.bin", b"\x00")
+    finally:
+        os.umask(old)
+    for name in ("new.toml", "new.bin"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o666 & ~mask
+
+
+def test_a_replaced_output_keeps_its_permissions(tmp_path: Path) -> None:
+    """A shared file stays shared (and a private one private) when a command replaces it."""
+    for mode in (0o664, 0o600, 0o644):
+        path = tmp_path / f"shared-{mode:o}.csv"
+        path.write_text("old\n")
+        path.chmod(mode)
+        with atomic_output(path) as f:
+            f.write("new\n")
+        assert path.read_text() == "new\n"
+        assert stat.S_IMODE(path.stat().st_mode) == mode
+
+
+def test_the_study_store_and_the_exports_share_one_atomic_writer(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The study's chunks and manifest are written by the package's one writer: it fsyncs the
+    directory after the rename (a failing directory fsync reaches the caller)."""
+    import peginsert.files as files
+    from peginsert.study import storage
+
+    assert storage.write_bytes_atomic is files.write_bytes_atomic
+    synced: list[str] = []
+    monkeypatch.setattr(files, "fsync_directory", lambda d: synced.append(os.fspath(d)))
+    files.write_bytes_atomic(tmp_path / "a.bin", b"abc")
+    assert synced == [os.fspath(tmp_path)]
+    assert (tmp_path / "a.bin").read_bytes() == b"abc"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.bin"]
+
+
+@pytest.mark.parametrize(
+    ("command", "flag"),
+    [
+        ("plan", "--plot"),
+        ("plan", "--csv"),
+        ("plan", "--vplus"),
+        ("plan", "--plan-out"),
+        ("study", "--plot"),
+        ("study", "--csv"),
+        ("study", "--vplus"),
+        ("study", "--plan-out"),
+        ("response", "--plot"),
+    ],
+)
+def test_no_output_replaces_a_file_without_force(
+    command: str, flag: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Every output of every command is refused, before any work, when the file exists and
+    ``--force`` is not given; with ``--force`` the same path passes the check."""
+    import peginsert.cli.common as common
+
+    existing = tmp_path / ("out.png" if flag == "--plot" else "out.txt")
+    existing.write_text("# my file\n", encoding="utf-8")
+    assert cli.main([command, flag, str(existing)]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "--force" in err and existing.read_text(encoding="utf-8") == "# my file\n"
+    checked: list[str] = []
+
+    def stop_after_the_check(args: object, *a: object, **k: object) -> None:
+        real(args, *a, **k)
+        checked.append("ok")
+        raise KeyboardInterrupt  # the check passed: stop before the work
+
+    real = common.check_paths
+    monkeypatch.setattr(cli, "check_paths", stop_after_the_check)
+    assert cli.main([command, flag, str(existing), "--force"]) == 130
+    assert checked == ["ok"]

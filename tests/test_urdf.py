@@ -4,6 +4,7 @@ from a URDF written here, the Adept One round trip, the named errors and the sce
 from __future__ import annotations
 
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -329,3 +330,49 @@ def test_a_servo_file_that_is_a_device_is_refused_not_read(tmp_path: Path) -> No
     """Issue 24: ``servo=`` naming a device (or a FIFO) was read forever; it is refused, named."""
     with pytest.raises(ConfigError, match=r"/dev/zero.*this is a device"):
         robot_from_urdf(scara_urdf(tmp_path / "arm.urdf"), "/dev/zero")
+
+
+def _broken(good: str) -> dict[str, tuple[str, str]]:
+    """Broken copies of a good URDF, each with the words its error must contain (the line and
+    what is wrong): yourdfpy's recovering parser read several of them as a partial robot."""
+    return {
+        "empty": ("", "line 1, column 1 = 'Document is empty'"),
+        "truncated": (good[: len(good) // 2], "expected well-formed XML"),
+        "unclosed": (good.replace("</robot>", ""), "line 15, column 1 = 'Premature end of data"),
+        "not_robot": (good.replace("<robot ", "<robut ").replace("</robot>", "</robut>"), "line 2 = '<robut>'"),
+        "garbage_after": (good + "<junk/>", "Extra content at the end"),
+        "bare_ampersand": (good.replace('<link name="tool0"/>', '<link name="tool0">a & b</link>'), "line 12"),
+        "entity": (
+            good.replace('<?xml version="1.0"?>', '<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY a "0.1">]>'),
+            "without a DOCTYPE",
+        ),
+        "no_joint_type": (good.replace(' type="revolute"', "", 1), "line 6 = '<joint> without type'"),
+        "no_joint_name": (good.replace('<joint name="shoulder"', "<joint", 1), "line 6 = '<joint> without name'"),
+        "no_parent": (good.replace('<parent link="base"/>', "", 1), "joint 'shoulder' without <parent>"),
+        "bad_number": (good.replace('xyz="0.1 0.2 0.3"', 'xyz="0.1 abc 0.3"'), "xyz as 3 finite numbers"),
+        "two_numbers": (good.replace('xyz="0.1 0.2 0.3"', 'xyz="0.1 0.2"'), "line 6 = '<origin xyz=\"0.1 0.2\">'"),
+        "bad_mass": (good.replace('<mass value="6.0"/>', '<mass value="six"/>'), "value as a finite number"),
+    }
+
+
+@pytest.mark.parametrize("case", list(_broken("")))
+def test_a_broken_urdf_is_refused_naming_its_line(tmp_path: Path, case: str) -> None:
+    """The URDF is parsed strictly (no recovery, no DTD): a broken file is one named error with
+    its line, never a robot read from part of it or a traceback from deep in yourdfpy."""
+    good = scara_urdf(tmp_path / "good.urdf").read_text()
+    text, words = _broken(good)[case]
+    path = tmp_path / f"{case}.urdf"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as e:
+        robot_from_urdf(path, SERVO)
+    message = str(e.value)
+    assert message.startswith(str(path)) and words in message, message
+    assert "Error:" not in message  # no Python exception's repr
+
+
+def test_a_urdf_that_is_not_a_regular_file_is_refused(tmp_path: Path) -> None:
+    """A FIFO named as the URDF is refused at once, not opened (it would hang)."""
+    fifo = tmp_path / "arm.urdf"
+    os.mkfifo(fifo)
+    with pytest.raises(pg.ParameterError, match="a FIFO"):
+        robot_from_urdf(fifo, SERVO)

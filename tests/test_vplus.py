@@ -278,3 +278,30 @@ def test_a_move_below_another_header_location_is_the_same_move(plans: dict[str, 
     program = read_vplus(edited, full_speed=0.5, robot_acceleration=10.0)
     assert program.moves[-1].to == pytest.approx(last.to, abs=1e-12)
     assert program.moves[:-1] == pf.program.moves[:-1]
+
+
+PLAN_FILE_EDITS = {
+    "negative speed": (("moves", 1, "speed_mps"), -1.0, "program.moves[1].speed_mps = -1.0", "> 0 (m/s)"),
+    "a move up": (("moves", 1, "to_m"), 1e9, "program.moves[2].to_m", "deeper than the previous move's target"),
+    "infinite target": (("moves", 0, "to_m"), float("inf"), "program.moves[0].to_m = inf", "finite"),
+    "no acceleration": (("acceleration_mps2",), 0.0, "program.acceleration_mps2 = 0.0", "> 0 (m/s^2)"),
+    "crossing speed": (("reaction", "crossing", 0, "speed_mps"), 0.0, "program.reaction.crossing[0].speed_mps", "> 0"),
+    "no finish": (("reaction", "finish"), None, "program.reaction.finish = None", "a dict"),
+}
+
+
+@pytest.mark.parametrize("case", list(PLAN_FILE_EDITS))
+def test_an_edited_plan_file_is_refused_naming_its_key(plans: dict[str, Plan], case: str) -> None:
+    """A plan file edited out of range names the file's own key (``program.moves[1].speed_mps``)
+    and the value written there, not the profile's internal arrays (``speeds = [...]``)."""
+    path, value, named, allowed = PLAN_FILE_EDITS[case]
+    which = "touch" if path[0] == "reaction" else "default"
+    data = chosen_of_plan(plans[which], "segments" if which == "touch" else None).plan_file.to_dict()
+    d = data["program"]
+    for key in path[:-1]:
+        d = d[key]
+    d[path[-1]] = value
+    with pytest.raises(ConfigError) as e:
+        PlanFile.from_dict(json.loads(json.dumps(data)), source="edited.json")
+    message = str(e.value)
+    assert message.startswith(f"edited.json: {named}") and allowed in message, message

@@ -1,13 +1,15 @@
 """The files a user names: inputs that must be regular files, and outputs checked before any
 work and written atomically (a temporary file in the same directory, flushed and fsynced, then
-renamed over the target), so that a failure mid-write leaves the old file intact and no partial
-file, as the study store already does."""
+renamed over the target, then the directory fsynced), so that a failure mid-write leaves the old
+file intact and no partial file. The study store writes its chunks and manifest the same way,
+through :func:`write_bytes_atomic`."""
 
 from __future__ import annotations
 
 import contextlib
 import os
 import stat
+import sys
 import tempfile
 from collections.abc import Iterator, Sequence
 from os import PathLike, fspath
@@ -18,13 +20,18 @@ from peginsert.errors import ParameterError
 
 __all__ = [
     "MAX_INPUT_BYTES",
+    "TEMP_MARK",
     "atomic_output",
     "atomic_path",
     "check_input_file",
     "check_output_file",
+    "fsync_directory",
     "not_regular",
+    "output_mode",
+    "process_umask",
     "read_text_checked",
     "same_file",
+    "write_bytes_atomic",
     "write_text_atomic",
 ]
 
@@ -110,25 +117,74 @@ def same_file(a: _Path, b: _Path) -> bool:
     return pa.resolve() == pb.resolve()
 
 
+#: The mark in the name of a temporary file beside its target (``.NAME.tmp-XXXX``): a directory
+#: scan (the study store's) recognises and removes one a killed process left behind.
+TEMP_MARK = ".tmp-"
+
+
+def fsync_directory(directory: _Path) -> None:
+    """Flush ``directory``'s entries to disk (a rename into it survives a power cut); a no-op on
+    Windows, where a directory cannot be opened."""
+    if sys.platform == "win32":  # pragma: no cover
+        return
+    fd = os.open(fspath(directory), os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def process_umask() -> int:
+    """The process's file-mode creation mask, read without changing it where the system says
+    (Linux's ``/proc/self/status``), else by setting and restoring it."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def output_mode(target: _Path) -> int:
+    """The permission bits a written ``target`` gets: the replaced file's own where it exists (a
+    shared file stays shared), else ``0o666`` less the process's umask, as ``open`` would create
+    it (a temporary file is created ``0o600``)."""
+    with contextlib.suppress(OSError):
+        return stat.S_IMODE(os.stat(fspath(target)).st_mode)
+    return 0o666 & ~process_umask()
+
+
 @contextlib.contextmanager
 def atomic_path(path: _Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` for a writer that takes a file name (a figure's
-    ``savefig``): on a clean exit the file written there is fsynced and replaces ``path`` whole;
-    on an exception it is removed and ``path`` is as it was."""
+    """A temporary path beside ``path`` (``.NAME.tmp-XXXX``) for a writer that takes a file name
+    (a figure's ``savefig``, with its format given): on a clean exit the file written there is
+    fsynced, given :func:`output_mode`, and replaces ``path`` whole, and the directory is fsynced;
+    on an exception it is removed and ``path`` is as it was. Every file the package writes goes
+    through here."""
     target = Path(fspath(path))
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{target.name}.", suffix=".tmp", dir=target.parent if fspath(target.parent) else "."
-    )
+    parent = target.parent if fspath(target.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}{TEMP_MARK}", dir=parent)
     os.close(fd)
     try:
         yield Path(tmp)
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
+        os.chmod(tmp, output_mode(target))
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+    fsync_directory(parent)
+
+
+def write_bytes_atomic(path: _Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_path`): ``path`` is always the
+    old file or the new one, never a partial one."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
 
 
 @contextlib.contextmanager

@@ -24,7 +24,7 @@ import numpy as np
 
 from peginsert._core import __version__
 from peginsert._toml import tomllib
-from peginsert.errors import ConfigError
+from peginsert.errors import ConfigError, ParameterError
 from peginsert.files import read_text_checked, write_text_atomic
 from peginsert.profile import CommandProfile
 from peginsert.program import Move, Program, Reaction
@@ -201,22 +201,10 @@ class PlanFile:
             raise ConfigError("form", form, f"one of {', '.join(FORMS)}", source)
         prog = _get(data, "program", dict, source)
         reaction = prog.get("reaction")
-        program = Program(
-            _get(prog, "start_height_m", float, source, "program."),
-            _get(prog, "acceleration_mps2", float, source, "program."),
-            tuple(
-                _move(m, f"program.moves[{i}]", source)
-                for i, m in enumerate(_get(prog, "moves", list, source, "program."))
-            ),
-            None
-            if reaction is None
-            else Reaction(
-                int(_get(reaction, "signal", int, source, "program.reaction.")),
-                tuple(_move(m, f"program.reaction.crossing[{i}]", source) for i, m in enumerate(reaction["crossing"])),
-                _move(reaction["finish"], "program.reaction.finish", source),
-                tuple(_move(m, f"program.reaction.no_touch[{i}]", source) for i, m in enumerate(reaction["no_touch"])),
-            ),
-        )
+        try:
+            program = _program(prog, reaction, source)
+        except ParameterError as e:  # a move's number, named by the file's key
+            raise ConfigError(f"program.{_json_key(e.field)}", e.value, e.allowed, source) from None
         cell = _get(data, "cell", dict, source)
         scenario = Scenario.from_mapping(_get(cell, "scenario", dict, source, "cell."), source=source)
         judged = data.get("judged_until_s")
@@ -242,6 +230,43 @@ class PlanFile:
                 source,
             )
         return out
+
+
+def _program(prog: dict[str, Any], reaction: Any, source: str | None) -> Program:
+    """The :class:`Program` of a plan file's ``program`` object (its moves checked by
+    ``Program`` under their own names)."""
+    where = "program.reaction."
+    if reaction is not None and not isinstance(reaction, dict):
+        raise ConfigError(
+            "program.reaction", reaction, "an object (signal, crossing, finish, no_touch) or null", source
+        )
+
+    def moves(d: dict[str, Any], key: str, prefix: str) -> tuple[Move, ...]:
+        return tuple(_move(m, f"{prefix}{key}[{i}]", source) for i, m in enumerate(_get(d, key, list, source, prefix)))
+
+    return Program(
+        _get(prog, "start_height_m", float, source, "program."),
+        _get(prog, "acceleration_mps2", float, source, "program."),
+        moves(prog, "moves", "program."),
+        None
+        if reaction is None
+        else Reaction(
+            int(_get(reaction, "signal", int, source, where)),
+            moves(reaction, "crossing", where),
+            _move(_get(reaction, "finish", dict, source, where), where + "finish", source),
+            moves(reaction, "no_touch", where),
+        ),
+    )
+
+
+#: A program's names (``Program``, ``Move``) and the plan file's keys for them.
+_KEYS = {"to": "to_m", "speed": "speed_mps", "start_height": "start_height_m", "acceleration": "acceleration_mps2"}
+
+
+def _json_key(field: str) -> str:
+    """The plan file's key of a program's field (``moves[1].speed`` -> ``moves[1].speed_mps``)."""
+    head, _, last = field.rpartition(".")
+    return (head + "." if head else "") + _KEYS.get(last, last)
 
 
 def _get(d: dict[str, Any], key: str, kind: type, source: str | None, prefix: str = "") -> Any:

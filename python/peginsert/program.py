@@ -166,6 +166,19 @@ class Program:
             raise ParameterError("moves", (), "at least one move")
         if self.reaction is not None and not self.reaction.crossing:
             raise ParameterError("reaction.crossing", (), "at least one move after the touch")
+        for name, value, unit in (
+            ("start_height", self.start_height, "m"),
+            ("acceleration", self.acceleration, "m/s^2"),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ParameterError(name, value, f"finite and > 0 ({unit})")
+        # Each move under its own name (a reader maps it to its file's key): a path goes down.
+        r = self.reaction
+        last = _check_path("moves", self.moves, 0.0)
+        if r is not None:
+            _check_path("reaction.crossing", r.crossing, 0.0)
+            _check_path("reaction.finish", (r.finish,), 0.0, indexed=False)
+            _check_path("reaction.no_touch", r.no_touch, last)
 
     @property
     def touch_triggered(self) -> bool:
@@ -245,6 +258,22 @@ class Program:
         phase_ends = group_ends + (arm_until, t_to, max(profile.end_time, t_to + 1e-9))
         full = CommandProfile(profile.knots, phase_names, phase_ends)
         return TouchTriggered(full, crossing, t_from, arm_until, r.finish.speed, a, self.depth(r.finish))
+
+
+def _check_path(where: str, moves: tuple[Move, ...], start: float, *, indexed: bool = True) -> float:
+    """The moves of one path, checked under their names (``where[i].to``, ``where[i].speed``):
+    finite targets, each below the one before (the first below ``start``), and finite speeds
+    > 0. Returns the last target (``start`` for no moves)."""
+    last = start
+    for i, m in enumerate(moves):
+        name = f"{where}[{i}]" if indexed else where
+        if not (math.isfinite(m.to) and m.to > last):
+            below = f"the previous move's target, {last!r} m" if i else f"{start!r} m"
+            raise ParameterError(f"{name}.to", m.to, f"finite and deeper than {below} (m): moves go down")
+        if not (math.isfinite(m.speed) and m.speed > 0):
+            raise ParameterError(f"{name}.speed", m.speed, "finite and > 0 (m/s)")
+        last = m.to
+    return last
 
 
 def _profile(z0: float, moves: tuple[Move, ...], a: float, start_height: float) -> CommandProfile:

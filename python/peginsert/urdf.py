@@ -8,6 +8,7 @@ gives the conventions and tolerances.
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -20,9 +21,17 @@ from numpy.typing import NDArray
 
 from peginsert._toml import read_toml
 from peginsert.errors import ConfigError, ParameterError
+from peginsert.files import check_input_file
 from peginsert.robot import ROBOT_FIELDS, Scara, shaped_value
 
-__all__ = ["AXIS_TOLERANCE", "COM_TOLERANCE", "COM_TOLERANCE_RELATIVE", "SERVO_FIELDS", "robot_from_urdf"]
+__all__ = [
+    "AXIS_TOLERANCE",
+    "COM_TOLERANCE",
+    "COM_TOLERANCE_RELATIVE",
+    "MAX_URDF_BYTES",
+    "SERVO_FIELDS",
+    "robot_from_urdf",
+]
 
 #: A joint axis is vertical when the sine of its angle to the base z axis is at most this (a
 #: rounded rpy such as 1.5708 passes; 1e-3 rad of tilt does not matter to the planar model).
@@ -349,6 +358,104 @@ class _Model:
         return (lo + offset, hi + offset)
 
 
+#: The largest URDF read (bytes): a description of a few links, not a mesh.
+MAX_URDF_BYTES = 16 * 2**20
+
+#: The elements of a URDF whose attributes the import reads, with the attributes each must
+#: have: checked on the parsed file (naming its line) before yourdfpy reads it.
+_REQUIRED: dict[str, tuple[str, ...]] = {
+    "robot/link": ("name",),
+    "robot/joint": ("name", "type"),
+    "robot/joint/parent": ("link",),
+    "robot/joint/child": ("link",),
+    "robot/link/inertial/mass": ("value",),
+}
+
+
+_XYZ_RPY = {"xyz": 3, "rpy": 3}
+#: The numeric attributes the import reads, with how many numbers each holds.
+_NUMBERS: dict[str, dict[str, int]] = {
+    "joint/origin": _XYZ_RPY,
+    "link/inertial/origin": _XYZ_RPY,
+    "joint/axis": {"xyz": 3},
+    "joint/limit": {"lower": 1, "upper": 1, "effort": 1, "velocity": 1},
+    "link/inertial/mass": {"value": 1},
+    "link/inertial/inertia": {k: 1 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+}
+
+
+def _numbers(text: str, count: int) -> bool:
+    """Whether ``text`` is ``count`` finite numbers separated by white space."""
+    words = text.split()
+    try:
+        return len(words) == count and all(math.isfinite(float(w)) for w in words)
+    except ValueError:
+        return False
+
+
+def _strict_xml(path: Path, source: str) -> bytes:
+    """The URDF at ``path`` parsed strictly (lxml, no recovery, no DTD, no entities, no network)
+    and checked for what the import reads: a ``<robot>`` root, named links and joints, each
+    joint's type, parent and child. ``ConfigError`` naming the line otherwise; yourdfpy's own
+    parser would recover a broken file into a partial robot (a truncated file read as a
+    two-joint arm). Returns the document's bytes for yourdfpy."""
+    from lxml import etree  # type: ignore[import-untyped, unused-ignore]  # yourdfpy's dependency
+
+    with open(check_input_file("urdf", path), "rb") as f:
+        data = f.read(MAX_URDF_BYTES + 1)
+    if len(data) > MAX_URDF_BYTES:
+        raise ConfigError("urdf", f"more than {MAX_URDF_BYTES} bytes", "a URDF of at most 16 MiB", source)
+    parser = etree.XMLParser(
+        recover=False, resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False, remove_comments=True
+    )
+    try:
+        root = etree.fromstring(data, parser)
+    except etree.XMLSyntaxError as e:
+        line, column = e.position
+        raise ConfigError(
+            f"line {line}, column {column}", str(e.msg).split(", line")[0], "well-formed XML (a URDF)", source
+        ) from None
+    tree = root.getroottree()
+    if tree.docinfo.doctype or tree.docinfo.internalDTD is not None:
+        raise ConfigError(
+            "urdf", tree.docinfo.doctype or "<!DOCTYPE>", "a URDF without a DOCTYPE (no entities)", source
+        )
+    if root.tag != "robot":
+        raise ConfigError(f"line {root.sourceline}", f"<{root.tag}>", "a <robot> root element", source)
+    for where, names in _REQUIRED.items():
+        for element in root.iterfind("/".join(where.split("/")[1:])):
+            for attribute in names:
+                if not element.get(attribute):
+                    raise ConfigError(
+                        f"line {element.sourceline}",
+                        f"<{element.tag}> without {attribute}",
+                        f'a <{element.tag}> with its {attribute}="..." attribute',
+                        source,
+                    )
+    for where, attributes in _NUMBERS.items():
+        for element in root.iterfind(where):
+            for attribute, count in attributes.items():
+                text = element.get(attribute)
+                if text is not None and not _numbers(text, count):
+                    raise ConfigError(
+                        f"line {element.sourceline}",
+                        f'<{element.tag} {attribute}="{text}">',
+                        f"{attribute} as {'a finite number' if count == 1 else f'{count} finite numbers'}",
+                        source,
+                    )
+    for joint in root.iterfind("joint"):
+        for end in ("parent", "child"):
+            if joint.find(end) is None:
+                raise ConfigError(
+                    f"line {joint.sourceline}",
+                    f"joint {joint.get('name')!r} without <{end}>",
+                    f'a <{end} link="..."/> in every joint',
+                    source,
+                )
+    data = etree.tostring(root)
+    return bytes(data)
+
+
 def _read_urdf(path: Path, source: str) -> _Model:
     try:
         import yourdfpy  # type: ignore[import-untyped, unused-ignore]
@@ -356,11 +463,10 @@ def _read_urdf(path: Path, source: str) -> _Model:
         raise ConfigError(
             "urdf", source, 'yourdfpy installed, for URDF import: pip install "peginsert[urdf]"'
         ) from None
-    if not path.is_file():
-        raise ConfigError("urdf", source, "an existing URDF file")
+    xml = _strict_xml(path, source)
     try:
         urdf = yourdfpy.URDF.load(
-            str(path),
+            io.BytesIO(xml),
             build_scene_graph=False,
             build_collision_scene_graph=False,
             load_meshes=False,

@@ -7,11 +7,21 @@ import argparse
 import math
 from collections.abc import Sequence
 from decimal import Decimal
+from typing import Any
 
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, check_output_file, same_file
 
-__all__ = ["EXIT_CODES", "NotTogether", "check_paths", "count", "exit_codes_text", "probability", "timeout"]
+__all__ = [
+    "EXIT_CODES",
+    "NotTogether",
+    "add_force_option",
+    "check_paths",
+    "count",
+    "exit_codes_text",
+    "probability",
+    "timeout",
+]
 
 
 class NotTogether(ParameterError):
@@ -97,10 +107,15 @@ OUTPUTS: tuple[tuple[str, str], ...] = (
 )
 
 
+def add_force_option(p: Any, *flags: str) -> None:
+    """``--force`` on a command's parser: without it, no output file (``flags``) replaces an
+    existing one."""
+    p.add_argument("--force", action="store_true", help=f"let {', '.join(flags)} replace existing files")
+
+
 def check_paths(args: argparse.Namespace, inputs: Sequence[tuple[str, str]] = INPUTS) -> None:
     """Inputs are regular files; outputs can be written, are not an input nor another output
-    of the same command, and (for ``--write-config`` without ``--force``) do not exist yet:
-    refused before any work."""
+    of the same command, and (without ``--force``) do not exist yet: refused before any work."""
     given = [getattr(args, name, None) for name, _ in inputs]
     for (_, flag), value in zip(inputs, given):
         if value is not None:
@@ -109,8 +124,7 @@ def check_paths(args: argparse.Namespace, inputs: Sequence[tuple[str, str]] = IN
     for name, flag in OUTPUTS:
         value = getattr(args, name, None)
         if value is not None:
-            overwrite = name != "write_config" or bool(getattr(args, "force", False))
-            check_output_file(flag, value, overwrite=overwrite, inputs=given)
+            check_output_file(flag, value, overwrite=bool(getattr(args, "force", False)), inputs=given)
             for other_flag, other in written:
                 if same_file(value, other):
                     raise ParameterError(flag, value, f"another file than {other_flag} {other} (both would be written)")

@@ -8,7 +8,7 @@ import json
 import sys
 from typing import TYPE_CHECKING, Any
 
-from peginsert.cli.common import exit_codes_text
+from peginsert.cli.common import add_force_option, exit_codes_text
 from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.plan_file import PLAN_FORMS
 
@@ -32,7 +32,7 @@ def add_parser(commands: Any) -> None:
     )
     p.add_argument("--config", metavar="FILE", help="scenario TOML (default: the embedded default scenario)")
     p.add_argument("--write-config", metavar="FILE", help="write the default scenario as a starting point, and exit")
-    p.add_argument("--force", action="store_true", help="let --write-config replace an existing file")
+    add_force_option(p, "--write-config", "--plot", "--vplus", "--csv", "--plan-out")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
     p.add_argument("--plot", metavar="FILE.png", help="draw the step responses and verified force histories")
     add_export_options(p, PLAN_FORMS, "the recommended one")

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from peginsert.cli.common import exit_codes_text
+from peginsert.cli.common import add_force_option, exit_codes_text
 from peginsert.errors import ParameterError
 from peginsert.response import simulate_response
 from peginsert.robot import Scara
@@ -56,6 +56,7 @@ def add_parser(commands: Any) -> None:
     p.add_argument("--dt", type=float, default=1e-4, help="RK4 step, s (default: 1e-4)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="draw the response (like the paper's Fig. 3)")
+    add_force_option(p, "--plot")
     p.set_defaults(run=run)
 
 

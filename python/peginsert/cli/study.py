@@ -10,7 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from peginsert.cli.common import NotTogether, count, exit_codes_text, probability, timeout
+from peginsert.cli.common import NotTogether, add_force_option, count, exit_codes_text, probability, timeout
 from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, write_text_atomic
@@ -41,7 +41,7 @@ def add_parser(commands: Any) -> None:
     )
     p.add_argument("--config", metavar="FILE", help="study TOML: [study] and [tolerances] (default: embedded)")
     p.add_argument("--write-config", metavar="FILE", help="write the default study as a starting point, and exit")
-    p.add_argument("--force", action="store_true", help="let --write-config replace an existing file")
+    add_force_option(p, "--write-config", "--plot", "--vplus", "--csv", "--plan-out")
     p.add_argument("--n", type=count, help="samples, e.g. 100000 or 1e5 (default: the config's)")
     p.add_argument("--sampler", choices=("sobol", "lhs", "random"), help="sampler (default: the config's)")
     p.add_argument("--seed", type=int, help="root seed (default: the config's)")
@@ -216,6 +216,7 @@ def run(args: argparse.Namespace) -> int:
             scheduler_timeout_s=args.scheduler_timeout,
             progress=not args.no_progress,
             plot=args.plot,
+            overwrite=args.force,
         )
     except StudyInterrupted as e:
         done = f"interrupted with {e.chunks_done} of {e.n_chunks} chunks done"

@@ -54,6 +54,7 @@ from numpy.typing import NDArray
 
 from peginsert._core import __version__
 from peginsert.errors import ConfigError
+from peginsert.files import TEMP_MARK, write_bytes_atomic
 from peginsert.study._hashing import sha256_hex
 
 if sys.platform != "win32":
@@ -83,7 +84,6 @@ MANIFEST_FORMAT = "peginsert.study/1"
 OUTPUT_COLUMNS: tuple[str, ...] = ("status", "captured", "peak_force_n", "cycle_time_s")
 
 _LOCK_NAME = ".lock"
-_TMP_MARK = ".tmp-"
 _META_PREFIX = b"peginsert."
 
 
@@ -174,38 +174,6 @@ def chunk_table(
     columns.append(pa.array(np.asarray(outputs["cycle_time_s"], dtype=np.float64)))
     schema = result_schema(quantities).with_metadata(_chunk_metadata(config_hash, chunk, start, start + m))
     return pa.Table.from_arrays(columns, schema=schema)
-
-
-# -- atomic files ------------------------------------------------------------------------------
-
-
-def _fsync_dir(directory: Path) -> None:
-    if sys.platform == "win32":  # pragma: no cover
-        return
-    fd = os.open(directory, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that ``path`` is always either the old file or the new
-    one, never a partial one: temporary file, fsync, ``os.replace``, fsync of the directory."""
-    tmp = path.with_name(f".{path.name}{_TMP_MARK}{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise
-    _fsync_dir(path.parent)
 
 
 def _table_bytes(table: pa.Table) -> bytes:
@@ -417,7 +385,7 @@ class StudyStore:
         default_chunk_size: int,
     ) -> StudyStore:
         for entry in path.iterdir():
-            if entry.name.startswith(".") and _TMP_MARK in entry.name:
+            if entry.name.startswith(".") and TEMP_MARK in entry.name:
                 entry.unlink(missing_ok=True)  # left by a killed writer
         has_manifest = (path / MANIFEST_NAME).exists()
         entries: dict[int, dict[str, Any]] = {}
@@ -520,7 +488,7 @@ class StudyStore:
             raise ValueError(f"chunk {chunk} has {table.num_rows} rows, expected {stop - start}")
         data = _table_bytes(table)
         name = chunk_filename(chunk)
-        _atomic_write(self.path / name, data)
+        write_bytes_atomic(self.path / name, data)
         self._entries[chunk] = {
             "chunk": chunk,
             "file": name,
@@ -543,7 +511,7 @@ class StudyStore:
             self._manifest["complete"] = complete
         self._manifest["chunks"] = [self._entries[c] for c in sorted(self._entries)]
         text = json.dumps(self._manifest, indent=1, sort_keys=False, allow_nan=False) + "\n"
-        _atomic_write(self.path / MANIFEST_NAME, text.encode("utf-8"))
+        write_bytes_atomic(self.path / MANIFEST_NAME, text.encode("utf-8"))
         self._dirty = False
         self._last_flush = time.monotonic()
         self._flush_cost = self._last_flush - t0
@@ -564,7 +532,7 @@ def _check_empty(path: Path) -> None:
     """Refuse a directory holding files but no study (the lock and a killed writer's temporary
     files aside)."""
     others = sorted(
-        e.name for e in path.iterdir() if e.name != _LOCK_NAME and not (e.name.startswith(".") and _TMP_MARK in e.name)
+        e.name for e in path.iterdir() if e.name != _LOCK_NAME and not (e.name.startswith(".") and TEMP_MARK in e.name)
     )
     if others:
         raise StudyDirectoryError(

@@ -199,6 +199,7 @@ def run(
     scheduler_timeout_s: float = DEFAULT_SCHEDULER_TIMEOUT_S,
     progress: bool = True,
     plot: str | PathLike[str] | None = None,
+    overwrite: bool = True,
     plan: Plan | None = None,
     on_phase: Callable[[str], None] | None = None,
 ) -> StudyReport:
@@ -241,6 +242,9 @@ def run(
         Draw the study (:func:`~peginsert.study.plots.plot_study`: the distributions at
         ``plot``, the contributors and the robust plans beside it) while its rows exist; every
         file is checked before any work.
+    overwrite : bool, default True
+        Whether the figures may replace existing files (``peginsert study`` passes its
+        ``--force``: without it, an existing file is refused before any work).
     plan : Plan, optional
         The nominal scenario's plan, when it is already made (``plan_insertion(config.scenario)``;
         with the baseline for ``config.plan = "baseline"``): step 1 is then skipped.
@@ -274,7 +278,7 @@ def run(
         inputs = [out_dir, what_if if what_if is not None and Path(what_if).is_file() else None]
         for figure in study_figure_paths(plot).values():
             check_plot_path(figure, field="plot")
-            check_output_file("plot", figure, inputs=inputs)
+            check_output_file("plot", figure, overwrite=overwrite, inputs=inputs)
     timings: dict[str, float] = {}
     start = time.perf_counter()
 
