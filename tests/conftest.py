@@ -52,3 +52,31 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             if d.scope in ("module", "package", "session") and d.baseid and "conftest" not in (d.baseid or ""):
                 item.add_marker(pytest.mark.xdist_group(f"{d.baseid}::{name}"))
                 break
+
+
+_PLANS: dict[tuple[str, bool], object] = {}
+
+
+@pytest.fixture
+def plan_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The nominal plan of each distinct scenario (``plan_insertion``, as ``peginsert plan`` and
+    the study workflow call it) made once per worker process, for the tests of what a command
+    does with it (its rows, files, summary, exit code), not of planning. A plan is a pure
+    function of its scenario, so the cached one is the plan the call would make
+    (test_cli_plan.py's test_write_config_then_config_gives_the_default_plan holds that the
+    default plan made twice is the same, to its JSON)."""
+    import peginsert.planner as planner
+    import peginsert.study.workflow as workflow
+
+    real = planner.plan_insertion
+
+    def plan_insertion(scenario: object, *, baseline: bool = True, **kw: object) -> object:
+        if kw:
+            return real(scenario, baseline=baseline, **kw)  # type: ignore[arg-type]
+        key = (scenario.to_toml(), baseline)  # type: ignore[attr-defined]
+        if key not in _PLANS:
+            _PLANS[key] = real(scenario, baseline=baseline)  # type: ignore[arg-type]
+        return _PLANS[key]
+
+    monkeypatch.setattr(planner, "plan_insertion", plan_insertion)
+    monkeypatch.setattr(workflow, "plan_insertion", plan_insertion)

@@ -1745,26 +1745,6 @@ def mutated(draw: Any, text: str) -> bytes:
     return tomli_w.dumps(doc).encode("utf-8")
 
 
-@pytest.fixture
-def plans_once(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The nominal plan of each distinct scenario is computed once for the properties (a pure
-    function of the scenario): a mutation that leaves the scenario as it was costs no plan."""
-    import peginsert.planner as planner
-
-    real = planner.plan_insertion
-
-    def plan_insertion(scenario: Any, *, baseline: bool = True) -> Any:
-        key = (scenario.to_toml(), baseline)
-        if key not in _PLANS:
-            _PLANS[key] = real(scenario, baseline=baseline)
-        return _PLANS[key]
-
-    monkeypatch.setattr(planner, "plan_insertion", plan_insertion)
-
-
-_PLANS: dict[tuple[str, bool], Any] = {}
-
-
 def _check_ending(run: Run, elapsed: float) -> None:
     event(f"exit code {run.code}")  # --hypothesis-show-statistics
     assert elapsed < EXAMPLE_BOUND_S, elapsed
@@ -1782,7 +1762,7 @@ def _check_ending(run: Run, elapsed: float) -> None:
 )
 @given(data=st.data())
 def test_a_mutated_scenario_ends_with_a_documented_code(
-    data: st.DataObject, tmp_path: Path, capsys: pytest.CaptureFixture[str], plans_once: None
+    data: st.DataObject, tmp_path: Path, capsys: pytest.CaptureFixture[str], plan_once: None
 ) -> None:
     content = data.draw(mutated(_scenario_text()), label="scenario.toml")
     path = tmp_path / "scenario.toml"
@@ -1799,7 +1779,7 @@ def test_a_mutated_scenario_ends_with_a_documented_code(
 )
 @given(data=st.data())
 def test_a_mutated_study_ends_with_a_documented_code(
-    data: st.DataObject, tmp_path: Path, capsys: pytest.CaptureFixture[str], plans_once: None
+    data: st.DataObject, tmp_path: Path, capsys: pytest.CaptureFixture[str], plan_once: None
 ) -> None:
     content = data.draw(mutated(_study_text()), label="study.toml")
     path = tmp_path / "study.toml"

@@ -28,6 +28,8 @@ from peginsert.study.config import StudyConfig
 from peginsert.study.plan_evaluator import PlanEvaluator
 
 HERE = Path(__file__).parent
+# The in-process studies plan their nominal scenario once (the subprocess ones plan their own).
+pytestmark = pytest.mark.usefixtures("plan_once")
 
 #: The crash and Ctrl-C runs: the default study, 50 chunks of 40 rows (about 100 ms each).
 N_RESUME, CHUNK_RESUME = 2000, 40

@@ -14,6 +14,9 @@ from cli_call import run_cli as _main
 
 from peginsert.study.report import DISPLAY_UNITS, study_report, what_if_lines
 
+# The commands plan each scenario once (the tests are of what they do with the plan).
+pytestmark = pytest.mark.usefixtures("plan_once")
+
 WHAT_IF = "peg_chamfer_width.sigma*=0.5"
 
 
@@ -115,7 +118,7 @@ def test_analyze_draws_what_to_tighten_from_the_table_it_prints(
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     drawn: list[Any] = []
     monkeypatch.setattr(study_plots, "_save", lambda fig, path: drawn.append(fig))
-    assert _main("study", "--analyze", out, "--plot", png, "--json")[0] == 0
+    assert _main("study", "--analyze", out, "--plot", png, "--json", "--force")[0] == 0
     (fig,) = drawn
     c = d["contributors"]
     (tornado,) = [a for a in fig.axes if a.get_title().startswith("what to tighten")]

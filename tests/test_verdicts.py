@@ -207,3 +207,41 @@ def test_the_default_plans_verdicts_hold_at_a_tenth_of_the_step(cell: str) -> No
         # The default segments plan peaks within 2 % of the limit: verified finer, and said so.
         assert plan.segments is not None and plan.segments in near
         assert f"verified at dt = {plan.segments.verified_dt:g} s" in plan_report(plan)
+
+
+def test_one_rule_decides_every_verdict_and_its_edges() -> None:
+    """The plan's verdict (``judge``), a study's rows (``verify_rows``) and the crossing's
+    (``row_verdicts`` over phases) read one rule: against a direct reading of the batch, at
+    limits and target depths placed on either side of each case's own peak and final depth
+    (a tip deeper than its target is inserted everywhere; before, ``judge`` alone refused it)."""
+    from peginsert.planner.verify import judge, row_verdicts, verify_batch, verify_rows
+
+    speeds = [0.02, 0.1, 0.3]
+    built = [baseline_profile(DEFAULT, f * DEFAULT.robot.quill_full_speed) for f in speeds]
+    batch = verify_batch(DEFAULT, [b[0] for b in built], [b[1] for b in built], [b[2] for b in built], samples=False)
+    n = len(built)
+    peak = batch.peak(DEFAULT.force_limit_kind)
+    moment = batch.peak("sensor_moment")
+    final = batch.final_depth
+    tol = SETTINGS.depth_tolerance
+    assert np.all(batch.status == Status.OK) and np.all(np.isfinite(peak))
+    for limit_at in (-1e-9, 1e-9):  # the limit just under and just over each peak
+        for depth_at in (-2 * tol, -0.5 * tol, 0.5 * tol, 2 * tol):  # target above / below the tip
+            for i in range(n):
+                s = DEFAULT.replace(force_limit=float(peak[i]) * (1 + limit_at), moment_limit=float(moment[i]) * 2)
+                target = float(final[i]) - depth_at
+                expected = peak[i] <= s.force_limit and not final[i] < target - tol
+                safe, p, m = judge(s, batch, i, depth=target)
+                v = row_verdicts(s, batch, np.full(n, target))
+                assert safe == bool(v.inserted[i]) == expected, (limit_at, depth_at, i)
+                assert p == peak[i] and m == moment[i]
+    # verify_rows on the same parts gives row_verdicts of its own run, field by field.
+    s = DEFAULT
+    profile, t0, t1 = built[1]
+    rows = np.tile(s.row(), (2, 1))
+    rows[1, SCENARIO_COLUMNS.index("dy")] = 4e-4
+    got = verify_rows(s, rows, np.zeros(2, dtype=np.uint64), profile, t0, t1)
+    assert got.inserted.dtype == bool and got.peak_force_n.shape == (2,)
+    for i in range(2):
+        alone = verify_rows(s, rows[i : i + 1], np.zeros(1, dtype=np.uint64), profile, t0, t1)
+        assert bool(alone.inserted[0]) == bool(got.inserted[i]) and alone.peak_force_n[0] == got.peak_force_n[i]

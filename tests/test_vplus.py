@@ -26,6 +26,8 @@ from peginsert.trigger import TouchTriggered
 from peginsert.verify import load_plan, verify_plan
 from peginsert.vplus import read_vplus
 
+# The commands plan each scenario once (the tests are of what they do with the plan).
+pytestmark = pytest.mark.usefixtures("plan_once")
 DEFAULT = Scenario.default()
 STUDY = StudyConfig.default()
 TOUCH = STUDY.scenario.replace(sensor=STUDY.sensor)

@@ -29,7 +29,7 @@ from peginsert.planner.results import Feasibility, Motion, Plan
 from peginsert.planner.search import fastest_verified, search_fastest
 from peginsert.planner.settings import SETTINGS
 from peginsert.planner.touch import TOUCH_FORMS, GuardWindow, design_touch_plan
-from peginsert.planner.verify import verify_batch, verify_motion
+from peginsert.planner.verify import row_verdicts, verify_batch, verify_motion
 from peginsert.profile import CommandProfile
 from peginsert.response import simulate_response_batch
 from peginsert.scenario import Scenario
@@ -132,11 +132,10 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
         trials = [(c, v) for v in touch_speeds for c in candidates]
         built = [varying_profile(s, c[2], c[3], v, None, c[4]) for c, v in trials]
         batch = verify_batch(s, [b[0] for b in built], [b[1] for b in built], [b[2] for b in built], samples=False)
-        k = s.force_limit_kind
+        # The crossing's verdict (its touch and chamfer phases, to the end of the chamfer).
+        crossed = row_verdicts(s, batch, np.full(len(trials), z_cross), phases=("touch", "chamfer")).inserted
         for j, ((_, i, t_c, z_c, lead), v_touch) in enumerate(trials):
-            crossed = float(batch.final_depth[j]) >= z_cross - SETTINGS.depth_tolerance
-            peak = max(float(batch.peak(k, "touch")[j]), float(batch.peak(k, "chamfer")[j]))
-            if batch.status[j] == 0 and crossed and peak <= s.force_limit:
+            if crossed[j]:
                 total = built[j][2]
                 if chosen is None or total < chosen[0]:
                     chosen = (total, i, t_c, z_c, lead, v_touch)

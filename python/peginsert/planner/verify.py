@@ -23,7 +23,7 @@ from peginsert.scenario import Scenario
 from peginsert.status import Status
 from peginsert.trigger import Command, TouchTriggered
 
-__all__ = ["RowVerdicts", "command_depth", "judge", "verify_batch", "verify_motion", "verify_rows"]
+__all__ = ["RowVerdicts", "command_depth", "judge", "row_verdicts", "verify_batch", "verify_motion", "verify_rows"]
 
 
 def react_times(scenario: Scenario, detect_time: NDArray[np.float64], keys: NDArray[np.uint64]) -> NDArray[np.float64]:
@@ -65,20 +65,13 @@ def verify_batch(
 
 
 def judge(scenario: Scenario, batch: InsertionBatch, i: int, depth: float | None = None) -> tuple[bool, float, float]:
-    """(safe, peak force of the limit's kind, peak sensor moment) of case ``i``: ran to the end,
-    under the limits, and the tip ended within tolerance of ``depth`` (default: the final
-    depth). The peaks are NaN for a run that did not go on (see :class:`~peginsert.Status`)."""
-    s = scenario
-    ran = int(batch.status[i]) in (Status.OK, Status.OVER_LIMIT)
-    # A run that did not go on (a step that does not resolve it, a divergence) has no force.
-    peak = float(batch.peak(s.force_limit_kind)[i]) if ran else math.nan
-    moment = float(batch.peak("sensor_moment")[i]) if ran else math.nan
-    target = s.insertion_depth if depth is None else depth
-    reached = abs(float(batch.final_depth[i]) - target) <= SETTINGS.depth_tolerance
-    safe = bool(batch.status[i] == 0) and reached and peak <= s.force_limit
-    if s.moment_limit is not None:
-        safe = safe and moment <= s.moment_limit
-    return safe, peak, moment
+    """(safe, peak force of the limit's kind, peak sensor moment) of case ``i``: the one rule of
+    :func:`row_verdicts` (ran to the end, under the limits, and not shallower than ``depth``,
+    default the final depth, by more than the depth tolerance). The peaks are NaN for a run that
+    did not go on (see :class:`~peginsert.Status`)."""
+    target = scenario.insertion_depth if depth is None else depth
+    v = row_verdicts(scenario, batch, np.full(batch.status.shape, target))
+    return bool(v.inserted[i]), float(v.peak_force_n[i]), float(v.peak_moment_nm[i])
 
 
 def _converged(
@@ -170,6 +163,8 @@ class RowVerdicts:
         limit by ``abort``).
     peak_force_n : ndarray, shape (N,)
         Peak contact force of the scenario's limit kind (N; NaN where the run did not finish).
+    peak_moment_nm : ndarray, shape (N,)
+        Peak sensor moment (N m; NaN where the run did not finish).
     over_limit : ndarray of bool, shape (N,)
         Over the force limit, or the sensor moment over its limit.
     stalled : ndarray of bool, shape (N,)
@@ -183,6 +178,7 @@ class RowVerdicts:
 
     status: NDArray[np.uint8]
     peak_force_n: NDArray[np.float64]
+    peak_moment_nm: NDArray[np.float64]
     over_limit: NDArray[np.bool_]
     stalled: NDArray[np.bool_]
     cycle_time_s: NDArray[np.float64]
@@ -240,14 +236,54 @@ def verify_rows(
         reacted = np.isfinite(react_at)
         cycle[reacted] = command.finish_ends(react_at[reacted])
         cycle[~reacted] = command.profile.end_time
-    peak = batch.peak(s.force_limit_kind)
-    aborted = batch.status == Status.OVER_LIMIT
-    over = (peak > s.force_limit) | aborted
+    return row_verdicts(s, batch, target, cycle_time_s=cycle, detect_time_s=detect)
+
+
+def row_verdicts(
+    scenario: Scenario,
+    batch: InsertionBatch,
+    target: NDArray[np.float64],
+    *,
+    phases: Sequence[str] | None = None,
+    cycle_time_s: NDArray[np.float64] | None = None,
+    detect_time_s: NDArray[np.float64] | None = None,
+) -> RowVerdicts:
+    """The verdict of every case of ``batch`` (N cases) under ``scenario``'s limits: the one rule
+    every verification reads (the plan's, a search's, a study's rows, a margin's scan).
+
+    A case is *inserted* when it ran to the end (``Status.OK``), its peak force of the limit's
+    kind is at most the force limit and its peak sensor moment at most the moment limit (when
+    set), and it did not end shallower than its ``target`` depth (m, shape (N,)) by more than
+    ``SETTINGS.depth_tolerance``. The peaks are over the whole run, or over the named ``phases``
+    only (the crossing alone, when the run goes on past it); NaN for a run that did not go on.
+    ``cycle_time_s`` and ``detect_time_s`` (shape (N,), default NaN) are carried into the
+    record."""
+    s = scenario
+    status = np.asarray(batch.status)
+    ran = (status == Status.OK) | (status == Status.OVER_LIMIT)
+
+    def peak_of(kind: str) -> NDArray[np.float64]:
+        if phases is None:
+            return batch.peak(kind)
+        # As batch.peak: a phase without a peak (NaN) adds none.
+        return np.asarray(np.fmax.reduce([batch.peak(kind, p) for p in phases], axis=0, initial=-np.inf))
+
+    peak = np.where(ran, peak_of(s.force_limit_kind), math.nan)
+    moment = np.where(ran, peak_of("sensor_moment"), math.nan)
+    over = (peak > s.force_limit) | (status == Status.OVER_LIMIT)
     if s.moment_limit is not None:
-        over |= batch.peak("sensor_moment") > s.moment_limit
-    stalled = batch.final_depth < target - SETTINGS.depth_tolerance
-    peak = np.where((batch.status == Status.OK) | aborted, peak, math.nan)
-    return RowVerdicts(batch.status, peak, np.asarray(over), np.asarray(stalled), cycle, detect)
+        over |= moment > s.moment_limit
+    stalled = np.asarray(batch.final_depth) < target - SETTINGS.depth_tolerance
+    nan = np.full(status.shape, math.nan)
+    return RowVerdicts(
+        status,
+        peak,
+        moment,
+        np.asarray(over),
+        np.asarray(stalled),
+        nan if cycle_time_s is None else cycle_time_s,
+        nan.copy() if detect_time_s is None else detect_time_s,
+    )
 
 
 def command_depth(command: Command, react_at: NDArray[np.float64], t: float) -> NDArray[np.float64]:
