@@ -59,8 +59,10 @@ def test_the_default_study_keeps_its_samples_and_a_high_request_grows_them() -> 
     # as far as the study's n.
     zero = parts_to_certify(1.0, 0.999)
     assert zero == 3688 and clopper_pearson(zero, zero)[0] >= 0.999 > clopper_pearson(zero - 1, zero - 1)[0]
-    assert heldout_size(DEFAULT, 0.999) == DEFAULT.n == 10_000
     assert heldout_size(DEFAULT.replace(n=20_000), 0.999) == math.ceil(3 * math.log(0.025) / math.log(0.999))
+    # Beyond the study's n the rare-event estimate certifies (test_study_rare.py): the held-out
+    # rows stay as configured.
+    assert heldout_size(DEFAULT, 0.999) == DEFAULT.robust_heldout == 2048
     # On them a plan may fail a few parts and be certified; on 2,048 it must fail none, and on
     # fewer than 3,688 no plan can be.
     assert certifying_rate(0.999, 10_000) == 0.9997  # three failures

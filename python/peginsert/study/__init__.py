@@ -11,7 +11,8 @@ The real evaluator is :class:`PlanEvaluator` (a plan verified per sample); a who
 ``peginsert study`` runs it is a :class:`StudyConfig`, which :func:`run` runs end to end into a
 :class:`StudyReport` (what the command prints), and :func:`find_robust_plans` designs,
 per form of plan, the fastest inserting with a requested probability and judges each on parts
-it was not designed on. :func:`contributors_of` says what to tighten: each varied quantity's
+it was not designed on; where the study's rows are too few to certify the request (99.99 %),
+:func:`estimate_failure` estimates each form's failure rate by importance sampling. :func:`contributors_of` says what to tighten: each varied quantity's
 share of the peak force and of failure from a study's rows, the success by decile of the
 leading ones, and the success if their spread were halved (:mod:`peginsert.study.what_if`).
 The README has a worked example.
@@ -37,6 +38,7 @@ from peginsert.study.evaluator import (
 )
 from peginsert.study.plan_evaluator import PlanEvaluator
 from peginsert.study.quantities import QUANTITIES, Quantity
+from peginsert.study.rare import RARE_SETTINGS, FailureEstimate, RareEventSettings, estimate_failure
 from peginsert.study.robust import ROBUST_FORMS, RobustForms, RobustPlan, find_robust_plans
 from peginsert.study.runner import (
     DEFAULT_CHUNK_SIZE,
@@ -81,6 +83,7 @@ __all__ = [
     "DEFAULT_CONTRIBUTOR_SETTINGS",
     "MISALIGNMENT_TYPES",
     "QUANTITIES",
+    "RARE_SETTINGS",
     "SAMPLERS",
     "STUDY_STATUSES",
     "Case",
@@ -89,12 +92,14 @@ __all__ = [
     "ContributorsResult",
     "Evaluator",
     "EvaluatorError",
+    "FailureEstimate",
     "FailureRegion",
     "Outcome",
     "Percentiles",
     "PlanEvaluator",
     "Quantity",
     "ROBUST_FORMS",
+    "RareEventSettings",
     "RobustForms",
     "ReweightedEstimate",
     "RobustPlan",
@@ -115,6 +120,7 @@ __all__ = [
     "clopper_pearson",
     "contributors_of",
     "evaluate_chunk",
+    "estimate_failure",
     "evaluator_config",
     "find_contributors",
     "find_robust_plans",

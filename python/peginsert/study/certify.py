@@ -25,6 +25,7 @@ __all__ = [
     "design_size",
     "design_target",
     "heldout_size",
+    "needs_rare_estimate",
     "parts_to_certify",
     "zero_failure_count",
 ]
@@ -75,12 +76,23 @@ def design_size(config: StudyConfig, probability: float | None = None) -> int:
 def heldout_size(config: StudyConfig, probability: float | None = None) -> int:
     """The study's first rows a robust form is judged on: ``robust_heldout``, grown to
     :data:`HELDOUT_FACTOR` times the count that certifies ``p`` with no failure (so that a plan
-    may fail a few and still be certified), at most the study's ``n``."""
+    may fail a few and still be certified), at most the study's ``n``; where the study has too
+    few rows for that (:func:`needs_rare_estimate`), ``robust_heldout`` as configured (at most
+    ``n``): the rare-event estimate certifies the forms, the held-out rows only show them."""
     p = config.robust_probability if probability is None else probability
     h = config.robust_heldout
-    if p > 0.0:
+    if p > 0.0 and not needs_rare_estimate(config, p):
         h = max(h, math.ceil(HELDOUT_FACTOR * zero_failure_count(p)))
     return min(config.n, h)
+
+
+def needs_rare_estimate(config: StudyConfig, probability: float | None = None) -> bool:
+    """Whether a request ``probability`` (default the study's) needs the rare-event estimate
+    (:mod:`peginsert.study.rare`): the held-out rows it would take (:data:`HELDOUT_FACTOR` times
+    the zero-failure count) exceed the study's ``n`` (at the default n = 10,000: above
+    99.889 %)."""
+    p = config.robust_probability if probability is None else probability
+    return 0.0 < p < 1.0 and math.ceil(HELDOUT_FACTOR * zero_failure_count(p)) > config.n
 
 
 def zero_failure_count(probability: float) -> float:

@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 from peginsert.scenario_columns import COLUMNS
+from peginsert.study.rare import ppm_text, rare_text
 from peginsert.study.robust import FORM_NAMES, RobustForms
 from peginsert.study.runner import StudyResult
 from peginsert.study.worst_case import WorstCaseResult
@@ -286,10 +287,23 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
         return []
     p = 100 * r["probability"]
     first = next(iter(forms.values()))
+    by_estimate = any(f.get("rare_event") is not None for f in forms.values())
+    if by_estimate:  # sequential designs: each form on as many parts as its estimate needed
+        sizes = sorted({f["design_samples"] for f in forms.values() if f["achieved"]} or {first["design_samples"]})
+        designed = (
+            f"{sizes[0]}" if len(sizes) == 1 else f"{sizes[0]} to {sizes[-1]}"
+        ) + " parts (demanding every captured one, grown until the rate is certified)"
+    else:
+        designed = f"{first['design_samples']} parts (demanding {100 * r['design_target']:.2f} %)"
     lines = [
         f"  robust plans     the fastest of each form inserting {p:g} % of the population: designed on "
-        f"{first['design_samples']} parts (demanding {100 * r['design_target']:.2f} %), judged on the study's first "
-        f"{first['heldout_samples']} rows",
+        f"{designed}, judged on the study's first {first['heldout_samples']} rows"
+        + (
+            "; each certified by its failure rate's rare-event estimate over the population (too few rows to "
+            "certify it plainly)"
+            if by_estimate
+            else ""
+        ),
         f"    {'form':<42}{'cycle (s)':>10}   {'held-out success (95 % CI)':<30}{'peak p99 (N)':>12}",
     ]
     notes = []
@@ -301,7 +315,12 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
         ci = f["success_ci"]
         success = f"{100 * f['success_probability']:.2f} % ({100 * ci[0]:.2f} - {100 * ci[1]:.2f})"
         mark = "  <- recommended" if f["form"] == r["recommended"] else ""
-        if f["success_probability"] < r["probability"]:
+        rare = f.get("rare_event")
+        if rare is not None:  # certified by its rare-event estimate, not the held-out rows
+            if not f.get("certified", True):
+                mark += f"  (not certified: failing up to {ppm_text(rare['failure_ci'][1])})"
+            notes.append(f"    ({name}: {rare_text(rare)})")
+        elif f["success_probability"] < r["probability"]:
             mark += "  (short of the request)"
         elif not f.get("certified", True):
             mark += f"  (not certified: lower bound {100 * ci[0]:.2f} %)"
@@ -309,7 +328,16 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
         if f["judged"] != "the whole motion":
             notes.append(f"    ({name}: judged on {f['judged']})")
     lines += notes
-    if r["recommended"] is None:
+    rated = [f for f in forms.values() if f["achieved"] and f.get("rare_event") is not None]
+    if r["recommended"] is None and rated:
+        f = min(rated, key=lambda f: f["rare_event"]["failure_ci"][1])
+        allowed = 1.0 - r["probability"]
+        lines.append(
+            f"  robust plan      none is certified to insert {p:g} % (failing at most {ppm_text(allowed)}, the upper end "
+            f"of its rare-event interval): the closest, {FORM_NAMES[f['form']]}, fails up to "
+            f"{ppm_text(f['rare_event']['failure_ci'][1])}"
+        )
+    elif r["recommended"] is None:
         shown = [f for f in forms.values() if f["achieved"] and f["success_probability"] >= r["probability"]]
         if shown:
             # Meets the request on the point estimate, not on its interval's lower end.

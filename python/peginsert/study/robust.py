@@ -18,6 +18,14 @@ on new parts with about 95 % confidence; then every form is judged on the same h
 the study's first ``robust_heldout`` rows, with the Clopper-Pearson interval of its success. The
 recommendation is the fastest form *certified* at the request, the lower end of that interval at
 least the request; both samples grow with a high request (:mod:`peginsert.study.certify`).
+
+A request the study's rows are too few to certify (:func:`~peginsert.study.certify.needs_rare_estimate`: above 99.889 % at
+the default ``n``) is certified instead by each form's failure rate estimated by importance
+sampling over the population (:mod:`peginsert.study.rare`): the upper end of its interval at
+most ``1 - p``. Its designs are then sequential: on ``robust_samples`` design parts demanding
+every captured one, the rate estimated, and while it does not certify, on twice as many, up to
+:attr:`~peginsert.study.rare.RareEventSettings.design_parts`: the estimate, not the design
+sample, shows the rate.
 """
 
 from __future__ import annotations
@@ -55,15 +63,26 @@ from peginsert.study.certify import (
     design_size,
     design_target,
     heldout_size,
+    needs_rare_estimate,
     parts_to_certify,
 )
 from peginsert.study.config import StudyConfig
 from peginsert.study.judgement import heldout_rows, judge_command
-from peginsert.study.plan_evaluator import scenario_rows_of
-from peginsert.study.sampling import case_keys, check_sampler, sample_inputs
+from peginsert.study.plan_evaluator import PlanEvaluator, scenario_rows_of
+from peginsert.study.rare import RARE_SETTINGS, FailureEstimate, RareEventSettings, estimate_failure, plan_severity
+from peginsert.study.sampling import case_keys, check_sampler, derived_generator, sample_inputs
 from peginsert.trigger import Command, TouchTriggered
 
-__all__ = ["FORM_NAMES", "ROBUST_FORMS", "RobustForms", "RobustPlan", "find_robust_plans", "judged_until"]
+__all__ = [
+    "FORM_NAMES",
+    "ROBUST_FORMS",
+    "RobustForms",
+    "RobustPlan",
+    "find_robust_plans",
+    "form_evaluator",
+    "judged_until",
+    "rare_design_sizes",
+]
 
 #: How reports name each robust form, in the order they are reported (the table is
 #: :data:`peginsert.plan_file.FORMS`).
@@ -136,6 +155,7 @@ class RobustPlan:
     judged: str = "the whole motion"
     tried: list[tuple[str, float, float]] = field(default_factory=list)
     program: Program | None = None
+    rare: FailureEstimate | None = None
 
     @property
     def lower_bound(self) -> float:
@@ -143,9 +163,23 @@ class RobustPlan:
         return self.heldout_ci[0]
 
     def certifies(self, probability: float) -> bool:
-        """Whether the held-out rows show at least ``probability``: the interval's lower end is
-        at least it (the point estimate alone does not)."""
-        return self.achieved and self.lower_bound >= probability
+        """Whether the plan is shown to insert at least ``probability``: with a rare-event
+        estimate (a request the held-out rows are too few for), the upper end of its failure
+        interval at most ``1 - probability``; otherwise the held-out interval's lower end at
+        least ``probability`` (the point estimate alone shows neither)."""
+        if not self.achieved:
+            return False
+        if self.rare is not None:
+            return self.rare.certifies(probability)
+        return self.lower_bound >= probability
+
+    @property
+    def certified_by(self) -> str | None:
+        """What certifies the plan: ``"rare-event estimate"`` or ``"held-out rows"`` (None
+        without a plan)."""
+        if not self.achieved:
+            return None
+        return "rare-event estimate" if self.rare is not None else "held-out rows"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (NaN as None)."""
@@ -169,6 +203,8 @@ class RobustPlan:
                 {"searched": w, "value": finite_or_none(v), "design_success": finite_or_none(f)}
                 for w, v, f in self.tried
             ],
+            "certified_by": self.certified_by,
+            "rare_event": None if self.rare is None else self.rare.to_dict(),
         }
 
 
@@ -249,17 +285,29 @@ def find_robust_plans(
     probability: float | None = None,
     forms: Sequence[str] | None = None,
     threads: int | None = None,
+    rare_settings: RareEventSettings = RARE_SETTINGS,
 ) -> RobustForms:
     """Every robust form of ``forms`` for the study ``config`` (see the module docstring):
     designed on ``config.robust_samples`` parts drawn at indices from ``config.n`` on, judged on
     the study's first ``min(config.n, config.robust_heldout)`` rows, each grown for a high request
     (:func:`~peginsert.study.certify.design_size`, :func:`~peginsert.study.certify.heldout_size`).
     The touch-triggered forms use the study's sensor (``config.sensor``); without one they are
-    reported as not available. ``forms`` defaults to the study's ``robust_forms``."""
+    reported as not available. ``forms`` defaults to the study's ``robust_forms``. Where the
+    held-out rows are too few to certify the request (:func:`~peginsert.study.certify.needs_rare_estimate`), each form's
+    failure rate is estimated by importance sampling (:func:`~peginsert.study.rare.estimate_failure`,
+    ``rare_settings``), and that estimate certifies it."""
     p = config.robust_probability if probability is None else probability
     forms = config.robust_forms if forms is None else forms
     s = config.scenario
-    m = design_size(config, p)
+    # Too few rows to certify the request plainly (the study's n caps them): each form's rate is
+    # estimated by importance sampling instead, and the design demands every captured part of a
+    # design sample of at most rare_settings.design_parts.
+    rare = needs_rare_estimate(config, p)
+    m = (
+        min(design_size(config, p), max(config.robust_samples, rare_settings.design_parts))
+        if rare
+        else design_size(config, p)
+    )
     sampler = check_sampler(config.sampler)
     inputs = sample_inputs(
         config.tolerances, sampler=sampler, seed=config.seed, n=config.n + m, start=config.n, stop=config.n + m
@@ -269,26 +317,32 @@ def find_robust_plans(
     captured = _captured(rows)
     capture = float(np.mean(captured))
     h = heldout_size(config, p)
-    target = design_target(p, m, h)
+    target = capture if rare else design_target(p, m, h)
     rows_c, keys_c = rows[captured], keys[captured]
     # The designs run on the captured parts: the fraction they must insert of those.
-    target_c = target * m / max(int(captured.sum()), 1)
+    target_c = 1.0 if rare else target * m / max(int(captured.sum()), 1)
     held_inputs, held_keys = heldout_rows(config, h)
     feasible = check_feasibility(s)
     out: dict[str, RobustPlan] = {}
+    floors: dict[int, float] = {}  # a sequential segments design's crossing speed, by design size
     # The segments form first: its crossing speed is the varying form's floor.
     for form in sorted(forms, key=lambda f: f != "segments"):
         if form not in FORM_NAMES:
             raise ValueError(form)
         if not feasible.feasible:
             out[form] = _failed(form, m, f"the nominal scenario is infeasible: {feasible.reason}")
-        elif target_c > 1.0:
+        elif target_c > 1.0 or (rare and capture < p):
             out[form] = _failed(form, m, f"capture alone allows {100 * capture:.2f} % of the design sample")
         else:
             seg = out.get("segments")
             floor = seg.parameters.get("crossing_speed_mps") if seg is not None and seg.achieved else None
-            plan = _design(form, config, rows_c, keys_c, target_c, m, threads, floor)
-            out[form] = _judge(plan, config, held_inputs, held_keys, threads) if plan.achieved else plan
+            if rare:
+                out[form] = _design_until_certified(
+                    form, config, p, (rows, keys, captured), (held_inputs, held_keys), threads, floors, rare_settings
+                )
+            else:
+                plan = _design(form, config, rows_c, keys_c, target_c, m, threads, floor)
+                out[form] = _judge(plan, config, held_inputs, held_keys, threads) if plan.achieved else plan
     ordered = {f: out[f] for f in forms}
     return RobustForms(p, target, capture, ordered, (config.n, config.n + m), (0, h))
 
@@ -489,6 +543,81 @@ def _judge(
         peak_force_p99_n=j.peak_force_p99_n,
         cycle_time_p50_s=j.cycle_time_p50_s,
     )
+
+
+def form_evaluator(plan: RobustPlan, config: StudyConfig, threads: int | None = None) -> PlanEvaluator:
+    """The study's evaluator of an achieved form's command, as its judgement runs it (the
+    study's sensor for a touch-triggered form, ``judged_until``)."""
+    s = config.scenario
+    sensor = config.sensor if config.sensor is not None else s.sensor
+    assert plan.command is not None
+    return PlanEvaluator.of_command(
+        s.replace(sensor=sensor) if plan.form.startswith("touch_") else s,
+        plan.command,
+        plan.window_start,
+        plan.cycle_time_s,
+        threads=threads,
+        stop_time=judged_until(plan, s),
+    )
+
+
+def rare_design_sizes(config: StudyConfig, largest: int, probability: float | None = None) -> list[int]:
+    """The design samples a form is grown through where the rare-event estimate certifies it:
+    from ``robust_samples``, doubled while below ``largest``, then ``largest``; the sizes at
+    which the request allows fewer than half a failure (``m < 0.5 / (1 - p)``) skipped, as a
+    design that passes all of so few parts is rarely certified (at 99.99 % the sequence starts
+    at 4,096: measured, the 1,024- and 2,048-part rounds certified no form and doubled the
+    run)."""
+    p = config.robust_probability if probability is None else probability
+    sizes = []
+    k = config.robust_samples
+    while k < largest:
+        if p <= 0.0 or p >= 1.0 or k * (1.0 - p) >= 0.5:
+            sizes.append(k)
+        k *= 2
+    return [*sizes, largest]
+
+
+def _design_until_certified(
+    form: str,
+    config: StudyConfig,
+    probability: float,
+    design: tuple[NDArray[np.float64], NDArray[np.uint64], NDArray[np.bool_]],
+    held: tuple[dict[str, NDArray[np.float64]], NDArray[np.uint64]],
+    threads: int | None,
+    floors: dict[int, float],
+    settings: RareEventSettings,
+) -> RobustPlan:
+    """The form designed sequentially where the rare-event estimate certifies it: on the first
+    :func:`rare_design_sizes` parts of the design sample (nested), demanding every captured one,
+    judged and its failure rate estimated; while that estimate does not certify the request, on
+    twice as many (a larger sample is a more demanding design, so a slower plan). The segments
+    form leaves its crossing speed at each size in ``floors``; the varying form's floor is the one
+    of its own size (a speed known to meet the target on those parts), else none."""
+    rows, keys, captured = design
+    plan = _failed(form, 0, "no design sample")
+    for size in rare_design_sizes(config, rows.shape[0], probability):
+        c = captured[:size]
+        plan = _design(form, config, rows[:size][c], keys[:size][c], 1.0, size, threads, floors.get(size))
+        if not plan.achieved:
+            return plan
+        if form == "segments":
+            floors[size] = plan.parameters["crossing_speed_mps"]
+        plan = _estimate_rare(_judge(plan, config, *held, threads), config, threads, settings)
+        if plan.certifies(probability):
+            break
+    return plan
+
+
+def _estimate_rare(
+    plan: RobustPlan, config: StudyConfig, threads: int | None, settings: RareEventSettings
+) -> RobustPlan:
+    """The form with its failure rate estimated by importance sampling over the study's
+    population (its randomness derived from the study's seed, the form and its design size:
+    each round of a sequential design draws afresh)."""
+    severity = plan_severity(form_evaluator(plan, config, threads), config.scenario.force_limit)
+    rng = derived_generator(config.seed, "rare-event", plan.form, plan.design_samples)
+    return dataclasses.replace(plan, rare=estimate_failure(severity, config.tolerances, rng=rng, settings=settings))
 
 
 def judged_until(plan: RobustPlan, s: Scenario) -> float | None:

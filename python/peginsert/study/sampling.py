@@ -44,6 +44,7 @@ __all__ = [
     "check_seed",
     "derived_generator",
     "input_keys",
+    "inputs_of_uniforms",
     "sample_inputs",
     "sample_uniforms",
 ]
@@ -255,7 +256,14 @@ def sample_inputs(
         fixed ones constant.
     """
     u = sample_uniforms(spec.varied, sampler=sampler, seed=seed, n=n, start=start, stop=stop)
-    m = stop - start
+    return inputs_of_uniforms(spec, u)
+
+
+def inputs_of_uniforms(spec: ToleranceSpec, u: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+    """The evaluator inputs of parts at uniforms ``u`` (shape (m, len(spec.varied)), columns in
+    ``spec.varied`` order): one float64 array of shape (m,) per quantity of ``spec`` (canonical
+    order), each varied one through its inverse CDF, the fixed ones constant."""
+    m = u.shape[0]
     out: dict[str, NDArray[np.float64]] = {}
     j = 0
     for t in spec:
