@@ -73,7 +73,7 @@ def main() -> None:
     )
     correct = all(r["failure_ci"][0] <= hi and lo <= r["failure_ci"][1] for r in rare)
     result = {
-        "machine": machine_info(),
+        "machine": machine_info(None),
         "form": args.form,
         "cycle_time_s": plan.cycle_time_s,
         "design_s": design_s,

@@ -114,6 +114,7 @@ class RareEventSettings:
             ("max_levels", 1),
             ("components", 1),
             ("design_parts", 1),
+            ("min_failures", 1),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
@@ -122,8 +123,6 @@ class RareEventSettings:
             v = getattr(self, name)
             if not (isinstance(v, float | int) and 0.0 < v < 1.0):
                 raise ParameterError(f"rare.{name}", v, "a number in (0, 1)")
-        if isinstance(self.min_failures, bool) or not isinstance(self.min_failures, int) or self.min_failures < 1:
-            raise ParameterError("rare.min_failures", self.min_failures, "an integer >= 1")
 
 
 RARE_SETTINGS = RareEventSettings()
