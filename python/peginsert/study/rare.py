@@ -12,8 +12,9 @@ population's density there is ``phi(z)``. The estimate:
    its cause, at least 1); the worst :attr:`RareEventSettings.elite_fraction` of them move a
    mixture of :attr:`~RareEventSettings.components` unit-covariance Gaussians onto them
    (weighted EM), and the next level draws from that mixture, until a level's elite are all
-   failures or :attr:`~RareEventSettings.max_levels` are spent. A mixture, not one shift: the
-   default study fails at both signs of ``dy``.
+   failures or :attr:`~RareEventSettings.max_levels` are spent. A mixture, not one shift: a
+   population may fail in two places (a misalignment of either sign), and one shift would find
+   one of them.
 2. **The estimate**: :attr:`~RareEventSettings.final_samples` fresh parts from the *defensive*
    proposal ``q = a phi + (1 - a) sum_k pi_k phi(z - mu_k)`` (``a`` =
    :attr:`~RareEventSettings.defensive`), each weighted ``w = phi(z) / q(z) <= 1 / a``; the
