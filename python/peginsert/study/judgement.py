@@ -22,7 +22,7 @@ from peginsert.study.sampling import case_keys, check_sampler, sample_inputs
 from peginsert.study.statistics import clopper_pearson
 from peginsert.trigger import Command
 
-__all__ = ["Judgement", "heldout_rows", "judge_command"]
+__all__ = ["Judgement", "heldout_rows", "judge_command", "judge_evaluator"]
 
 
 @dataclass(frozen=True)
@@ -99,6 +99,14 @@ def judge_command(
     evaluator = PlanEvaluator.of_command(
         scenario, command, window_start, cycle_time_s, threads=threads, stop_time=stop_time
     )
+    return judge_evaluator(evaluator, inputs, keys)
+
+
+def judge_evaluator(
+    evaluator: PlanEvaluator, inputs: dict[str, NDArray[np.float64]], keys: NDArray[np.uint64]
+) -> Judgement:
+    """The :class:`Judgement` of ``evaluator``'s command on the parts ``inputs`` (their noise
+    keyed by ``keys``)."""
     out = evaluator.evaluate(inputs, keys)
     n = len(keys)
     status = out["status"]

@@ -67,7 +67,7 @@ from peginsert.study.certify import (
     parts_to_certify,
 )
 from peginsert.study.config import StudyConfig
-from peginsert.study.judgement import heldout_rows, judge_command
+from peginsert.study.judgement import heldout_rows, judge_evaluator
 from peginsert.study.plan_evaluator import PlanEvaluator, scenario_rows_of
 from peginsert.study.rare import RARE_SETTINGS, FailureEstimate, RareEventSettings, estimate_failure, plan_severity
 from peginsert.study.sampling import case_keys, check_sampler, derived_generator, sample_inputs
@@ -521,20 +521,8 @@ def _judge(
     keys: NDArray[np.uint64],
     threads: int | None,
 ) -> RobustPlan:
-    """The plan judged on the held-out rows by the study's own evaluator."""
-    s = config.scenario
-    sensor = config.sensor if config.sensor is not None else s.sensor
-    assert plan.command is not None
-    j = judge_command(
-        s.replace(sensor=sensor) if plan.form.startswith("touch_") else s,
-        plan.command,
-        plan.window_start,
-        plan.cycle_time_s,
-        inputs,
-        keys,
-        stop_time=judged_until(plan, s),
-        threads=threads,
-    )
+    """The plan judged on the held-out rows by the study's own evaluator (:func:`form_evaluator`)."""
+    j = judge_evaluator(form_evaluator(plan, config, threads), inputs, keys)
     return dataclasses.replace(
         plan,
         heldout_samples=j.n,
