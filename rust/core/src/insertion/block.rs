@@ -444,6 +444,9 @@ pub(super) fn park(b: &mut Block, y: &mut State, l: usize) {
     y[DEPTH][l] = PARKED_DEPTH;
     b.parked[l] = true;
     b.parked_any = true;
+    // Its phases stop where it stopped: the peaks of the phases it did not reach stay NaN
+    // whether the other lanes of its block run on or not.
+    b.phase_end[l] = f64::INFINITY;
 }
 
 /// Where a parked lane's peg waits (m): far above the hole, inside the state's bounds.
