@@ -121,13 +121,17 @@ def test_a_case_the_step_does_not_resolve_runs_at_a_finer_step_and_matches_a_fin
 
 
 def test_refined_cases_are_the_same_alone_and_in_a_batch_and_the_others_are_untouched() -> None:
-    s = DEFAULT.replace(force_limit=1000.0)
-    speeds = [0.02, 0.2, 0.05, 0.5]  # fractions of full speed: the fast ones need a finer step
+    """Rows of two contacts under four speeds: the stiffer contact's rows, which the step
+    resolves only below the limit, run at a finer step; the others are the plain run; every
+    case is the same alone as in the batch."""
+    s = DEFAULT.replace(force_limit=600.0)
+    speeds = [0.02, 0.2, 0.05, 0.5]  # fractions of full speed
     built = [baseline_profile(s, f * s.robot.quill_full_speed) for f in speeds]
     windows = [p.window(t0) for p, t0, _ in built]
     duration = max(e - t0 for _, t0, e in built) + 0.01
-    rows = np.tile(s.row(), (len(windows), 1))
-    ids = np.arange(len(windows))
+    rows = np.tile(s.row(), (2 * len(windows), 1))
+    rows[len(windows) :, DEFAULT_COLUMNS["contact_stiffness"]] *= 4.0
+    ids = np.tile(np.arange(len(windows)), 2)
     together = simulate_resolved(s, rows, windows, command_ids=ids, duration=duration, sample_every=10)
     plain = simulate_insertion_batch(
         s.robot,
@@ -139,21 +143,98 @@ def test_refined_cases_are_the_same_alone_and_in_a_batch_and_the_others_are_unto
         duration=duration,
         dt=s.dt,
         sample_every=10,
-        force_scale=min(1000.0, resolved_force_scales(s, rows, s.dt).min()),
+        force_scale=s.force_limit,
     )
     refined = together.steps > plain.steps
+    assert np.array_equal(refined, resolved_force_scales(s, rows, s.dt) < s.force_limit)
     assert refined.any() and not refined.all()
     for f in dataclasses.fields(together):
         if f.name in ("t", "phase_names"):
             continue
         a, b = np.asarray(getattr(together, f.name)), np.asarray(getattr(plain, f.name))
         assert np.array_equal(a[~refined], b[~refined], equal_nan=True), f.name  # unrefined: the plain run, bit for bit
-    for i in range(len(windows)):
-        alone = simulate_resolved(s, rows[i : i + 1], [windows[i]], duration=duration, sample_every=10)
+    for i in range(len(rows)):
+        alone = simulate_resolved(s, rows[i : i + 1], [windows[ids[i]]], duration=duration, sample_every=10)
         for name in ("peaks", "final_depth", "status", "steps", "depth", "force_hand"):
             assert np.array_equal(
                 np.asarray(getattr(alone, name))[0], np.asarray(getattr(together, name))[i], equal_nan=True
             ), (i, name)
+
+
+def test_a_stopped_case_is_the_same_alone_and_beside_cases_that_run_on() -> None:
+    """A case stopped at the abort level keeps the peaks of the phases it reached; the phases it
+    did not reach are NaN whether its block stops with it or runs on for the others (they were
+    zeros when the others ran on: a case's result depended on its block)."""
+    s = DEFAULT
+    fast, t_fast, e_fast = baseline_profile(s, 0.5 * s.robot.quill_full_speed)
+    slow, t_slow, _ = baseline_profile(s, 0.002 * s.robot.quill_full_speed)  # still on its way
+    windows = [fast.window(t_fast), slow.window(t_slow)]
+    duration = e_fast - t_fast
+    abort = ("resultant", s.force_limit)
+
+    def run(ids: list[int]) -> object:
+        rows = np.tile(s.row(), (len(ids), 1))
+        return simulate_insertion_batch(
+            s.robot,
+            s.q0,
+            rows,
+            windows,
+            s.contact,
+            command_ids=np.array(ids),
+            duration=duration,
+            dt=s.dt,
+            force_scale=s.force_limit,
+            abort_above=abort,
+        )
+
+    alone, mixed = run([0]), run([0] + [1] * 7)
+    assert alone.status[0] == mixed.status[0] == Status.OVER_LIMIT and mixed.status[1] == Status.OK
+    assert np.isnan(alone.peaks[0, -1]).all()  # the bore: not reached
+    for name in ("peaks", "final_depth", "steps", "status", "first_contact"):
+        assert np.array_equal(
+            np.asarray(getattr(alone, name))[0], np.asarray(getattr(mixed, name))[0], equal_nan=True
+        ), name
+
+
+def test_each_case_runs_once_at_the_first_step_that_resolves_the_limit() -> None:
+    """A row the scenario's step does not resolve starts at half the step: its result is the
+    plain run at that step, and no case runs twice (each reports one run's steps); the rows the
+    step resolves at the limit are the plain run at it, bit for bit."""
+    s = DEFAULT.replace(force_limit=600.0)
+    rows = np.tile(s.row(), (4, 1))
+    rows[1::2, DEFAULT_COLUMNS["contact_stiffness"]] *= 4.0  # stiffer: dt resolves less than 1000 N
+    f_dt = resolved_force_scales(s, rows, s.dt)
+    coarse = f_dt >= s.force_limit
+    assert coarse.any() and not coarse.all()
+    profile, start, end = baseline_profile(s, 0.02 * s.robot.quill_full_speed)
+    duration = end - start + 0.01
+    got = simulate_resolved(s, rows, [profile.window(start)], duration=duration, sample_every=10)
+    for dt, which in ((s.dt, coarse), (s.dt / 2, ~coarse)):
+        every = 10 if dt == s.dt else 20
+        plain = simulate_insertion_batch(
+            s.robot,
+            s.q0,
+            rows[which],
+            [profile.window(start)],
+            s.contact,
+            duration=duration,
+            dt=dt,
+            sample_every=every,
+            force_scale=s.force_limit,
+        )
+        assert np.array_equal(got.peaks[which], plain.peaks, equal_nan=True)
+        assert np.array_equal(got.steps[which], plain.steps) and np.array_equal(got.status[which], plain.status)
+        width = min(got.depth.shape[1], plain.depth.shape[1])
+        assert np.array_equal(got.depth[which][:, :width], plain.depth[:, :width], equal_nan=True)
+    # One run each: a case at half the step took twice the steps, not three times.
+    assert (got.steps[~coarse] == 2 * got.steps[coarse][0]).all()
+    # The default row: between what dt and dt/2 resolve, the limit holds it back to dt/2; beyond
+    # both (a loose limit), it runs at dt, its forces far below what dt resolves.
+    one = rows[:1]
+    f0, f1 = (resolved_force_scales(s, one, s.dt / 2**k)[0] for k in (0, 1))
+    for limit, factor in ((0.5 * (f0 + f1), 2), (1.5 * f1, 1)):
+        alone = simulate_resolved(s.replace(force_limit=limit), one, [profile.window(start)], duration=duration)
+        assert alone.steps[0] == factor * got.steps[0] and alone.peak()[0] < f0, limit
 
 
 def test_a_case_no_step_resolves_is_dt_too_coarse_never_a_force() -> None:
