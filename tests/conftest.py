@@ -49,34 +49,49 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             if not defs:
                 continue
             d = defs[-1]
-            if d.scope in ("module", "package", "session") and d.baseid and "conftest" not in (d.baseid or ""):
+            # A test module's own fixture (its baseid the module's path); not this file's, which
+            # every worker makes for itself (grouping on those put 201 tests on one worker).
+            if d.scope in ("module", "package", "session") and (d.baseid or "").endswith(".py"):
                 item.add_marker(pytest.mark.xdist_group(f"{d.baseid}::{name}"))
                 break
 
 
 _PLANS: dict[tuple[str, bool], object] = {}
+#: The planner itself, before any test replaces it.
+_PLAN_INSERTION = pg.plan_insertion
+
+
+def _planned(scenario: pg.Scenario, *, baseline: bool = True) -> pg.Plan:
+    """``plan_insertion(scenario, baseline=baseline)``, made once per worker process and distinct
+    scenario (its TOML). A plan is a pure function of its scenario, so the cached one is the
+    plan the call would make (test_cli_plan.py's test_write_config_then_config_gives_the_default_plan
+    holds that the default plan made twice is the same, to its JSON)."""
+    key = (scenario.to_toml(), baseline)
+    if key not in _PLANS:
+        _PLANS[key] = _PLAN_INSERTION(scenario, baseline=baseline)
+    return _PLANS[key]  # type: ignore[return-value]
+
+
+@pytest.fixture(scope="session")
+def planned() -> object:
+    """:func:`_planned`: the nominal plan of a scenario, for the tests that take a plan as their
+    input (its rows, files, margins, exports), not the tests of planning, which plan for
+    themselves."""
+    return _planned
 
 
 @pytest.fixture
 def plan_once(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The nominal plan of each distinct scenario (``plan_insertion``, as ``peginsert plan`` and
-    the study workflow call it) made once per worker process, for the tests of what a command
-    does with it (its rows, files, summary, exit code), not of planning. A plan is a pure
-    function of its scenario, so the cached one is the plan the call would make
-    (test_cli_plan.py's test_write_config_then_config_gives_the_default_plan holds that the
-    default plan made twice is the same, to its JSON)."""
+    """``plan_insertion`` as ``peginsert plan`` and the study workflow call it, replaced by
+    :func:`_planned`: for the tests of what a command does with the plan (its rows, files,
+    summary, exit code), not of planning."""
     import peginsert.planner as planner
     import peginsert.study.workflow as workflow
 
-    real = planner.plan_insertion
-
     def plan_insertion(scenario: object, *, baseline: bool = True, **kw: object) -> object:
         if kw:
-            return real(scenario, baseline=baseline, **kw)  # type: ignore[arg-type]
-        key = (scenario.to_toml(), baseline)  # type: ignore[attr-defined]
-        if key not in _PLANS:
-            _PLANS[key] = real(scenario, baseline=baseline)  # type: ignore[arg-type]
-        return _PLANS[key]
+            return _PLAN_INSERTION(scenario, baseline=baseline, **kw)  # type: ignore[arg-type]
+        return _planned(scenario, baseline=baseline)  # type: ignore[arg-type]
 
     monkeypatch.setattr(planner, "plan_insertion", plan_insertion)
     monkeypatch.setattr(workflow, "plan_insertion", plan_insertion)

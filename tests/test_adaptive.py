@@ -8,6 +8,7 @@ stiffens a hundredfold) is tested in Rust (``rust/core/tests/step_control.rs``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ from peginsert import _core
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS, InsertionBatch, simulate_insertion_batch
 from peginsert.integrator import ErrorControl
-from peginsert.planner import plan_insertion
+from peginsert.planner import Plan, plan_insertion
 from peginsert.planner.results import Motion
 from peginsert.response import simulate_response_batch
 from peginsert.scenario import Scenario
@@ -39,8 +40,8 @@ CONFIG = StudyConfig.default()
 
 
 @pytest.fixture(scope="module")
-def nominal() -> Motion:
-    m = plan_insertion(DEFAULT, baseline=False).varying
+def nominal(planned: Callable[..., Plan]) -> Motion:
+    m = planned(DEFAULT, baseline=False).varying
     assert m is not None
     return m
 

@@ -11,7 +11,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -39,16 +39,16 @@ RUN_FIELDS = ("elapsed_s", "study_elapsed_s", "timings_s", "out_dir", "chunks_ev
 
 
 @pytest.fixture(scope="module")
-def default_plan() -> Plan:
+def default_plan(planned: Callable[..., Plan]) -> Plan:
     """The default study's nominal plan (no baseline), made once for the library calls."""
-    return plan_insertion(StudyConfig.default().scenario, baseline=False)
+    return planned(StudyConfig.default().scenario, baseline=False)
 
 
 @pytest.fixture(scope="module")
-def full_plan() -> Plan:
+def full_plan(planned: Callable[..., Plan]) -> Plan:
     """The default study's nominal plan with its baseline, made once for the tests of what a
     study reports about the form it studies (not of planning)."""
-    return plan_insertion(StudyConfig.default().scenario)
+    return planned(StudyConfig.default().scenario)
 
 
 def _study_args(out: Path, *extra: str) -> list[str]:

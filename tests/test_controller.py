@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import multiprocessing
 import pickle
+from collections.abc import Callable
 from importlib import resources
 
 import numpy as np
@@ -35,8 +36,8 @@ REALTIME = VPLUS.replace(controller=Controller("realtime"))
 
 
 @pytest.fixture(scope="module")
-def vplus_plan() -> Plan:
-    return plan_insertion(VPLUS, baseline=False)
+def vplus_plan(planned: Callable[..., Plan]) -> Plan:
+    return planned(VPLUS, baseline=False)
 
 
 # -- the table -------------------------------------------------------------------------------

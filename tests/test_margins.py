@@ -4,6 +4,7 @@ on its assumptions (peginsert.planner.margins)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -21,8 +22,8 @@ K = SCENARIO_COLUMNS.index("contact_stiffness")
 
 
 @pytest.fixture(scope="module")
-def plan() -> object:
-    return plan_insertion(Scenario.default(), baseline=False)
+def plan(planned: Callable[..., object]) -> object:
+    return planned(Scenario.default(), baseline=False)
 
 
 def _scan(s: Scenario, motion: object, quantity: str, values: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ import dataclasses
 import json
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +26,9 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def plan() -> Plan:
-    """The default scenario's plan (about 0.5 s)."""
-    p = plan_insertion(Scenario.default())
+def plan(planned: Callable[..., Plan]) -> Plan:
+    """The default scenario's plan."""
+    p = planned(Scenario.default())
     assert p.ok and p.segments is not None and p.baseline is not None
     return p
 

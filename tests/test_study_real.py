@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pickle
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ from study_double import assert_tables_identical
 
 from peginsert.geometry import Misalignment, capture
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion_batch
-from peginsert.planner import Plan, check_feasibility, plan_insertion
+from peginsert.planner import Plan, check_feasibility
 from peginsert.planner.verify import judge, verify_batch
 from peginsert.status import Status
 from peginsert.study import (
@@ -82,8 +82,8 @@ def config() -> StudyConfig:
 
 
 @pytest.fixture(scope="module")
-def plan(config: StudyConfig) -> Plan:
-    p = plan_insertion(config.scenario, baseline=True)
+def plan(config: StudyConfig, planned: Callable[..., Plan]) -> Plan:
+    p = planned(config.scenario, baseline=True)
     assert p.ok and p.segments is not None and p.baseline is not None, p.verdict
     return p
 

@@ -213,10 +213,12 @@ def test_the_report_and_json_put_every_form_side_by_side(default_forms: RobustFo
 
 
 def test_without_a_sensor_the_touch_triggered_forms_say_why() -> None:
-    small = DEFAULT.replace(n=256, robust_samples=128, robust_heldout=128, sensor=None)
+    # At 90 %: 128 held-out rows can certify it (at 99 % they cannot, and the rare-event
+    # estimate would run for the segments form: 30 s for nothing this test reads).
+    small = DEFAULT.replace(n=256, robust_samples=128, robust_heldout=128, sensor=None, robust_probability=0.9)
     r = find_robust_plans(small, forms=["touch_varying", "segments"])
     assert not r.forms["touch_varying"].achieved and "no wrist sensor" in (r.forms["touch_varying"].reason or "")
-    assert r.forms["segments"].achieved
+    assert r.forms["segments"].achieved and r.forms["segments"].certified_by == "held-out rows"
 
 
 def test_the_study_figure_draws_every_form(default_forms: RobustForms, monkeypatch: pytest.MonkeyPatch) -> None:

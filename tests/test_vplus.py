@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ from cli_call import run_cli as _main
 from peginsert.errors import ConfigError
 from peginsert.export import chosen_of_plan, vplus_text
 from peginsert.plan_file import PlanFile
-from peginsert.planner import Plan, plan_insertion
+from peginsert.planner import Plan
 from peginsert.profile import CommandProfile
 from peginsert.scenario import Scenario
 from peginsert.study import StudyConfig
@@ -34,8 +35,8 @@ TOUCH = STUDY.scenario.replace(sensor=STUDY.sensor)
 
 
 @pytest.fixture(scope="module")
-def plans() -> dict[str, Plan]:
-    return {"default": plan_insertion(DEFAULT), "touch": plan_insertion(TOUCH, baseline=False)}
+def plans(planned: Callable[..., Plan]) -> dict[str, Plan]:
+    return {"default": planned(DEFAULT), "touch": planned(TOUCH, baseline=False)}
 
 
 FORMS = [
