@@ -39,7 +39,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     """Under pytest-xdist (``--dist loadgroup``, set in pyproject.toml), the tests that share a
     module- or session-scoped fixture of a test module run on one worker, so that an expensive
     fixture (the default study's robust forms, a study run once for several tests) is computed
-    once, not once per worker."""
+    once, not once per worker. The groups with a test marked ``slow``, then the other groups, are
+    scheduled first (a stable sort): collected in file order, the heaviest came last and finished
+    last, one worker busy for minutes while the other waited."""
     for item in items:
         info = getattr(item, "_fixtureinfo", None)
         if info is None:
@@ -54,6 +56,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             if d.scope in ("module", "package", "session") and (d.baseid or "").endswith(".py"):
                 item.add_marker(pytest.mark.xdist_group(f"{d.baseid}::{name}"))
                 break
+
+    # A group moves as a whole, in the order pytest gave it (a module fixture with parameters is
+    # made once per parameter only while its tests stay together).
+    def group(item: pytest.Item) -> str:
+        mark = item.get_closest_marker("xdist_group")
+        return str(mark.args[0]) if mark else item.nodeid
+
+    slow = {group(i) for i in items if i.get_closest_marker("slow")}
+    items.sort(key=lambda i: 0 if group(i) in slow else 1 if i.get_closest_marker("xdist_group") else 2)
 
 
 _PLANS: dict[tuple[str, bool], object] = {}

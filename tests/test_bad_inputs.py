@@ -1757,6 +1757,7 @@ def _check_ending(run: Run, elapsed: float) -> None:
         assert run.out or run.err
 
 
+@pytest.mark.slow
 @settings(
     max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
 )

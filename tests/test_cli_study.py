@@ -176,6 +176,7 @@ def test_the_command_prints_the_library_call(tmp_path: Path) -> None:
     assert text.splitlines()[1:] == report.summary().splitlines()[1:]
 
 
+@pytest.mark.slow
 def test_json_summary_and_the_worst_case_replays(tmp_path: Path, default_plan: Plan) -> None:
     config = StudyConfig.default().replace(n=512, robust_probability=0.0)
     report = run(config, out_dir=tmp_path / "rows", progress=False, plan=default_plan)
@@ -238,6 +239,7 @@ def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path, defaul
 # -- crashes -----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_equals_uninterrupted(reference: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
     ref_dir, ref = reference
     out = tmp_path / "killed"
@@ -260,6 +262,7 @@ def test_kill_9_then_resume_equals_uninterrupted(reference: tuple[Path, dict[str
     assert {c["file"]: c["sha256"] for c in read_manifest(out)["chunks"]} == ref_chunks
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_a_resumable_directory_and_says_how(
     reference: tuple[Path, dict[str, Any]], tmp_path: Path
 ) -> None:
@@ -300,6 +303,7 @@ def cluster() -> Iterator[Any]:
         yield c
 
 
+@pytest.mark.slow
 def test_scheduler_gives_the_local_summary_and_rows(cluster: Any, tmp_path: Path) -> None:
     common = [
         "study",

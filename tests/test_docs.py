@@ -18,6 +18,7 @@ needs_sphinx = pytest.mark.skipif(
 )
 
 
+@pytest.mark.slow
 @needs_sphinx
 def test_the_docs_build_without_a_warning(tmp_path: Path) -> None:
     out = tmp_path / "html"

@@ -323,6 +323,7 @@ def test_a_scenario_infeasible_for_its_floor_has_no_safe_slow_motion() -> None:
     assert not any(ok for ok, _, _ in verdicts), verdicts
 
 
+@pytest.mark.slow
 def test_a_pessimistic_floor_estimate_is_overruled_by_the_verified_creep() -> None:
     # The estimate adds both sides' chamfer forces as if they acted at once (68.6 N), but slow
     # motions peak near 57 N: with a 64 N limit the scenario is feasible and gets a safe motion.
@@ -334,6 +335,7 @@ def test_a_pessimistic_floor_estimate_is_overruled_by_the_verified_creep() -> No
     assert p.ok and p.recommended is not None and p.recommended.peak_force_n <= s.force_limit
 
 
+@pytest.mark.slow
 def test_a_scenario_with_a_safe_constant_speed_gets_a_safe_plan() -> None:
     # No step-response crossing verifies here, yet constant speeds do: the plan must find them.
     s = DEFAULT.replace(misalignment=Misalignment(0.0002, -0.0004, 0.0))

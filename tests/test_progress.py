@@ -36,6 +36,7 @@ def test_record_counts_the_case_steps_of_each_batch_call() -> None:
     assert counter.n == pytest.approx(3 * 0.02 / 1e-4)
 
 
+@pytest.mark.slow
 def test_the_default_plan_does_about_the_estimated_work() -> None:
     """The estimate's work (PLAN_CASE_SECONDS / dt) is the default plan's to within 2x, at two steps."""
     for dt in (1e-4, 5e-5):
@@ -117,6 +118,7 @@ def test_every_phase_of_a_study_shows_its_progress(monkeypatch: pytest.MonkeyPat
     # The what-if's own study has the study's bar (its robust plans, here none, a phase line).
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs a pseudo-terminal (POSIX)")
 def test_peginsert_study_is_never_silent_for_long_on_a_terminal() -> None:
     """`peginsert study` under a pseudo-terminal: after its first line, stderr is never silent for

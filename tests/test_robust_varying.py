@@ -39,6 +39,7 @@ def unguarded(request: pytest.FixtureRequest) -> tuple[StudyConfig, RobustForms]
     return config, find_robust_plans(config, forms=["varying", "segments"])
 
 
+@pytest.mark.slow  # with its group: the fixture takes a minute or more
 def test_the_varying_form_holds_on_held_out_parts(unguarded: tuple[StudyConfig, RobustForms]) -> None:
     config, r = unguarded
     f = r.forms["varying"]

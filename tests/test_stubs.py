@@ -26,6 +26,7 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 @needs_mypy
 def test_stub_matches_the_extension() -> None:
     args = ["mypy.stubtest", "peginsert._core"]
@@ -35,6 +36,7 @@ def test_stub_matches_the_extension() -> None:
     assert done.returncode == 0, done.stdout + done.stderr
 
 
+@pytest.mark.slow
 @needs_mypy
 def test_package_passes_mypy_strict() -> None:
     done = run("mypy", "python/peginsert")

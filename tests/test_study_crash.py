@@ -56,6 +56,7 @@ def _assert_consistent(out: Path) -> None:
     load_results(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sampler", ["sobol", "lhs"])
 def test_kill_9_then_resume_equals_uninterrupted(tmp_path: Path, sampler: str) -> None:
     ref = tmp_path / "ref"

@@ -6,6 +6,7 @@ cannot resolve is bounded, not reported as zero."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -201,6 +202,7 @@ def test_the_summary_gives_the_rates_in_ppm_and_says_when_none_is_certified() ->
     assert "none is certified to insert 99.999 % (failing at most 10 ppm" in text and "fails up to 50 ppm" in text
 
 
+@pytest.mark.slow
 def test_a_study_beyond_its_rows_certifies_by_the_estimate_reproducibly() -> None:
     """End to end on a small study (2,000 rows cannot certify 99.9 %): the form carries its
     rare-event estimate, is certified exactly when that estimate's upper end is at most 0.1 %,
@@ -219,3 +221,45 @@ def test_a_study_beyond_its_rows_certifies_by_the_estimate_reproducibly() -> Non
     assert again is not None and (again.probability, again.ci) == (f.rare.probability, f.rare.ci)
     d = runs[0].to_dict()["forms"][0]
     assert d["rare_event"]["n"] == 400 and d["certified"] == f.certifies(0.999)
+
+
+def test_verify_gives_an_exported_plan_the_studys_failure_rate(tmp_path: Path) -> None:
+    """``peginsert verify --study`` of a plan a study exported at a request its rows cannot show:
+    the same rare-event estimate as the study's (the same stream: its seed, the form, the design
+    size), recorded in the plan file, and that estimate decides the verdict; a request the rows
+    can show gets no estimate."""
+    from types import SimpleNamespace
+
+    from peginsert.export.forms import chosen_of_study
+    from peginsert.plan_file import PlanFile
+    from peginsert.study import find_robust_plans
+    from peginsert.verify import load_plan, verify_plan
+
+    config = StudyConfig.default().replace(n=2000, robust_probability=0.999, robust_samples=256, robust_heldout=256)
+    small = RareEventSettings(level_samples=200, final_samples=400, design_parts=256)
+    r = find_robust_plans(config, forms=["segments"], rare_settings=small)
+    f = r.forms["segments"]
+    assert f.achieved and f.rare is not None
+    report = SimpleNamespace(robust=r, config=config, result=SimpleNamespace(config_hash="0" * 64))
+    path = tmp_path / "segments.json"
+    chosen_of_study(report, "segments").plan_file.write(path)
+    stored = PlanFile.read(path).population
+    assert stored is not None and stored["certified_by"] == "rare-event estimate"
+    assert stored["rare_event"]["failure_probability"] == f.rare.probability
+    from peginsert.export.header import header_lines
+
+    (line,) = [x for x in header_lines(PlanFile.read(path)) if x.startswith("Its failure rate")]
+    assert f.rare.summary() in line and ("NOT certified" in line) != f.certifies(0.999)
+    v = verify_plan(load_plan(path, study=config), study=config, progress=False, rare_settings=small)
+    assert v.population is not None
+    got = v.population["rare_event"]
+    assert got is not None and (got["failure_probability"], got["failure_ci"]) == (f.rare.probability, list(f.rare.ci))
+    assert v.population["success_probability"] == f.heldout_success
+    assert v.safe == (v.nominal["safe"] and f.certifies(0.999))
+    text = "\n".join(v.lines())
+    assert "failure rate  " in text and "the estimate's upper end decides" in text
+    if not v.safe and v.nominal["safe"]:
+        assert "NOT CERTIFIED on the population" in v.failure
+    plain = config.replace(robust_probability=0.9)
+    v = verify_plan(load_plan(path, study=plain), study=plain, progress=False)
+    assert v.population is not None and v.population["rare_event"] is None

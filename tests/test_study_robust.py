@@ -81,6 +81,7 @@ def _variant(**tolerances: dict[str, object]) -> StudyConfig:
     return DEFAULT.replace(tolerances=spec, robust_samples=1024, robust_heldout=1024)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "config",
     [
@@ -96,6 +97,7 @@ def test_the_touch_triggered_plan_holds_on_held_out_parts_of_variants(config: St
     assert f.heldout_success >= config.robust_probability, f
 
 
+@pytest.mark.slow  # with its group: the fixture takes a minute or more
 def test_every_form_holds_on_the_default_study_and_the_unguarded_varying_one_is_fastest(
     default_forms: RobustForms,
 ) -> None:

@@ -400,6 +400,7 @@ def test_a_guard_speed_whose_stop_exceeds_the_limit_is_infeasible_with_the_large
 # -- studies with the sensor on ------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_study_with_the_sensor_is_the_same_across_threads_chunks_and_executors(tmp_path: Path) -> None:
     s = DEFAULT.replace(sensor=WristSensor(noise_n=7.9, threshold_n=40.0))
     plan = plan_insertion(s, baseline=False)

@@ -39,6 +39,7 @@ LIMITS = (60.0, 300.0, 3000.0, 1e6)  # with 100 N, planned by most other tests
 VARIANT_LIMITS = (100.0, 3000.0, 1e6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_a_looser_limit_never_makes_the_recommended_plan_slower_or_missing(name: str) -> None:
     """Before this, 1000 N gave NO SAFE PLAN (the step check refused every motion) and 1e6 N an

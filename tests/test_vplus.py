@@ -207,6 +207,7 @@ def test_a_guarded_program_needs_a_sensor_in_its_cell(plans: dict[str, Plan], tm
     assert rc == 2 and "[sensor]" in err and "signal 1001" in err
 
 
+@pytest.mark.slow
 def test_a_study_exports_its_answer_and_verify_reproduces_its_judgement(tmp_path: Path) -> None:
     """A small default study: the recommended robust plan in every file; ``verify --study`` on
     the same rows gives the held-out success exactly, and on another seed one within its

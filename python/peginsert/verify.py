@@ -15,6 +15,7 @@ from peginsert.plan_file import FORMS, PlanFile, nominal_verdict
 from peginsert.planner import Motion, verify_motion
 from peginsert.program import Program
 from peginsert.scenario import Scenario
+from peginsert.study.rare import RARE_SETTINGS, RareEventSettings, estimate_failure, plan_severity, ppm_text, rare_text
 from peginsert.vplus import read_vplus
 
 __all__ = ["LoadedPlan", "Verification", "load_plan", "verify_plan"]
@@ -121,12 +122,17 @@ class Verification:
     @property
     def safe(self) -> bool:
         """Safe on the nominal part and, with a study that asks for a probability, inserting at
-        least that fraction of the rows judged."""
+        least that fraction of the rows judged; for a request the rows are too few to show
+        (:func:`~peginsert.study.certify.needs_rare_estimate`), certified by the failure rate's
+        importance-sampling estimate instead: the upper end of its interval at most ``1 - p``."""
         if not self.nominal["safe"]:
             return False
         p = self.population
         if p is None or not p["probability"]:
             return True
+        rare = p.get("rare_event")
+        if rare is not None:
+            return bool(rare["failure_ci"][1] is not None and rare["failure_ci"][1] <= 1.0 - p["probability"])
         return bool(p["success_probability"] is not None and p["success_probability"] >= p["probability"])
 
     @property
@@ -139,6 +145,13 @@ class Verification:
             )
         p = self.population
         if p is not None and not self.safe:
+            rare = p.get("rare_event")
+            if rare is not None:
+                return (
+                    f"NOT CERTIFIED on the population: {ppm_text(rare['failure_ci'][1])} failing at the upper end "
+                    f"of the estimate's interval, at most {ppm_text(1.0 - p['probability'])} allowed "
+                    f"({100 * p['probability']:g} % asked for)"
+                )
             return (
                 f"SHORT on the population: {100 * p['success_probability']:.2f} % of {p['n']} parts inserted, "
                 f"{100 * p['probability']:g} % asked for"
@@ -185,41 +198,82 @@ class Verification:
                 f"of {p['covers']}; peak p99 {p['peak_force_p99_n']:.4g} N"
             )
             out.append("                " + ", ".join(f"{k} {v}" for k, v in p["counts"].items()))
+            if p.get("rare_event") is not None:
+                out.append(f"  failure rate  {rare_text(p['rare_event'])}")
             if p["probability"]:
-                out.append(f"                the study asks for {100 * p['probability']:g} %")
+                out.append(
+                    f"                the study asks for {100 * p['probability']:g} %"
+                    + (
+                        f": more than its {p['n']} rows can show, so the estimate's upper end decides"
+                        if p.get("rare_event") is not None
+                        else ""
+                    )
+                )
         out.append(f"  verdict       {'SAFE' if self.safe else self.failure}")
         return out
 
 
-def verify_plan(plan: LoadedPlan, *, study: Any = None, n: int | None = None, progress: bool = True) -> Verification:
+def verify_plan(
+    plan: LoadedPlan,
+    *,
+    study: Any = None,
+    n: int | None = None,
+    progress: bool = True,
+    rare_settings: RareEventSettings = RARE_SETTINGS,
+) -> Verification:
     """Verify ``plan`` on its cell's nominal part and, with a ``study``
     (:class:`~peginsert.study.StudyConfig`), judge it on the study's held-out rows (its first
     :func:`~peginsert.study.certify.heldout_size`; ``n`` rows instead when given), as the study judges a robust
-    form: the same rows and noise keys, the same evaluator, so the same figure."""
+    form: the same rows and noise keys, the same evaluator, so the same figure. Where the study's
+    request is more than its rows can show (:func:`~peginsert.study.certify.needs_rare_estimate`),
+    the plan's failure rate is also estimated by importance sampling over the population
+    (:func:`~peginsert.study.rare.estimate_failure`, ``rare_settings``), from the stream the study
+    drew its own estimate of the form from (its seed, the plan file's form and design size), so a
+    plan the study exported gets the study's figure; that estimate decides :attr:`Verification.safe`."""
     s = plan.scenario
     motion = verify_motion(s, plan.program.command(s.timing), plan.window_start_s, plan.cycle_time_s, plan.program)
     nominal = nominal_verdict(motion, s)
     population = None
     if study is not None:
         from peginsert.progress import phase_progress
-        from peginsert.study.judgement import heldout_rows, judge_command
+        from peginsert.study.certify import needs_rare_estimate
+        from peginsert.study.judgement import heldout_rows, judge_evaluator
+        from peginsert.study.plan_evaluator import PlanEvaluator
 
         inputs, keys = heldout_rows(study, n)
+        evaluator = PlanEvaluator.of_command(
+            s, plan.program.command(s.timing), plan.window_start_s, plan.cycle_time_s, stop_time=plan.judged_until_s
+        )
         with phase_progress(f"verify: {len(keys)} parts of the study", enabled=progress):
-            j = judge_command(
-                s,
-                plan.program.command(s.timing),
-                plan.window_start_s,
-                plan.cycle_time_s,
-                inputs,
-                keys,
-                stop_time=plan.judged_until_s,
-            )
+            j = judge_evaluator(evaluator, inputs, keys)
         population = {
             "covers": f"the study's first {j.n} rows (seed {study.seed}, {study.sampler})",
             "seed": study.seed,
             "sampler": study.sampler,
             "probability": study.robust_probability,
             **j.to_dict(),
+            "rare_event": None,
         }
+        if needs_rare_estimate(study):
+            with phase_progress("verify: the failure rate, by importance sampling", enabled=progress):
+                estimate = estimate_failure(
+                    plan_severity(evaluator, s.force_limit),
+                    study.tolerances,
+                    rng=_rare_stream(plan, study),
+                    settings=rare_settings,
+                )
+            population["rare_event"] = estimate.to_dict()
     return Verification(plan, motion, nominal, population)
+
+
+def _rare_stream(plan: LoadedPlan, study: Any) -> Any:
+    """The generator of a plan's rare-event estimate: the one the study drew its estimate of the
+    plan file's form from (its seed, the form, the design size), so that an exported plan gets
+    the study's figure; for a V+ program (no form, no design), a stream of its own."""
+    from peginsert.study.sampling import derived_generator
+
+    pf = plan.plan_file
+    population = pf.population if pf is not None else None
+    if pf is not None and population is not None and population.get("design_samples") is not None:
+        return derived_generator(study.seed, "rare-event", pf.form, int(population["design_samples"]))
+    return derived_generator(study.seed, "rare-event", "verify", plan.source)

@@ -105,6 +105,8 @@ def chosen_of_study(report: Any, form: str | None = None) -> Chosen:
         "design_success": f.design_success,
         "peak_force_p99_n": None if not math.isfinite(f.peak_force_p99_n) else f.peak_force_p99_n,
         "judged": f.judged,
+        "certified_by": f.certified_by,
+        "rare_event": None if f.rare is None else f.rare.to_dict(),
     }
     study = {
         "config_hash": result.config_hash,

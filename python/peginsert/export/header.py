@@ -11,6 +11,7 @@ from peginsert._core import __version__
 from peginsert.plan_file import FORMS, PlanFile
 from peginsert.planner.margins import Margin
 from peginsert.report import margin_lines
+from peginsert.study.rare import ppm_text, rare_text
 
 __all__ = ["header_lines"]
 
@@ -35,6 +36,14 @@ def header_lines(pf: PlanFile, margins: Mapping[str, Margin] | None = None) -> l
             f"held-out parts (95 % CI {100 * lo:.2f} - {100 * hi:.2f} %; requested {100 * p['probability']:g} %), designed on "
             f"{p['design_samples']} other parts; peak p99 {_f(p['peak_force_p99_n'])} N; judged on {p['judged']}."
         )
+        rare = p.get("rare_event")
+        if rare is not None:
+            hi = rare["failure_ci"][1]
+            lines.append(
+                f"Its failure rate, beyond what the held-out parts can show: {rare_text(rare)}; "
+                f"{'certified' if hi is not None and hi <= 1.0 - p['probability'] else 'NOT certified'} at "
+                f"{100 * p['probability']:g} % (the interval's upper end at most {ppm_text(1.0 - p['probability'])})."
+            )
         lines.append(
             f"From the study with config hash {str(study.get('config_hash', ''))[:16]}, seed {study.get('seed')}, "
             f"n {study.get('n')}, sampler {study.get('sampler')}."
