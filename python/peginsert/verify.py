@@ -15,7 +15,15 @@ from peginsert.plan_file import FORMS, PlanFile, nominal_verdict
 from peginsert.planner import Motion, verify_motion
 from peginsert.program import Program
 from peginsert.scenario import Scenario
-from peginsert.study.rare import RARE_SETTINGS, RareEventSettings, estimate_failure, plan_severity, ppm_text, rare_text
+from peginsert.study.rare import (
+    RARE_SETTINGS,
+    RareEventSettings,
+    estimate_failure,
+    plan_severity,
+    ppm_text,
+    rare_certifies,
+    rare_text,
+)
 from peginsert.vplus import read_vplus
 
 __all__ = ["LoadedPlan", "Verification", "load_plan", "verify_plan"]
@@ -132,7 +140,7 @@ class Verification:
             return True
         rare = p.get("rare_event")
         if rare is not None:
-            return bool(rare["failure_ci"][1] is not None and rare["failure_ci"][1] <= 1.0 - p["probability"])
+            return rare_certifies(rare, p["probability"])
         return bool(p["success_probability"] is not None and p["success_probability"] >= p["probability"])
 
     @property

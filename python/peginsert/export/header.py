@@ -11,7 +11,7 @@ from peginsert._core import __version__
 from peginsert.plan_file import FORMS, PlanFile
 from peginsert.planner.margins import Margin
 from peginsert.report import margin_lines
-from peginsert.study.rare import ppm_text, rare_text
+from peginsert.study.rare import ppm_text, rare_certifies, rare_text
 
 __all__ = ["header_lines"]
 
@@ -38,10 +38,9 @@ def header_lines(pf: PlanFile, margins: Mapping[str, Margin] | None = None) -> l
         )
         rare = p.get("rare_event")
         if rare is not None:
-            hi = rare["failure_ci"][1]
             lines.append(
                 f"Its failure rate, beyond what the held-out parts can show: {rare_text(rare)}; "
-                f"{'certified' if hi is not None and hi <= 1.0 - p['probability'] else 'NOT certified'} at "
+                f"{'certified' if rare_certifies(rare, p['probability']) else 'NOT certified'} at "
                 f"{100 * p['probability']:g} % (the interval's upper end at most {ppm_text(1.0 - p['probability'])})."
             )
         lines.append(

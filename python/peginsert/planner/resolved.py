@@ -120,9 +120,8 @@ def simulate_resolved(
         read = np.isin(batch.status, _READ)
         unresolved = (batch.status == Status.DT_TOO_COARSE) | (read & (f_run < limit) & (peak > f_run))
         if result is None:
-            if run.size == n:  # every case at the scenario's step: the plain batch, as it is
-                if not unresolved.any():
-                    return batch
+            if run.size == n and not unresolved.any():  # every case at dt: the plain batch, as it is
+                return batch
             result = batch
             merged = {name: _empty(getattr(batch, name), n) for name in _ROW_FIELDS}
         if halving == last:  # the finest step: what it does not resolve is dt_too_coarse

@@ -13,16 +13,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peginsert._json import finite_or_none
-from peginsert.scenario import Scenario
 from peginsert.study.certify import HELDOUT_CONFIDENCE, heldout_size
 from peginsert.study.config import StudyConfig
 from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.plan_evaluator import PlanEvaluator
 from peginsert.study.sampling import case_keys, check_sampler, sample_inputs
 from peginsert.study.statistics import clopper_pearson
-from peginsert.trigger import Command
 
-__all__ = ["Judgement", "heldout_rows", "judge_command", "judge_evaluator"]
+__all__ = ["Judgement", "heldout_rows", "judge_evaluator"]
 
 
 @dataclass(frozen=True)
@@ -80,26 +78,6 @@ def heldout_rows(
     sampler = check_sampler(config.sampler)
     inputs = sample_inputs(config.tolerances, sampler=sampler, seed=config.seed, n=total, start=0, stop=h)
     return inputs, case_keys(config.seed, 0, h)
-
-
-def judge_command(
-    scenario: Scenario,
-    command: Command,
-    window_start: float,
-    cycle_time_s: float,
-    inputs: dict[str, NDArray[np.float64]],
-    keys: NDArray[np.uint64],
-    *,
-    stop_time: float | None = None,
-    threads: int | None = None,
-) -> Judgement:
-    """``command`` judged by the study's own evaluator on the parts ``inputs`` (their noise
-    keyed by ``keys``), simulated from ``window_start`` until ``cycle_time_s`` (or
-    ``stop_time``)."""
-    evaluator = PlanEvaluator.of_command(
-        scenario, command, window_start, cycle_time_s, threads=threads, stop_time=stop_time
-    )
-    return judge_evaluator(evaluator, inputs, keys)
 
 
 def judge_evaluator(

@@ -227,6 +227,13 @@ def rare_text(d: Mapping[str, Any]) -> str:
     )
 
 
+def rare_certifies(d: Mapping[str, Any], probability: float) -> bool:
+    """Whether the estimate :meth:`FailureEstimate.to_dict` ``d`` certifies ``probability``:
+    the upper end of its failure interval at most ``1 - probability``."""
+    hi = d["failure_ci"][1]
+    return hi is not None and hi <= 1.0 - probability
+
+
 def ppm_text(p: float) -> str:
     """A small rate in ppm (``"87 ppm"``), a larger one in percent as well."""
     if not math.isfinite(p):
