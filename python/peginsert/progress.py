@@ -22,7 +22,15 @@ from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["PLAN_CASE_SECONDS", "estimate_plan_seconds", "phase_progress", "plan_progress", "record", "ticking"]
+__all__ = [
+    "PLAN_CASE_SECONDS",
+    "EvaluationMeter",
+    "estimate_plan_seconds",
+    "phase_progress",
+    "plan_progress",
+    "record",
+    "ticking",
+]
 
 #: Simulated seconds of motion, summed over the cases, of one plan (measured on the default
 #: scenario with and without the baseline: 585 s; scenarios with slow constant speeds simulate more).
@@ -151,3 +159,71 @@ def ticking(bar: Any) -> Iterator[Any]:
     finally:
         done.set()
         ticker.join()
+
+
+class EvaluationMeter:
+    """Progress of a fit: a count of its model evaluations, each timed by the caller.
+
+    The first :meth:`evaluated` gives the estimate: that evaluation's time times
+    ``expected_evaluations``; past ``announce_after_s`` (s) it is said on ``stream`` (default
+    stderr) with ``hint``, and a bar of the evaluations shows there when it is a terminal.
+    ``enabled=False`` does nothing. Thread-safe (a fit's finite differences evaluate on several
+    threads); use it as a context manager, which closes the bar.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        expected_evaluations: int,
+        *,
+        enabled: bool = True,
+        announce_after_s: float = 20.0,
+        stream: TextIO | None = None,
+        hint: str = "",
+    ) -> None:
+        self.name = name
+        self.expected_evaluations = expected_evaluations
+        self.enabled = enabled
+        self.announce_after_s = announce_after_s
+        self.stream = stream
+        self.hint = hint
+        self._lock = threading.Lock()
+        self._bar: Any = None
+        self._seen = False
+        #: Evaluations counted so far.
+        self.evaluations = 0
+
+    def evaluated(self, seconds: float) -> None:
+        """Count one evaluation that took ``seconds`` (s)."""
+        if not self.enabled:
+            return
+        with self._lock:
+            self.evaluations += 1
+            if self._seen:
+                if self._bar is not None:
+                    self._bar.update(1)
+                return
+            self._seen = True
+            out = sys.stderr if self.stream is None else self.stream
+            total = seconds * self.expected_evaluations
+            if total > self.announce_after_s:
+                print(
+                    f"peginsert {self.name}: one evaluation of the model over the data takes {seconds:.2g} s and "
+                    f"the fit takes about {self.expected_evaluations} of them: expect about {_duration(total)}"
+                    + (f" ({self.hint})" if self.hint else ""),
+                    file=out,
+                    flush=True,
+                )
+            if hasattr(out, "isatty") and out.isatty():
+                from tqdm import tqdm  # type: ignore[import-untyped, unused-ignore]
+
+                self._bar = tqdm(
+                    total=self.expected_evaluations, unit="eval", desc=self.name, file=out, leave=False, initial=1
+                )
+
+    def __enter__(self) -> EvaluationMeter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.close()

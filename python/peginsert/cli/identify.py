@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         check_input_file("--robot", args.robot_source)
         robot = Scara.from_toml(args.robot_source)
-    report = identify(robot, static=args.static, modal=args.modal, step=args.step, fit=args.fit)
+    report = identify(robot, static=args.static, modal=args.modal, step=args.step, fit=args.fit, progress=True)
     if args.write is not None:
         report.to_toml(args.write)
     if args.plot is not None:

@@ -334,13 +334,18 @@ def _read(
         raise ConfigError(
             f"row 1, column {name}", None, f"a column {name} ({unit}); the header needs {','.join(columns)}", source
         )
-    rows: list[int] = []
+    body = lines[1:]
+    numbers = [n for n, cells in enumerate(body, start=2) if "".join(cells).strip()]  # blank lines skipped
+    if not numbers:
+        raise ConfigError("row 2", None, "at least one data row under the header", source)
+    fast = _columns_at_once(body, numbers, index, columns, text_columns)
+    if fast is not None:
+        return source, np.asarray(numbers, dtype=np.int64), fast[0], fast[1]
+    # A bad cell somewhere: read cell by cell, to name the first.
     values: dict[str, list[float]] = {name: [] for name in columns if name not in text_columns}
     text: dict[str, list[str]] = {name: [] for name in text_columns}
-    for number, cells in enumerate(lines[1:], start=2):
-        if not any(c.strip() for c in cells):
-            continue  # a blank line
-        rows.append(number)
+    for number in numbers:
+        cells = body[number - 2]
         for name, unit in columns.items():
             j = index[name]
             cell = cells[j].strip() if j < len(cells) else ""
@@ -354,26 +359,59 @@ def _read(
             if not math.isfinite(value):
                 raise ConfigError(f"row {number}, column {name}", cell, f"a finite number ({unit})", source)
             values[name].append(value)
-    if not rows:
-        raise ConfigError("row 2", None, "at least one data row under the header", source)
-    return source, np.asarray(rows, dtype=np.int64), {k: np.asarray(v, dtype=float) for k, v in values.items()}, text
+    raise AssertionError(f"{source}: no bad cell found on the second reading")  # pragma: no cover
+
+
+def _columns_at_once(
+    body: list[list[str]],
+    numbers: list[int],
+    index: dict[str, int],
+    columns: dict[str, str],
+    text_columns: tuple[str, ...],
+) -> tuple[dict[str, _F64], dict[str, list[str]]] | None:
+    """Every column converted in one numpy call each, or None when a row is short or a cell is
+    not a finite number (the caller then reads cell by cell to name it)."""
+    width = max(index.values()) + 1
+    rows = [body[n - 2] for n in numbers]
+    if any(len(cells) < width for cells in rows):
+        return None
+    table = list(zip(*rows))  # the columns, as tuples of cells
+    values: dict[str, _F64] = {}
+    text: dict[str, list[str]] = {}
+    for name in columns:
+        cells = table[index[name]]
+        if name in text_columns:
+            text[name] = [c.strip() for c in cells]
+            continue
+        try:
+            v = np.fromiter(map(float, cells), dtype=np.float64, count=len(cells))
+        except ValueError:
+            return None
+        if not bool(np.all(np.isfinite(v))):
+            return None
+        values[name] = v
+    return values, text
 
 
 def _check_poses(source: str, rows: NDArray[np.int64], table: dict[str, _F64], robot: _core.Scara | None) -> None:
-    for i, row in enumerate(rows):
-        q = np.array([table[c][i] for c in _POSE])
-        if abs(math.sin(q[1])) < _core.MIN_ABS_SIN_ELBOW:
-            raise ConfigError(
-                f"row {row}, column q2_rad",
-                float(q[1]),
-                f"|sin(q2)| >= {_core.MIN_ABS_SIN_ELBOW:g}: at q2 = 0 or pi the arm is at the elbow "
-                "singularity (its Jacobian is singular) and the test does not see each joint",
-                source,
-            )
-        if robot is not None:
-            try:
-                robot.check_pose(q)
-            except ParameterError as e:
-                j = e.field[e.field.find("[") + 1] if "[" in e.field else "0"
-                column = _POSE[int(j)] if j.isdigit() and int(j) < 3 else "q1_rad"
-                raise ConfigError(f"row {row}, column {column}", e.value, e.allowed, source) from None
+    q_all = np.column_stack([table[c] for c in _POSE])
+    singular = np.flatnonzero(np.abs(np.sin(q_all[:, 1])) < _core.MIN_ABS_SIN_ELBOW)
+    if singular.size:
+        i = int(singular[0])
+        raise ConfigError(
+            f"row {rows[i]}, column q2_rad",
+            float(q_all[i, 1]),
+            f"|sin(q2)| >= {_core.MIN_ABS_SIN_ELBOW:g}: at q2 = 0 or pi the arm is at the elbow "
+            "singularity (its Jacobian is singular) and the test does not see each joint",
+            source,
+        )
+    if robot is None:
+        return
+    _, firsts = np.unique(q_all, axis=0, return_index=True)
+    for i in np.sort(firsts):  # each pose once, in the file's order
+        try:
+            robot.check_pose(q_all[i])
+        except ParameterError as e:
+            j = e.field[e.field.find("[") + 1] if "[" in e.field else "0"
+            column = _POSE[int(j)] if j.isdigit() and int(j) < 3 else "q1_rad"
+            raise ConfigError(f"row {rows[i]}, column {column}", e.value, e.allowed, source) from None

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from os import PathLike
@@ -33,6 +34,7 @@ from peginsert.identify.data import (
     read_static_csv,
     read_step_csv,
 )
+from peginsert.identify.experiments import experiment_ids
 from peginsert.identify.report import (
     DETERMINED,
     NOT_SEEN,
@@ -41,10 +43,12 @@ from peginsert.identify.report import (
     ParameterEstimate,
 )
 from peginsert.identify.settings import IdentifySettings
+from peginsert.progress import EvaluationMeter
 from peginsert.response import simulate_response_batch
 from peginsert.robot import Scara
 
 __all__ = [
+    "EVALUATIONS_PER_PARAMETER",
     "FIT_GROUPS",
     "MAX_CORRELATION",
     "RESIDUAL_KINDS",
@@ -56,6 +60,9 @@ __all__ = [
 
 _F64 = NDArray[np.float64]
 
+#: Evaluations of the model over the data a fit takes, per fitted parameter, for its run-time
+#: estimate (measured on the examples: 17 for a push test, 41-43 for a step response).
+EVALUATIONS_PER_PARAMETER = 40
 #: Above this |correlation| with another fitted parameter a parameter is undetermined.
 MAX_CORRELATION = 0.95
 #: The residual kinds, each weighted by its own estimated noise, and their units.
@@ -93,6 +100,7 @@ def identify(
     step: StepData | str | PathLike[str] | None = None,
     fit: Sequence[str] = (),
     settings: IdentifySettings | None = None,
+    progress: bool = False,
 ) -> IdentificationReport:
     """Fit the servo stiffness Kp and (from a step or modal test) the damping Kd of each joint.
 
@@ -114,6 +122,9 @@ def identify(
         axis's mass m4 (kg) and spin inertia I4 (kg m^2); needs a step or modal test.
     settings : IdentifySettings, optional
         The tunables (default ``IdentifySettings()``).
+    progress : bool, default False
+        Say on stderr, after the first evaluation of the model, how long the fit will take when
+        that is over 20 s, and show a bar of its evaluations there (a terminal only).
 
     Returns
     -------
@@ -159,6 +170,27 @@ def identify(
         fitted += list(FIT_GROUPS[g])
     _check_counts(s, m, st, fitted, duplicates)
 
+    with EvaluationMeter(
+        "identify",
+        EVALUATIONS_PER_PARAMETER * len(fitted),
+        enabled=progress,
+        hint=_cost_hint(st, len(s.q) if s is not None else 0, len(m.q) if m is not None else 0),
+    ) as meter:
+        return _fit(prior, s, m, st, fitted, duplicates, cfg, meter)
+
+
+def _fit(
+    prior: _core.Scara,
+    s: StaticData | None,
+    m: ModalData | None,
+    st: StepData | None,
+    fitted: list[tuple[str, int]],
+    duplicates: dict[str, tuple[int, ...]],
+    cfg: IdentifySettings,
+    meter: EvaluationMeter,
+) -> IdentificationReport:
+    """The least squares, the covariance and the report of :func:`identify` (its data read
+    and checked)."""
     base: dict[str, Any] = prior.to_dict()
     x0 = np.log([base[f][j] for f, j in fitted])
     lower = np.log([_PARAMETERS[k][2][0] for k in fitted])
@@ -171,7 +203,10 @@ def identify(
         return _core.Scara(**{**base, **{k: tuple(v) for k, v in values.items()}})
 
     def raw(x: _F64) -> tuple[_F64, NDArray[np.int64]]:
-        return _residuals(robot_at(x), s, m, st, cfg)
+        t0 = time.perf_counter()
+        out = _residuals(robot_at(x), s, m, st, cfg)
+        meter.evaluated(time.perf_counter() - t0)
+        return out
 
     _, kinds = raw(x0)
     # Stage 1 weights: each kind by its measured values' size; stage 2: by its residual RMS at
@@ -210,7 +245,7 @@ def identify(
     assert result is not None
     x = result.x
     sigma = scale[kinds]
-    jac = _jacobian(lambda y: raw(y)[0] / sigma, x, cfg.jacobian_step, workers)
+    jac = _jacobian(lambda y: raw(y)[0] / sigma, x, cfg.jacobian_step, workers, (lower, upper))
     r_w = r_units / sigma
     n, p = r_w.size, x.size
     s2 = float(r_w @ r_w) / (n - p) if n > p else math.nan
@@ -223,6 +258,10 @@ def identify(
             blocks[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = st.wrench_covariance[k]
         inputs = (a, blocks)
     se_log, corr, unseen = _covariance(jac, s2, inputs)
+    distinct, one_each = _distinct_experiments(s, m, st, cfg)
+    n_one = one_each.size
+    unseen_once = _covariance(jac[one_each], 1.0)[2] if n_one > p else np.ones(p, dtype=bool)
+    repeats = any(k < rows_n for rows_n, k in distinct.values())
     values = np.exp(x)
     se = values * se_log  # delta method through K = exp(log K)
 
@@ -257,8 +296,21 @@ def identify(
             )
         elif unseen[i]:
             reasons.append("the data does not see it: a null direction of the residuals' Jacobian")
+        elif repeats and n_one <= p:
+            reasons.append(
+                f"exact over the distinct experiments ({n_one} residuals for {p} parameters; the other rows "
+                "repeat them: see repeats)"
+            )
+        elif repeats and unseen_once[i]:
+            reasons.append("the distinct experiments do not see it, only their repeats' noise does (see repeats)")
         elif not se[i] <= values[i]:
             reasons.append(f"standard error {se[i]:.3g} > value {values[i]:.3g}")
+        end = _at_bound(x[i], lower[i], upper[i], cfg.jacobian_step)
+        if end is not None:
+            reasons.append(
+                f"at the model's {end} bound {math.exp(lower[i] if end == 'lower' else upper[i]):g} {unit}: the fit "
+                "ran into the edge of the range it searches, and a standard error there means nothing"
+            )
         for k in range(p):
             if k != i and np.isfinite(corr[i, k]) and abs(corr[i, k]) > MAX_CORRELATION:
                 reasons.append(f"correlation {corr[i, k]:+.3f} with {_PARAMETERS[fitted[k]][0]}")
@@ -297,13 +349,17 @@ def identify(
         step=st,
         settings=cfg,
         duplicate_rows=duplicates,
+        distinct_experiments=distinct,
     )
 
 
 def predict_static(robot: _core.Scara, data: StaticData) -> _F64:
     """The model's deflection of each push, ``compliance_hand(q) @ wrench_hand``, shape (N, 3)
-    (m, m, rad), hand frame."""
-    return np.array([robot.compliance_hand(q) @ w for q, w in zip(data.q, data.wrench_hand)]).reshape(-1, 3)
+    (m, m, rad), hand frame; the compliance once per distinct pose."""
+    poses, inverse = np.unique(data.q, axis=0, return_inverse=True)
+    compliance = np.array([robot.compliance_hand(q) for q in poses]).reshape(-1, 3, 3)
+    out: _F64 = np.matmul(compliance[inverse.reshape(-1)], data.wrench_hand[:, :, None])[:, :, 0]
+    return out
 
 
 def predict_modal(robot: _core.Scara, data: ModalData) -> tuple[_F64, _F64]:
@@ -490,10 +546,39 @@ def _rms(v: _F64) -> float:
     return float(np.sqrt(np.mean(np.square(v)))) if v.size else 0.0
 
 
-def _jacobian(fun: Callable[[_F64], _F64], x: _F64, step: float = 1e-6, workers: int = 1) -> _F64:
-    """Central differences in the log parameters, shape (n residuals, p); the 2 p evaluations
-    on ``workers`` threads (the response model releases the GIL)."""
-    return _columns(fun, x, np.full(x.size, step), None, workers)
+def _jacobian(
+    fun: Callable[[_F64], _F64],
+    x: _F64,
+    step: float = 1e-6,
+    workers: int = 1,
+    bounds: tuple[_F64, _F64] | None = None,
+) -> _F64:
+    """Central differences in the log parameters, shape (n residuals, p); the evaluations on
+    ``workers`` threads (the response model releases the GIL). A parameter within ``step`` of
+    one of its ``bounds`` (lower, upper), where the model is not defined beyond, gets the
+    one-sided difference that stays inside."""
+    h = np.full(x.size, step)
+    if bounds is None:
+        return _columns(fun, x, h, None, workers)
+    lower, upper = bounds
+    plus = np.where(x + h <= upper, x + h, x)
+    minus = np.where(x - h >= lower, x - h, x)
+    points = []
+    for i in range(x.size):
+        for end in (plus, minus):
+            y = x.copy()
+            y[i] = end[i]
+            points.append(y)
+    values = _map(fun, points, workers)
+    return np.column_stack([(values[2 * i] - values[2 * i + 1]) / (plus[i] - minus[i]) for i in range(x.size)])
+
+
+def _map(fun: Callable[[_F64], _F64], points: list[_F64], workers: int) -> list[_F64]:
+    """``fun`` at each of ``points``, on ``workers`` threads."""
+    if workers > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            return list(pool.map(fun, points))
+    return [fun(y) for y in points]
 
 
 def _columns(fun: Callable[[_F64], _F64], x: _F64, h: _F64, f0: _F64 | None, workers: int) -> _F64:
@@ -504,14 +589,63 @@ def _columns(fun: Callable[[_F64], _F64], x: _F64, h: _F64, f0: _F64 | None, wor
         e = np.zeros_like(x)
         e[i] = h[i]
         points += [x + e] if f0 is not None else [x + e, x - e]
-    if workers > 1:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            values = list(pool.map(fun, points))
-    else:
-        values = [fun(y) for y in points]
+    values = _map(fun, points, workers)
     if f0 is not None:
         return np.column_stack([(v - f0) / h[i] for i, v in enumerate(values)])
     return np.column_stack([(values[2 * i] - values[2 * i + 1]) / (2 * h[i]) for i in range(x.size)])
+
+
+def _cost_hint(st: StepData | None, n_static: int, n_modal: int) -> str:
+    """What a fit's time is in proportion to, for its run-time estimate."""
+    if st is not None:
+        return (
+            f"the model runs each of the {len(st.tests)} step tests for the whole record, "
+            f"{float(st.t_s.max()):g} s of motion: a record cut to the transient and a little of the settled "
+            "deflection fits faster in proportion"
+        )
+    return f"the model is evaluated at each of the {n_static + n_modal} rows: fewer rows fit faster in proportion"
+
+
+def _distinct_experiments(
+    s: StaticData | None, m: ModalData | None, st: StepData | None, settings: IdentifySettings
+) -> tuple[dict[str, tuple[int, int]], NDArray[np.int64]]:
+    """Per kind of data, ``(rows, distinct experiments)``, and the residuals' indices (in
+    :func:`_residuals`' order) of one row per experiment, its first (see
+    :mod:`peginsert.identify.experiments`)."""
+    counts: dict[str, tuple[int, int]] = {}
+    keep: list[NDArray[np.int64]] = []
+    offset = 0
+    if s is not None:
+        first = _firsts(experiment_ids(s.q, s.wrench_hand, settings))
+        counts["static"] = (s.q.shape[0], first.size)
+        keep.append(offset + (3 * first[:, None] + np.arange(3)).ravel())
+        offset += 3 * s.q.shape[0]
+    if m is not None:
+        n = m.q.shape[0]
+        first = _firsts(experiment_ids(m.q, None, settings, exact=m.mode))
+        counts["modal"] = (n, first.size)
+        keep += [offset + first, offset + n + first]
+        offset += 2 * n
+    if st is not None:
+        first = _firsts(experiment_ids(st.q, st.wrench_hand, settings))
+        counts["step"] = (len(st.tests), first.size)
+        samples = np.flatnonzero(np.isin(st.test_index, first))
+        keep.append(offset + (3 * samples[:, None] + np.arange(3)).ravel())
+    return counts, np.sort(np.concatenate(keep))
+
+
+def _firsts(ids: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The index of each experiment's first row."""
+    return np.unique(ids, return_index=True)[1]
+
+
+def _at_bound(x: float, lower: float, upper: float, step: float) -> str | None:
+    """``"lower"`` or ``"upper"`` when the log parameter ``x`` is within ``step`` of that bound."""
+    if x - lower <= step:
+        return "lower"
+    if upper - x <= step:
+        return "upper"
+    return None
 
 
 def _workers(settings: IdentifySettings) -> int:

@@ -92,6 +92,9 @@ class IdentificationReport:
         The tunables of the fit (the step model's time step).
     duplicate_rows : dict of str to tuple of int
         Per kind of data, the file rows left out as exact repeats of an earlier row.
+    distinct_experiments : dict of str to (int, int)
+        Per kind of data, its rows (a step test's tests) and how many distinct experiments
+        they are (same pose and load: :mod:`peginsert.identify.experiments`).
     """
 
     robot: Scara
@@ -111,6 +114,7 @@ class IdentificationReport:
     step: StepData | None = None
     settings: IdentifySettings = IdentifySettings()
     duplicate_rows: dict[str, tuple[int, ...]] = field(default_factory=dict)
+    distinct_experiments: dict[str, tuple[int, int]] = field(default_factory=dict)
 
     def parameter(self, label: str) -> ParameterEstimate:
         """The estimate labelled ``label`` (``"Kp1"``)."""
@@ -159,6 +163,7 @@ class IdentificationReport:
             "converged": self.converged,
             "message": self.message,
             "duplicate_rows": {k: list(v) for k, v in self.duplicate_rows.items()},
+            "distinct_experiments": {k: {"rows": n, "distinct": d} for k, (n, d) in self.distinct_experiments.items()},
         }
 
     def lines(self) -> list[str]:
@@ -185,6 +190,15 @@ class IdentificationReport:
             out.append(
                 f"  duplicates    {kind}: rows {', '.join(map(str, rows))} repeat an earlier row exactly: counted once"
             )
+        for kind, (n_rows, n_distinct) in self.distinct_experiments.items():
+            if n_distinct < n_rows:
+                what = "tests" if kind == "step" else "rows"
+                plural = "s" if n_distinct > 1 else ""
+                out.append(
+                    f"  repeats       {kind}: {n_rows} {what} are {n_distinct} distinct experiment{plural} (same pose "
+                    "and load, IdentifySettings.repeat_*): repeats average the noise but show nothing the "
+                    "distinct experiments do not; degrees of freedom and rank are judged over these"
+                )
         if not self.converged:
             out.append(f"  warning       the fit did not converge: {self.message}")
         return out

@@ -34,6 +34,11 @@ class IdentifySettings:
     step_force_floor_n, step_torque_floor_nm : float, default 2.0, 0.2
         The smallest force (N) and torque (N m) deviation ``step_wrench_tolerance`` allows (the
         force gauge's noise about a zero component).
+    repeat_pose_tolerance_rad, repeat_load_tolerance : float, default 1e-3, 0.05
+        Rows at poses this close in every joint (rad) under loads this close (a fraction of
+        the larger, forces and torque each on their own, with the floors above) are one
+        experiment repeated (:mod:`peginsert.identify.experiments`): the fit's degrees of
+        freedom and rank are judged over distinct experiments.
     tolerances : (float, float), default (1e-8, 1e-10)
         ``xtol``, ``ftol`` and ``gtol`` of the two least-squares stages (weighted by the measured
         values' size, then refitted weighted by each kind's residual RMS): the first only has to
@@ -51,6 +56,8 @@ class IdentifySettings:
     step_wrench_tolerance: float = 0.1
     step_force_floor_n: float = 2.0
     step_torque_floor_nm: float = 0.2
+    repeat_pose_tolerance_rad: float = 1e-3
+    repeat_load_tolerance: float = 0.05
     tolerances: tuple[float, float] = (1e-8, 1e-10)
     jacobian_step: float = 1e-6
     threads: int | None = None
