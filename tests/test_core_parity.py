@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 
 import peginsert as pg
 from peginsert import _core
+from peginsert.contact import ContactModel
 from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.scenario import Scenario
 from peginsert.scenario_columns import COLUMNS, RULES, check_column, check_rules, column
@@ -326,3 +327,79 @@ def test_an_absurd_output_request_is_a_memory_error_before_anything_is_allocated
     with pytest.raises(MemoryError, match="bytes"):
         pg.simulate_response_batch(s.robot, q0s, np.zeros((10_000, 3)), duration=1e5, dt=1e-4, sample_every=1)
     assert time.perf_counter() - start < 10.0, "refused before any work"
+
+
+# -- one source of range words ------------------------------------------------------------------
+
+
+def _refusal(make: Any) -> pg.PeginsertError:
+    with pytest.raises(pg.PeginsertError) as e:
+        make()
+    return e.value
+
+
+#: Every way Python refuses a column quantity's value: a scenario key, the contact, a study
+#: tolerance's bounds, fixed value, normal mean and sigma, and both sides of the chamfer rule.
+_COLUMN_REFUSALS: dict[str, Any] = {
+    "scenario friction": lambda: Scenario.default().replace(friction=-1.0),
+    "scenario misalignment": lambda: Scenario.default().replace(
+        misalignment=pg.Misalignment(dx=0.06, dy=0.0, dyaw=0.0)
+    ),
+    "contact stiffness": lambda: ContactModel(stiffness=-1.0),
+    "uniform bounds": lambda: Tolerance.uniform("dx", -0.06, 0.01),
+    "fixed value": lambda: Tolerance.fixed("dyaw", 1.0),
+    "normal mean": lambda: Tolerance.normal("dz", 0.5, 1e-4),
+    "normal sigma": lambda: Tolerance.normal("dx", 0.0, 0.04),
+    "rule, the limited column": lambda: StudyConfig.from_mapping(
+        {"tolerances": {"peg_chamfer_width": {"distribution": "uniform", "bounds": [0.0, 0.015]}}}
+    ),
+    "rule, the limiting column": lambda: StudyConfig.from_mapping(
+        {"tolerances": {"peg_width": {"distribution": "uniform", "bounds": [0.001, 0.02]}}}
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(_COLUMN_REFUSALS))
+def test_every_range_message_of_a_quantity_is_the_cores_words(monkeypatch: pytest.MonkeyPatch, case: str) -> None:
+    """Python writes no range of a column quantity itself: with the core's two word functions
+    replaced by markers, every refusal carries a marker (it used to render its own, already
+    different: "finite and >= -0.05 and <= 0.05 (m)" beside the core's "in [-0.05, 0.05] (m)")."""
+    real = _refusal(_COLUMN_REFUSALS[case])
+    words = {c.name: _core.column_allowed(c.name, float(real.value)) for c in COLUMNS if _is_number(real.value)}
+    rule = [_core.rule_allowed(r.column, 0.0, side).split(" = ")[0] for r in RULES for side in ("column", "of")]
+    monkeypatch.setattr(_core, "column_allowed", lambda name, value=None: f"<core words for {name}>")
+    monkeypatch.setattr(_core, "rule_allowed", lambda column, value, side="column": f"<core rule words, {side}>")
+    marked = _refusal(_COLUMN_REFUSALS[case])
+    assert type(marked) is type(real) and marked.field == real.field
+    assert "<core words for" in marked.allowed or "<core rule words" in marked.allowed, marked.allowed
+    # The real message holds the core's own words for that column (or rule) where the marker was.
+    named = [n for n in words if f"<core words for {n}>" in marked.allowed]
+    if named:
+        assert words[named[0]] in real.allowed
+    else:
+        assert any(r in real.allowed for r in rule)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def test_the_sensor_is_checked_by_the_core_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The sensor's rules live in the core (they were written three times in two wordings):
+    Python's refusals are the core's, and with the core's check switched off Python accepts
+    what the core would refuse."""
+    from peginsert.sensor import WristSensor
+
+    bad = [{"sample_period": 0.5}, {"noise_n": -1.0}, {"threshold_n": 0.0}, {"latency": 0.2}, {"noise_n": 2.0}]
+    for kw in bad:
+        e = _refusal(lambda kw=kw: WristSensor(**kw))
+        spec = list(WristSensor().as_core())
+        for k, v in kw.items():
+            spec[("sample_period", "noise_n", "threshold_n", "measure", "latency").index(k)] = v
+        core = _refusal(lambda spec=spec: _core.check_sensor(tuple(spec)))
+        assert (e.field, e.value, e.allowed) == (core.field, core.value, core.allowed)
+    e = _refusal(lambda: WristSensor().check_step(3e-4))
+    assert e.field == "sensor.sample_period" and "whole number of steps" in e.allowed
+    monkeypatch.setattr(_core, "check_sensor", lambda spec, dt=None: None)
+    for kw in bad:
+        WristSensor(**kw)  # accepted: Python has no rule of its own

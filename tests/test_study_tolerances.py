@@ -212,7 +212,7 @@ def test_the_yaw_bound_is_the_cores() -> None:
 
     with pytest.raises(PE) as e:
         T.uniform("dyaw", -0.1, math.pi / 4)
-    assert e.value.field == "tolerances.dyaw.bounds[1]" and "< pi/4" in str(e.value)
+    assert e.value.field == "tolerances.dyaw.bounds[1]" and "in (-pi/4, pi/4) (rad)" in str(e.value)
     s = Scenario.default()
     row = s.row()
     row[2] = math.pi / 4

@@ -20,6 +20,7 @@ __all__ = [
     "OUTPUT_FIELDS",
     "MIN_THRESHOLD_TO_NOISE",
     "MAX_ABS_DZ",
+    "MAX_SENSOR_PERIOD",
     "Scara",
     "simulate_response",
     "simulate_insertion",
@@ -28,6 +29,9 @@ __all__ = [
     "scenario_columns",
     "scenario_rules",
     "validate_scenarios",
+    "column_allowed",
+    "rule_allowed",
+    "check_sensor",
     "simd_isa",
     "select_simd_isa",
 ]
@@ -47,6 +51,7 @@ PEAK_KINDS: Final[list[str]]
 OUTPUT_FIELDS: Final[tuple[tuple[str, str, str], ...]]
 MIN_THRESHOLD_TO_NOISE: Final[float]
 MAX_ABS_DZ: Final[float]
+MAX_SENSOR_PERIOD: Final[float]
 
 _F64 = NDArray[np.float64]
 _Pair = tuple[float, float]
@@ -276,6 +281,22 @@ def scenario_rules() -> tuple[tuple[str, float, str, str, str], ...]:
 def validate_scenarios(scenarios: NDArray[np.float64]) -> None:
     """Checks scenario rows, shape (N, 15) float64, as ``simulate_insertion`` does; raises the
     ParameterError it would (``scenarios[i][j] (column)``) or a ShapeError."""
+
+def column_allowed(name: str, value: float | None = None) -> str:
+    """The core's words for the range of column ``name`` when it refuses ``value`` (``"finite
+    (m)"`` for a NaN or an infinity); without a value, the range (``"in [-0.05, 0.05] (m)"``).
+    Raises ParameterError for a name that is no column's."""
+
+def rule_allowed(column: str, value: float, side: str = "column") -> str:
+    """The core's words for the range of ``column``, limited by a rule, when the column limiting
+    it holds ``value`` (``"in [0, peg_width/2 = 0.01) (m)"``); with ``side="of"``, the range of
+    the limiting column when ``column`` holds ``value`` (``"> peg_chamfer_width / 0.5 = 0.002
+    (m)"``)."""
+
+def check_sensor(sensor_: tuple[float, float, float, str, float, float], *, dt: float | None = None) -> None:
+    """Checks a sensor ``(sample_period, noise_n, threshold_n, measure, latency, signal_cycle)``
+    as a simulation does, and against the step ``dt`` (s) when given; raises the core's
+    ParameterError naming the field (``sensor.threshold_n``)."""
 
 def simd_isa() -> str:
     """The SIMD instruction set the kernels run on."""

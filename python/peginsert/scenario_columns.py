@@ -12,7 +12,6 @@ import math
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
-from decimal import Decimal
 
 import numpy as np
 
@@ -56,26 +55,14 @@ class ScenarioColumn:
 
     @property
     def allowed(self) -> str:
-        """The range in words, as the core's messages write it: ``"in [-0.05, 0.05] (m)"``,
-        ``"> 0 (N/m)"``, ``">= 0"`` (no unit for a dimensionless column)."""
-        lo, hi = math.isfinite(self.lower), math.isfinite(self.upper)
-        if lo and hi:
-            words = (
-                f"in {'[' if self.lower_closed else '('}{_limit(self.lower)}, "
-                f"{_limit(self.upper)}{']' if self.upper_closed else ')'}"
-            )
-        elif lo:
-            words = f"{'>=' if self.lower_closed else '>'} {_limit(self.lower)}"
-        elif hi:
-            words = f"{'<=' if self.upper_closed else '<'} {_limit(self.upper)}"
-        else:
-            words = "finite"
-        return words + _unit(self.unit)
+        """The range in the core's words: ``"in [-0.05, 0.05] (m)"``, ``"> 0 (N/m)"``, ``">= 0"``
+        (no unit for a dimensionless column)."""
+        return _core.column_allowed(self.name)
 
     def allowed_for(self, value: float) -> str:
         """What the core says is allowed when it refuses ``value``: ``"finite (m)"`` for a NaN
         or an infinity, else :attr:`allowed`."""
-        return f"finite ({self.unit})" if not math.isfinite(value) else self.allowed
+        return _core.column_allowed(self.name, float(value))
 
 
 @dataclass(frozen=True)
@@ -109,12 +96,13 @@ class ColumnRule:
         return value < self.factor * of_value
 
     def allowed(self, of_value: float) -> str:
-        """The allowed range in words, as the core writes it: ``"in [0, peg_width/2 = 0.01) (m)"``."""
-        c = column(self.column)
-        return (
-            f"in {'[' if c.lower_closed else '('}{_limit(c.lower)}, {self.words} = {_rust_float(self.limit(of_value))})"
-            f"{_unit(c.unit)}"
-        )
+        """The allowed range in the core's words: ``"in [0, peg_width/2 = 0.01) (m)"``."""
+        return _core.rule_allowed(self.column, float(of_value))
+
+    def allowed_of(self, value: float) -> str:
+        """The allowed range of :attr:`of` in the core's words when :attr:`column` holds
+        ``value``: ``"> peg_chamfer_width / 0.5 = 0.002 (m)"``."""
+        return _core.rule_allowed(self.column, float(value), "of")
 
 
 #: Every column, in row order.
@@ -152,27 +140,3 @@ def check_rules(values: Mapping[str, float], fields: Mapping[str, str] | None = 
         if r.column in values and r.of in values and not r.holds(float(values[r.column]), float(values[r.of])):
             field = r.column if fields is None else fields.get(r.column, r.column)
             raise ParameterError(field, float(values[r.column]), r.allowed(float(values[r.of])))
-
-
-def _unit(unit: str) -> str:
-    return "" if unit == "1" else f" ({unit})"
-
-
-def _limit(v: float) -> str:
-    """A limit as the core writes it: ``pi/4``, ``pi/2``, ``1e-6``, ``0.05``."""
-    for words, x in (("pi/4", math.pi / 4), ("-pi/4", -math.pi / 4), ("pi/2", math.pi / 2)):
-        if v == x:
-            return words
-    if v != 0.0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
-        sign, digits, exponent = Decimal(repr(v)).normalize().as_tuple()
-        assert isinstance(exponent, int)
-        text = "".join(map(str, digits))
-        mantissa = text[0] + ("." + text[1:] if len(text) > 1 else "")
-        return f"{'-' if sign else ''}{mantissa}e{exponent + len(text) - 1}"  # Rust's {:e}
-    return _rust_float(v)
-
-
-def _rust_float(v: float) -> str:
-    """``v`` as Rust's ``{}`` writes an f64: the shortest digits that read back, no exponent
-    (``0.01``, ``1``, ``0.0000001``)."""
-    return format(Decimal(repr(v)).normalize(), "f")

@@ -21,7 +21,7 @@ from peginsert.errors import ParameterError
 if TYPE_CHECKING:
     from peginsert.controller import Controller
 
-__all__ = ["MEASURES", "MIN_THRESHOLD_TO_NOISE", "SENSOR_KINDS", "WristSensor"]
+__all__ = ["MAX_PERIOD", "MEASURES", "MIN_THRESHOLD_TO_NOISE", "SENSOR_KINDS", "WristSensor"]
 
 #: What a sensor can be: ``"none"`` (no sensor: unguarded plans only) or ``"wrist"``.
 SENSOR_KINDS: tuple[str, ...] = ("none", "wrist")
@@ -31,8 +31,17 @@ MEASURES: tuple[str, ...] = ("resultant", "axial")
 #: noise sigma on three components a sample exceeds 5 sigma with probability about 1.5e-5).
 MIN_THRESHOLD_TO_NOISE: float = float(_core.MIN_THRESHOLD_TO_NOISE)
 #: Longest sample period or latency accepted (s): a controller slower than this reacts after the
-#: chamfer crossing is over.
-_MAX_PERIOD = 0.1
+#: chamfer crossing is over (the core's).
+MAX_PERIOD: float = float(_core.MAX_SENSOR_PERIOD)
+
+
+#: The sensor's numeric fields, in the core's order.
+_NUMBERS = ("sample_period", "noise_n", "threshold_n", "latency")
+
+
+def _number(v: Any) -> float:
+    """``v`` as a float, NaN when it is not a number."""
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
 
 
 @dataclass(frozen=True)
@@ -63,41 +72,25 @@ class WristSensor:
     latency: float = 2e-3
 
     def __post_init__(self) -> None:
-        for name, lo_open, hi in (
-            ("sample_period", True, _MAX_PERIOD),
-            ("noise_n", False, math.inf),
-            ("threshold_n", True, math.inf),
-            ("latency", True, _MAX_PERIOD),
-        ):
-            v = getattr(self, name)
-            bad = isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-            if not bad:
-                bad = (v <= 0 if lo_open else v < 0) or v > hi
-            if bad:
-                rng = ("> 0" if lo_open else ">= 0") + (f" and <= {hi:g}" if math.isfinite(hi) else "")
-                unit = "N" if name.endswith("_n") else "s"
-                raise ParameterError(f"sensor.{name}", v, f"finite, {rng} ({unit})")
-            object.__setattr__(self, name, float(v))
-        if self.measure not in MEASURES:
-            raise ParameterError("sensor.measure", self.measure, f"one of {', '.join(MEASURES)}")
-        if not self.threshold_n > MIN_THRESHOLD_TO_NOISE * self.noise_n:
-            raise ParameterError(
-                "sensor.threshold_n",
-                self.threshold_n,
-                f"> {MIN_THRESHOLD_TO_NOISE:g} x noise_n = {MIN_THRESHOLD_TO_NOISE * self.noise_n:g} (N): "
-                "a threshold this close to the noise triggers on noise alone",
-            )
+        # The core checks every value, in its words; a value that is not a number goes to it
+        # as a NaN (refused as one) and is named as given.
+        given = {name: getattr(self, name) for name in _NUMBERS}
+        period, noise, threshold, latency = (_number(given[n]) for n in _NUMBERS)
+        spec = (period, noise, threshold, str(self.measure), latency, 0.0)
+        try:
+            _core.check_sensor(spec)
+        except ParameterError as e:
+            name = e.field.removeprefix("sensor.")
+            value = given.get(name, self.measure if name == "measure" else e.value)
+            raise ParameterError(e.field, value, e.allowed) from None
+        for name in _NUMBERS:
+            object.__setattr__(self, name, float(given[name]))
 
     def check_step(self, dt: float) -> None:
         """Refuse a sample period that is not a whole number of steps of ``dt`` (s), or a latency
-        shorter than one step: :class:`~peginsert.ParameterError` naming the field."""
-        ratio = self.sample_period / dt
-        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * round(ratio):
-            raise ParameterError(
-                "sensor.sample_period", self.sample_period, f"a whole number of simulation steps (dt = {dt:g} s)"
-            )
-        if self.latency < dt * (1 - 1e-9):
-            raise ParameterError("sensor.latency", self.latency, f">= the simulation step dt = {dt:g} (s)")
+        shorter than one step: :class:`~peginsert.ParameterError` naming the field, in the
+        core's words (the core's check, as a simulation makes it)."""
+        _core.check_sensor(self.as_core(), dt=float(dt))
 
     def as_core(self, controller: Controller | None = None) -> tuple[float, float, float, str, float, float]:
         """The ``(sample_period, noise_n, threshold_n, measure, latency, signal_cycle)`` tuple the

@@ -18,7 +18,7 @@ from peginsert.errors import ConfigError, ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.plan_file import ROBUST_FORMS
 from peginsert.scenario import Scenario, read_controller_table, read_sensor_table, read_simulation_table
-from peginsert.scenario_columns import RULES, check_column, column
+from peginsert.scenario_columns import RULES, check_column
 from peginsert.sensor import WristSensor
 from peginsert.study.sampling import MAX_SAMPLES, SAMPLERS
 from peginsert.study.tolerances import Tolerance, ToleranceSpec, check_spec_not_empty
@@ -255,7 +255,7 @@ def check_rows_of(spec: ToleranceSpec, scenario: Scenario) -> None:
             t = spec[r.column]
             raise ParameterError(_end_field(t, 1), _end_value(t, 1, value), f"{r.allowed(of_value)}: {r.doc}")
         t = spec[r.of]
-        allowed = f"> {r.column} / {r.factor:g} = {value / r.factor:g} ({column(r.of).unit}): {r.doc}"
+        allowed = f"{r.allowed_of(value)}: {r.doc}"
         raise ParameterError(_end_field(t, 0), _end_value(t, 0, of_value), allowed)
 
 

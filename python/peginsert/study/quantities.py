@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from peginsert.errors import ConfigError, ParameterError
-from peginsert.scenario_columns import COLUMNS
+from peginsert.scenario_columns import COLUMNS, column
 
 __all__ = ["QUANTITIES", "Quantity"]
 
@@ -46,40 +46,25 @@ class Quantity:
 
     @property
     def allowed(self) -> str:
-        """The allowed range in words, with the unit (``"finite and > 0 (m)"``)."""
-        parts = []
-        if math.isfinite(self.lower):
-            parts.append(f"{'>=' if self.lower_inclusive else '>'} {_num(self.lower)}")
-        if math.isfinite(self.upper):
-            parts.append(f"{'<=' if self.upper_inclusive else '<'} {_num(self.upper)}")
-        rng = " and ".join(parts)
-        return f"finite{' and ' + rng if rng else ''} ({self.unit})"
+        """The allowed range in the core's words, with the unit (``"in [-0.05, 0.05] (m)"``):
+        the column's (:attr:`peginsert.scenario_columns.ScenarioColumn.allowed`)."""
+        return column(self.name).allowed
 
     def contains(self, value: float) -> bool:
-        """True when ``value`` is finite and inside the range."""
-        if not math.isfinite(value):
-            return False
-        above = value >= self.lower if self.lower_inclusive else value > self.lower
-        below = value <= self.upper if self.upper_inclusive else value < self.upper
-        return above and below
+        """True when ``value`` is finite and inside the range (as the core decides)."""
+        return math.isfinite(value) and column(self.name).contains(value)
 
     def check(self, value: float, field: str, source: str | None = None) -> float:
         """``value`` as a float; raises :class:`~peginsert.ParameterError` (a
         :class:`~peginsert.ConfigError` when ``source`` names a file) naming ``field`` when it is
-        outside the range."""
+        outside the range, in the core's words."""
         v = float(value)
         if not self.contains(v):
+            allowed = column(self.name).allowed_for(v)
             if source is not None:
-                raise ConfigError(field, v, self.allowed, source)
-            raise ParameterError(field, v, self.allowed)
+                raise ConfigError(field, v, allowed, source)
+            raise ParameterError(field, v, allowed)
         return v
-
-
-def _num(x: float) -> str:
-    for name, v in (("pi/2", math.pi / 2), ("pi/4", math.pi / 4), ("-pi/4", -math.pi / 4)):
-        if x == v:
-            return name
-    return f"{x:g}"
 
 
 #: Every quantity a study may sample, in canonical order (the order of Parquet columns, of

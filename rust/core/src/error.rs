@@ -83,6 +83,64 @@ impl Error {
 /// Result alias of the core.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// A range in words, with the unit: `in [-0.05, 0.05] (m)`, `in (0, 0.1] (s)`, `> 0 (N/m)`,
+/// `>= 0` (a dimensionless unit, `"1"`, is not written). The one way the core writes a range:
+/// the scenario columns, the rules between them and the sensor's values all say it so, and
+/// the Python package asks the core for these words instead of writing its own.
+#[must_use]
+pub fn range_words(
+    lower: f64,
+    lower_closed: bool,
+    upper: f64,
+    upper_closed: bool,
+    unit: &str,
+) -> String {
+    let words = match (lower.is_finite(), upper.is_finite()) {
+        (true, true) => format!(
+            "in {}{}, {}{}",
+            if lower_closed { '[' } else { '(' },
+            limit_words(lower),
+            limit_words(upper),
+            if upper_closed { ']' } else { ')' },
+        ),
+        (true, false) => format!(
+            "{} {}",
+            if lower_closed { ">=" } else { ">" },
+            limit_words(lower)
+        ),
+        (false, true) => format!(
+            "{} {}",
+            if upper_closed { "<=" } else { "<" },
+            limit_words(upper)
+        ),
+        (false, false) => "finite".to_owned(),
+    };
+    format!("{words}{}", unit_words(unit))
+}
+
+/// ` (m)`, or nothing for a dimensionless unit (`"1"`).
+#[must_use]
+pub(crate) fn unit_words(unit: &str) -> String {
+    if unit == "1" {
+        String::new()
+    } else {
+        format!(" ({unit})")
+    }
+}
+
+/// A limit as the messages write it: `pi/4`, `-pi/4`, `pi/2`, or the number
+/// ([`check::num`]).
+#[must_use]
+pub(crate) fn limit_words(v: f64) -> String {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    match v {
+        _ if v == FRAC_PI_4 => "pi/4".to_owned(),
+        _ if v == -FRAC_PI_4 => "-pi/4".to_owned(),
+        _ if v == FRAC_PI_2 => "pi/2".to_owned(),
+        _ => check::num(v),
+    }
+}
+
 /// Range checks that produce [`Error::Parameter`] naming the field.
 ///
 /// The field is a `&str` or a closure that builds the name (`|| format!("scenarios[{i}]")`):
@@ -157,6 +215,35 @@ pub(crate) mod check {
                 field.name(),
                 value,
                 format!("in [{}, {}] ({unit})", num(lo), num(hi)),
+            ))
+        }
+    }
+
+    /// `value` finite and in the range, refused in [`range_words`](super::range_words).
+    pub fn range(
+        field: impl FieldName,
+        value: f64,
+        (lower, lower_closed): (f64, bool),
+        (upper, upper_closed): (f64, bool),
+        unit: &str,
+    ) -> Result<()> {
+        let above = if lower_closed {
+            value >= lower
+        } else {
+            value > lower
+        };
+        let below = if upper_closed {
+            value <= upper
+        } else {
+            value < upper
+        };
+        if value.is_finite() && above && below {
+            Ok(())
+        } else {
+            Err(Error::parameter(
+                field.name(),
+                value,
+                super::range_words(lower, lower_closed, upper, upper_closed, unit),
             ))
         }
     }

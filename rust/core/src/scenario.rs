@@ -4,7 +4,7 @@
 //! batch is deterministic and each row can be replayed alone.
 
 use crate::contact::{ContactLaw, PairGeometry};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, limit_words, range_words, unit_words};
 
 /// The largest lateral misalignment `|dx|`, `|dy|` (m): more than 50 mm is not a peg-in-hole
 /// misalignment but a wrong position.
@@ -91,50 +91,27 @@ impl ColumnSpec {
     }
 
     /// The range in words, with the unit: `in [-0.05, 0.05] (m)`, `> 0 (N/m)`, `>= 0` (a
-    /// dimensionless column has no unit in words).
+    /// dimensionless column has no unit in words): [`range_words`].
     #[must_use]
     pub fn allowed(&self) -> String {
-        let words = match (self.lower.is_finite(), self.upper.is_finite()) {
-            (true, true) => format!(
-                "in {}{}, {}{}",
-                if self.lower_closed { '[' } else { '(' },
-                limit_words(self.lower),
-                limit_words(self.upper),
-                if self.upper_closed { ']' } else { ')' },
-            ),
-            (true, false) => format!(
-                "{} {}",
-                if self.lower_closed { ">=" } else { ">" },
-                limit_words(self.lower)
-            ),
-            (false, true) => format!(
-                "{} {}",
-                if self.upper_closed { "<=" } else { "<" },
-                limit_words(self.upper)
-            ),
-            (false, false) => "finite".to_owned(),
-        };
-        format!("{words}{}", unit_words(self.unit))
+        range_words(
+            self.lower,
+            self.lower_closed,
+            self.upper,
+            self.upper_closed,
+            self.unit,
+        )
     }
-}
 
-/// ` (m)`, or nothing for a dimensionless unit.
-fn unit_words(unit: &str) -> String {
-    if unit == "1" {
-        String::new()
-    } else {
-        format!(" ({unit})")
-    }
-}
-
-/// A limit as the messages write it: `pi/4`, `pi/2`, or the number.
-fn limit_words(v: f64) -> String {
-    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
-    match v {
-        _ if v == FRAC_PI_4 => "pi/4".to_owned(),
-        _ if v == -FRAC_PI_4 => "-pi/4".to_owned(),
-        _ if v == FRAC_PI_2 => "pi/2".to_owned(),
-        _ => crate::error::check::num(v),
+    /// What the core says is allowed when it refuses `value` in this column: `finite (m)` for
+    /// a NaN or an infinity, else [`ColumnSpec::allowed`].
+    #[must_use]
+    pub fn allowed_for(&self, value: f64) -> String {
+        if value.is_finite() {
+            self.allowed()
+        } else {
+            format!("finite ({})", self.unit)
+        }
     }
 }
 
@@ -281,13 +258,32 @@ impl ColumnRule {
     /// The allowed range in words for `row`: `in [0, peg_width/2 = 0.01) (m)`.
     #[must_use]
     pub fn allowed(&self, row: &[f64; N_COLUMNS]) -> String {
+        self.allowed_when(row[self.of])
+    }
+
+    /// The allowed range of the limiting column in words when the limited one holds
+    /// `column_value`: `> peg_chamfer_width / 0.5 = 0.002 (m)`.
+    #[must_use]
+    pub fn allowed_of(&self, column_value: f64) -> String {
+        format!(
+            "> {} / {} = {}{}",
+            SCENARIO_COLUMNS[self.column].name,
+            self.factor,
+            column_value / self.factor,
+            unit_words(SCENARIO_COLUMNS[self.of].unit),
+        )
+    }
+
+    /// The allowed range in words when the limiting column holds `of_value`.
+    #[must_use]
+    pub fn allowed_when(&self, of_value: f64) -> String {
         let spec = &SCENARIO_COLUMNS[self.column];
         format!(
             "in {}{}, {} = {}){}",
             if spec.lower_closed { '[' } else { '(' },
             limit_words(spec.lower),
             self.words,
-            self.factor * row[self.of],
+            self.factor * of_value,
             unit_words(spec.unit),
         )
     }
@@ -375,7 +371,7 @@ impl Scenario {
         };
         for (j, spec) in SCENARIO_COLUMNS.iter().enumerate() {
             if !row[j].is_finite() {
-                return bad(j, format!("finite ({})", spec.unit));
+                return bad(j, spec.allowed_for(row[j]));
             }
         }
         for (j, spec) in SCENARIO_COLUMNS.iter().enumerate() {

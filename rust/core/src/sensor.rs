@@ -4,7 +4,7 @@
 //! The sensor samples the contact wrench every `sample_period` seconds of a case's clock (at
 //! `t = k * sample_period`, which must be a whole number of integration steps), adds noise to
 //! each force component, and reports a touch at the first sample whose measured force (the
-//! resultant, or the axial component) exceeds `threshold`. The signal reaches the controller
+//! resultant, or the axial component) exceeds `threshold_n`. The signal reaches the controller
 //! `latency` later; a controller with a `signal_cycle` (Adept V+: its 16 ms major cycle) sees it
 //! at its next tick, the ticks at `phase + k * signal_cycle` of the case's clock, the phase drawn
 //! per case, uniform over the cycle ([`WristSensor::reaction_time`]). The noise of sample `k`
@@ -50,16 +50,20 @@ impl Measure {
 /// about one case in 500 for the resultant, and far below for the axial measure.
 pub const MIN_THRESHOLD_TO_NOISE: f64 = 5.0;
 
+/// The longest sample period and latency accepted (s): a slower sensor or signal is not a
+/// touch trigger of a sub-second insertion.
+pub const MAX_PERIOD: f64 = 0.1;
+
 /// A wrist force sensor and the controller's reaction to it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WristSensor {
     /// Time between samples (s), a whole number of integration steps.
     pub sample_period: f64,
     /// Noise added to each force component of each sample, rms (N), >= 0.
-    pub noise_rms: f64,
+    pub noise_n: f64,
     /// A touch is a sample whose measured force exceeds this (N), > `MIN_THRESHOLD_TO_NOISE`
     /// times the noise.
-    pub threshold: f64,
+    pub threshold_n: f64,
     /// Which force is compared with the threshold.
     pub measure: Measure,
     /// Time from the detecting sample until the signal reaches the controller (s), at least one
@@ -71,23 +75,52 @@ pub struct WristSensor {
 }
 
 impl WristSensor {
-    /// Checks the sensor against the integration step `dt`; returns the steps per sample.
-    pub fn steps_per_sample(&self, dt: f64) -> Result<usize> {
-        check::positive("sensor.sample_period", self.sample_period, "s")?;
-        check::non_negative("sensor.noise_n", self.noise_rms, "N")?;
-        check::positive("sensor.threshold_n", self.threshold, "N")?;
-        check::positive("sensor.latency", self.latency, "s")?;
-        check::non_negative("controller.signal_cycle", self.signal_cycle, "s")?;
-        if !(self.threshold > MIN_THRESHOLD_TO_NOISE * self.noise_rms) {
+    /// Checks the sensor's own values (each in its range; the threshold above the noise):
+    /// [`Error::Parameter`] naming the field (`sensor.threshold_n`) in the core's words.
+    pub fn check(&self) -> Result<()> {
+        let (zero, inf) = ((0.0, false), (f64::INFINITY, false));
+        check::range(
+            "sensor.sample_period",
+            self.sample_period,
+            zero,
+            (MAX_PERIOD, true),
+            "s",
+        )?;
+        check::range("sensor.noise_n", self.noise_n, (0.0, true), inf, "N")?;
+        check::range("sensor.threshold_n", self.threshold_n, zero, inf, "N")?;
+        check::range(
+            "sensor.latency",
+            self.latency,
+            zero,
+            (MAX_PERIOD, true),
+            "s",
+        )?;
+        check::range(
+            "controller.signal_cycle",
+            self.signal_cycle,
+            (0.0, true),
+            inf,
+            "s",
+        )?;
+        if !(self.threshold_n > MIN_THRESHOLD_TO_NOISE * self.noise_n) {
             return Err(Error::parameter(
                 "sensor.threshold_n",
-                self.threshold,
+                self.threshold_n,
                 format!(
-                    "> {MIN_THRESHOLD_TO_NOISE} x noise_n = {} (N): a lower threshold triggers on noise",
-                    MIN_THRESHOLD_TO_NOISE * self.noise_rms
+                    "> {MIN_THRESHOLD_TO_NOISE} x noise_n = {} (N): a threshold this close to the noise \
+                     triggers on noise alone",
+                    MIN_THRESHOLD_TO_NOISE * self.noise_n
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// Checks the sensor ([`WristSensor::check`]) and against the integration step `dt`: the
+    /// sample period a whole number of steps, the latency at least one; returns the steps per
+    /// sample.
+    pub fn steps_per_sample(&self, dt: f64) -> Result<usize> {
+        self.check()?;
         let ratio = self.sample_period / dt;
         let steps = ratio.round();
         if !(steps >= 1.0 && (ratio - steps).abs() <= 1e-6 * steps) {
@@ -141,7 +174,7 @@ impl WristSensor {
     #[inline]
     #[must_use]
     pub fn triggers(&self, force: [f64; 3], key: u64, sample: u64) -> bool {
-        let s = self.noise_rms;
+        let s = self.noise_n;
         let noisy = |c: usize| {
             if s > 0.0 {
                 s.mul_add(noise(key, sample, c as u64), force[c])
@@ -157,7 +190,7 @@ impl WristSensor {
                 fx.mul_add(fx, fy.mul_add(fy, fz * fz))
             }
         };
-        measured2 > self.threshold * self.threshold
+        measured2 > self.threshold_n * self.threshold_n
     }
 }
 
@@ -203,8 +236,8 @@ mod tests {
     fn sensor() -> WristSensor {
         WristSensor {
             sample_period: 1e-3,
-            noise_rms: 0.5,
-            threshold: 5.0,
+            noise_n: 0.5,
+            threshold_n: 5.0,
             measure: Measure::Resultant,
             latency: 2e-3,
             signal_cycle: 0.0,
@@ -288,7 +321,7 @@ mod tests {
     #[test]
     fn triggers_on_the_measure_above_the_threshold() {
         let quiet = WristSensor {
-            noise_rms: 0.0,
+            noise_n: 0.0,
             ..sensor()
         };
         assert!(!quiet.triggers([3.0, 0.0, 4.0], 0, 0)); // |F| = 5: not above
@@ -314,7 +347,7 @@ mod tests {
         };
         assert_eq!(
             field(WristSensor {
-                threshold: 2.5,
+                threshold_n: 2.5,
                 ..sensor()
             }),
             "sensor.threshold_n"
@@ -349,7 +382,7 @@ mod tests {
         );
         assert_eq!(
             field(WristSensor {
-                noise_rms: -1.0,
+                noise_n: -1.0,
                 ..sensor()
             }),
             "sensor.noise_n"

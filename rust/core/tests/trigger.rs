@@ -30,8 +30,8 @@ const LAW: ContactLaw = ContactLaw {
 fn sensor(noise: f64) -> WristSensor {
     WristSensor {
         sample_period: 1e-3,
-        noise_rms: noise,
-        threshold: 5.0,
+        noise_n: noise,
+        threshold_n: 5.0,
         measure: Measure::Resultant,
         latency: 2e-3,
         signal_cycle: 0.0,

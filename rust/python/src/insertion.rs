@@ -98,7 +98,7 @@ pub(crate) fn integrator(tolerances: Option<(f64, f64, f64)>) -> Integrator {
 
 /// The sensor of a spec (its values are checked by the core).
 fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSensor>> {
-    let Some((sample_period, noise_rms, threshold, measure, latency, signal_cycle)) = spec else {
+    let Some((sample_period, noise_n, threshold_n, measure, latency, signal_cycle)) = spec else {
         return Ok(None);
     };
     let Some(measure) = Measure::from_name(&measure) else {
@@ -111,8 +111,8 @@ fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSens
     };
     Ok(Some(WristSensor {
         sample_period,
-        noise_rms,
-        threshold,
+        noise_n,
+        threshold_n,
         measure,
         latency,
         signal_cycle,
@@ -122,6 +122,22 @@ fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSens
 /// When the controller reacts to touches detected at `detect_time` (s, each case's clock; NaN:
 /// none, giving NaN) in the cases keyed `case_keys`, as the simulation schedules them
 /// ([`WristSensor::reaction_time`]); the sensor's values are checked against the step `dt`.
+/// Checks a sensor spec `(sample_period, noise_n, threshold_n, measure, latency,
+/// signal_cycle)` as a simulation does (and against the step `dt` when given): raises the
+/// ParameterError the core would, in its words.
+#[pyfunction]
+#[pyo3(signature = (sensor_, *, dt = None))]
+pub fn check_sensor(py: Python<'_>, sensor_: SensorSpec, dt: Option<f64>) -> PyResult<()> {
+    let Some(sensor) = sensor(py, Some(sensor_))? else {
+        unreachable!("a spec gives a sensor")
+    };
+    match dt {
+        Some(dt) => sensor.steps_per_sample(dt).map(|_| ()),
+        None => sensor.check(),
+    }
+    .into_py_result(py)
+}
+
 #[pyfunction]
 #[pyo3(signature = (sensor_, detect_time, case_keys, *, dt))]
 pub fn reaction_times<'py>(

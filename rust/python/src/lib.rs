@@ -64,6 +64,51 @@ fn validate_scenarios(py: Python<'_>, scenarios: &Bound<'_, PyAny>) -> PyResult<
     Scenario::validate_rows(&rows).into_py_result(py)
 }
 
+/// The core's words for the range of column `name` when it refuses `value` (`finite (m)` for
+/// a NaN or an infinity; without a value, the range itself: `in [-0.05, 0.05] (m)`).
+#[pyfunction]
+#[pyo3(signature = (name, value = None))]
+fn column_allowed(py: Python<'_>, name: &str, value: Option<f64>) -> PyResult<String> {
+    let Some(spec) = SCENARIO_COLUMNS.iter().find(|c| c.name == name) else {
+        return Err(errors::parameter_error(
+            py,
+            "name",
+            name,
+            "a scenario column's name",
+        ));
+    };
+    Ok(value.map_or_else(|| spec.allowed(), |v| spec.allowed_for(v)))
+}
+
+/// The core's words for the range of the column a rule limits, when the column limiting it
+/// holds `value`: `in [0, peg_width/2 = 0.01) (m)`; with `side = "of"`, the range of the
+/// limiting column when the limited one holds `value`: `> peg_chamfer_width / 0.5 = 0.002 (m)`.
+#[pyfunction]
+#[pyo3(signature = (column, value, side = "column"))]
+fn rule_allowed(py: Python<'_>, column: &str, value: f64, side: &str) -> PyResult<String> {
+    let Some(rule) = SCENARIO_RULES
+        .iter()
+        .find(|r| SCENARIO_COLUMNS[r.column].name == column)
+    else {
+        return Err(errors::parameter_error(
+            py,
+            "column",
+            column,
+            "a column a rule limits",
+        ));
+    };
+    match side {
+        "column" => Ok(rule.allowed_when(value)),
+        "of" => Ok(rule.allowed_of(value)),
+        other => Err(errors::parameter_error(
+            py,
+            "side",
+            other,
+            "'column' or 'of'",
+        )),
+    }
+}
+
 /// The SIMD instruction set the kernels run on: "avx512", "avx2" or "portable".
 #[pyfunction]
 fn simd_isa() -> &'static str {
@@ -114,6 +159,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "MIN_THRESHOLD_TO_NOISE",
         peginsert_core::sensor::MIN_THRESHOLD_TO_NOISE,
     )?;
+    m.add("MAX_SENSOR_PERIOD", peginsert_core::sensor::MAX_PERIOD)?;
     m.add("MAX_ABS_DZ", peginsert_core::scenario::MAX_ABS_DZ)?;
     m.add_class::<robot::PyScara>()?;
     m.add_function(wrap_pyfunction!(response::simulate_response, m)?)?;
@@ -123,6 +169,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario_columns, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_rules, m)?)?;
     m.add_function(wrap_pyfunction!(validate_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(column_allowed, m)?)?;
+    m.add_function(wrap_pyfunction!(rule_allowed, m)?)?;
+    m.add_function(wrap_pyfunction!(insertion::check_sensor, m)?)?;
     m.add_function(wrap_pyfunction!(simd_isa, m)?)?;
     m.add_function(wrap_pyfunction!(select_simd_isa, m)?)?;
     Ok(())
