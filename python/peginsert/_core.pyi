@@ -21,6 +21,7 @@ __all__ = [
     "MIN_THRESHOLD_TO_NOISE",
     "MAX_ABS_DZ",
     "MAX_SENSOR_PERIOD",
+    "SENSOR_MEASURES",
     "Scara",
     "simulate_response",
     "simulate_insertion",
@@ -52,6 +53,7 @@ OUTPUT_FIELDS: Final[tuple[tuple[str, str, str], ...]]
 MIN_THRESHOLD_TO_NOISE: Final[float]
 MAX_ABS_DZ: Final[float]
 MAX_SENSOR_PERIOD: Final[float]
+SENSOR_MEASURES: Final[list[str]]
 
 _F64 = NDArray[np.float64]
 _Pair = tuple[float, float]

@@ -47,8 +47,8 @@ MIN_DT = 1e-7
 MAX_ABS_OFFSET = column("dx").upper
 #: The largest part dimension (m): a peg or hole width, a chamfer width (the core's column table).
 MAX_PART_SIZE = column("peg_width").upper
-#: The insertion pose keeps |sin theta2| at least this far from the elbow singularity.
-MIN_ABS_SIN_ELBOW = 0.01
+#: The insertion pose keeps |sin theta2| at least this far from the elbow singularity (the core's).
+MIN_ABS_SIN_ELBOW: float = float(_core.MIN_ABS_SIN_ELBOW)
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ __all__ = ["MAX_PERIOD", "MEASURES", "MIN_THRESHOLD_TO_NOISE", "SENSOR_KINDS", "
 #: What a sensor can be: ``"none"`` (no sensor: unguarded plans only) or ``"wrist"``.
 SENSOR_KINDS: tuple[str, ...] = ("none", "wrist")
 #: What the threshold bounds: the resultant contact force or its axial component.
-MEASURES: tuple[str, ...] = ("resultant", "axial")
+MEASURES: tuple[str, ...] = tuple(_core.SENSOR_MEASURES)
 #: The smallest ``threshold_n / noise_n`` accepted: below it the noise alone triggers (with
 #: noise sigma on three components a sample exceeds 5 sigma with probability about 1.5e-5).
 MIN_THRESHOLD_TO_NOISE: float = float(_core.MIN_THRESHOLD_TO_NOISE)

@@ -102,11 +102,15 @@ fn sensor(py: Python<'_>, spec: Option<SensorSpec>) -> PyResult<Option<WristSens
         return Ok(None);
     };
     let Some(measure) = Measure::from_name(&measure) else {
+        let names: Vec<String> = Measure::ALL
+            .iter()
+            .map(|m| format!("'{}'", m.name()))
+            .collect();
         return Err(parameter_error(
             py,
             "sensor.measure",
             measure,
-            "'resultant' or 'axial'",
+            format!("one of {}", names.join(", ")),
         ));
     };
     Ok(Some(WristSensor {

@@ -160,6 +160,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         peginsert_core::sensor::MIN_THRESHOLD_TO_NOISE,
     )?;
     m.add("MAX_SENSOR_PERIOD", peginsert_core::sensor::MAX_PERIOD)?;
+    m.add(
+        "SENSOR_MEASURES",
+        peginsert_core::sensor::Measure::ALL
+            .map(peginsert_core::sensor::Measure::name)
+            .to_vec(),
+    )?;
     m.add("MAX_ABS_DZ", peginsert_core::scenario::MAX_ABS_DZ)?;
     m.add_class::<robot::PyScara>()?;
     m.add_function(wrap_pyfunction!(response::simulate_response, m)?)?;
