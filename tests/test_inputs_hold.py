@@ -14,7 +14,7 @@ import pytest
 from scipy import stats
 
 from peginsert._toml import read_toml
-from peginsert.errors import ConfigError
+from peginsert.errors import ConfigError, ParameterError
 from peginsert.files import MAX_INPUT_BYTES
 from peginsert.scenario import Scenario
 from peginsert.study import Tolerance
@@ -61,3 +61,52 @@ def test_loguniform_bounds_whose_ratio_overflows_sample_their_whole_range() -> N
     assert np.all(np.isfinite(x)) and x.min() >= 1e-300 and x.max() <= 1e300
     assert stats.kstest(np.log10(x), stats.uniform(-300, 600).cdf).pvalue > 0.01
     assert t.nominal == pytest.approx(1.0)
+
+
+def test_a_guard_speed_too_slow_to_finish_is_refused_with_the_time_it_would_take(tmp_path: Path) -> None:
+    """``guard_speed = 1e-6`` used to run silently past a minute: every touch-triggered case
+    simulates its guarded descent, here 500 s over the 0.5 mm standoff. It is refused by name,
+    with the slowest allowed (the standoff over MAX_GUARD_DESCENT_S) and the time it would take;
+    the slowest itself is accepted."""
+    from peginsert.scenario import MAX_GUARD_DESCENT_S
+    from peginsert.sensor import WristSensor
+
+    sensed = Scenario.default().replace(sensor=WristSensor())
+    slowest = sensed.standoff / MAX_GUARD_DESCENT_S
+    assert sensed.replace(guard_speed=slowest).guard_speed == slowest
+    with pytest.raises(ParameterError) as e:
+        sensed.replace(guard_speed=1e-6)
+    assert e.value.field == "guard_speed" and f"in [{slowest:g}, " in e.value.allowed
+    assert "would take 500 s of simulated motion in every case" in e.value.allowed
+    path = tmp_path / "slow.toml"
+    path.write_text(
+        sensed.replace(guard_speed=slowest).to_toml().replace(f"guard_speed = {slowest!r}", "guard_speed = 1e-6")
+    )
+    with pytest.raises(ParameterError) as c:
+        Scenario.from_toml(path)
+    assert c.value.field == "motion.guard_speed" and c.value.source == str(path)
+
+
+def test_a_guard_speed_without_a_sensor_is_refused_not_ignored(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A guard speed is the touch-triggered descent's: without a sensor nothing uses it, and it
+    used to be accepted and ignored. ``peginsert plan`` refuses it naming the file's key before
+    any work, as do ``plan_insertion`` and a study with no sensor (the default study's has one,
+    and uses it)."""
+    from peginsert.cli import main
+    from peginsert.planner import plan_insertion
+    from peginsert.study import StudyConfig
+
+    guarded = Scenario.default().replace(guard_speed=1e-3)  # a scenario may hold it (a study's sensor uses it)
+    path = tmp_path / "guarded.toml"
+    path.write_text(guarded.to_toml())
+    assert main(["plan", "--config", str(path), "--no-progress", "--no-baseline"]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: motion.guard_speed = 0.001 is invalid: expected absent without a sensor" in err
+    with pytest.raises(ParameterError, match="absent without a sensor"):
+        plan_insertion(guarded)
+    with pytest.raises(ParameterError) as e:
+        StudyConfig.default().replace(scenario=guarded, sensor=None)
+    assert e.value.field == "motion.guard_speed"
+    assert StudyConfig.default().replace(scenario=guarded).scenario.guard_speed == 1e-3

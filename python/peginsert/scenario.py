@@ -33,7 +33,14 @@ from peginsert.robot import Scara
 from peginsert.scenario_columns import check_column, column
 from peginsert.sensor import SENSOR_KINDS, WristSensor
 
-__all__ = ["FORCE_LIMIT_KINDS", "Scenario", "read_controller_table", "read_sensor_table"]
+__all__ = [
+    "FORCE_LIMIT_KINDS",
+    "GUARD_WITHOUT_SENSOR",
+    "MAX_GUARD_DESCENT_S",
+    "Scenario",
+    "read_controller_table",
+    "read_sensor_table",
+]
 
 #: What a force limit may bound: the resultant contact force, its axial or lateral part, or the
 #: largest normal force of any one contact (all N).
@@ -47,6 +54,15 @@ MIN_DT = 1e-7
 MAX_ABS_OFFSET = column("dx").upper
 #: The largest part dimension (m): a peg or hole width, a chamfer width (the core's column table).
 MAX_PART_SIZE = column("peg_width").upper
+#: The longest guarded descent over the standoff (s): a slower guard speed is refused. Every
+#: touch-triggered case simulates its descent, so a guard speed of 1 um/s over the 0.5 mm
+#: standoff would simulate 500 s per case (a plan of hours); a cell's cycle never waits that long.
+MAX_GUARD_DESCENT_S = 10.0
+#: What a guard speed is allowed to be where no sensor uses it (a plan or study without one).
+GUARD_WITHOUT_SENSOR = (
+    "absent without a sensor: it is the speed of the touch-triggered descent, and a plan or study without "
+    "a [sensor] table has none (add the sensor, or remove the key)"
+)
 #: The insertion pose keeps |sin theta2| at least this far from the elbow singularity (the core's).
 MIN_ABS_SIN_ELBOW: float = float(_core.MIN_ABS_SIN_ELBOW)
 
@@ -170,19 +186,29 @@ class Scenario:
             ("peg.chamfer_width", self.peg.chamfer_width),
             ("hole.chamfer_width", self.hole.chamfer_width),
         ):
-            top = column(name.replace(".", "_")).upper  # the parts' other limits: Peg and Hole
-            if not value <= top:
-                raise ParameterError(name, value, f"<= {top:g} (m): parts up to a metre")
+            part = column(name.replace(".", "_"))  # the parts' other limits: Peg and Hole
+            if not part.contains(value):
+                raise ParameterError(name, value, f"{part.allowed_for(value)}: parts up to a metre")
         if self.peg.width >= self.hole.width:
             raise ParameterError("hole.width", self.hole.width, f"> peg.width = {self.peg.width} (m): the peg must fit")
         if self.guard_speed is not None:
+            slowest = float(self.standoff) / MAX_GUARD_DESCENT_S
             _check(
                 "guard_speed",
                 self.guard_speed,
                 0.0,
                 self.robot.quill_full_speed,
-                f"in (0, the robot's full quill speed {self.robot.quill_full_speed:g}] (m/s)",
+                f"in [{slowest:g}, {self.robot.quill_full_speed:g}] (m/s): at most the robot's full quill speed",
             )
+            if not float(self.guard_speed) >= slowest:
+                raise ParameterError(
+                    "guard_speed",
+                    float(self.guard_speed),
+                    f"in [{slowest:g}, {self.robot.quill_full_speed:g}] (m/s): the guarded descent over the "
+                    f"{1e3 * float(self.standoff):g} mm standoff takes at most {MAX_GUARD_DESCENT_S:g} s "
+                    f"(MAX_GUARD_DESCENT_S); at {float(self.guard_speed):g} m/s it would take "
+                    f"{float(self.standoff) / float(self.guard_speed):.3g} s of simulated motion in every case",
+                )
             object.__setattr__(self, "guard_speed", float(self.guard_speed))
         for name in ("dz", "dx", "dy", "dyaw"):
             check_column(name, float(getattr(self.misalignment, name)), field=f"misalignment.{name}")

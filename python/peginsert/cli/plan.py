@@ -67,12 +67,12 @@ def optional_keys(s: Scenario) -> dict[str, tuple[str, dict[str, Any]]]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``peginsert plan``; returns the exit code."""
-    from peginsert.errors import ParameterError
+    from peginsert.errors import ConfigError, ParameterError
     from peginsert.export import chosen_of_plan, plan_to_dict
     from peginsert.planner import plan_insertion
     from peginsert.progress import plan_progress
     from peginsert.report import plan_report
-    from peginsert.scenario import Scenario
+    from peginsert.scenario import GUARD_WITHOUT_SENSOR, Scenario
 
     if args.write_config:
         default = Scenario.default()
@@ -86,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
             "--form", args.form, "with --vplus, --csv, --plan-out or --json: it names the plan they hold"
         )
     scenario = Scenario.default() if args.config is None else Scenario.from_toml(args.config)
+    if scenario.sensor is None and scenario.guard_speed is not None:  # named in the file, before any work
+        raise ConfigError("motion.guard_speed", scenario.guard_speed, GUARD_WITHOUT_SENSOR, args.config)
     with plan_progress(scenario, enabled=not args.no_progress):
         plan = plan_insertion(scenario, baseline=not args.no_baseline)
     chosen = None

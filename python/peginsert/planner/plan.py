@@ -32,7 +32,7 @@ from peginsert.planner.touch import TOUCH_FORMS, GuardWindow, design_touch_plan
 from peginsert.planner.verify import row_verdicts, verify_batch, verify_motion
 from peginsert.profile import CommandProfile
 from peginsert.response import simulate_response_batch
-from peginsert.scenario import Scenario
+from peginsert.scenario import GUARD_WITHOUT_SENSOR, Scenario
 from peginsert.status import Status
 
 __all__ = ["plan_insertion", "plan_touch_triggered"]
@@ -89,6 +89,8 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
             "scenario", type(scenario).__name__, "a peginsert.scenario.Scenario (Scenario.from_toml(path) reads a file)"
         )
     s = scenario
+    if s.sensor is None and s.guard_speed is not None:
+        raise ParameterError("guard_speed", s.guard_speed, GUARD_WITHOUT_SENSOR)
     feas = check_feasibility(s)
     if not feas.feasible:
         return Plan(s, feas)

@@ -17,7 +17,13 @@ from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.plan_file import ROBUST_FORMS
-from peginsert.scenario import Scenario, read_controller_table, read_sensor_table, read_simulation_table
+from peginsert.scenario import (
+    GUARD_WITHOUT_SENSOR,
+    Scenario,
+    read_controller_table,
+    read_sensor_table,
+    read_simulation_table,
+)
 from peginsert.scenario_columns import RULES, check_column
 from peginsert.sensor import WristSensor
 from peginsert.study.sampling import MAX_SAMPLES, SAMPLERS
@@ -117,6 +123,8 @@ class StudyConfig:
         p = self.robust_probability
         if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p < 1.0:
             raise ParameterError("robust_probability", p, "in [0, 1): 0 to skip the robust plan")
+        if self.sensor is None and self.scenario.sensor is None and self.scenario.guard_speed is not None:
+            raise ParameterError("motion.guard_speed", self.scenario.guard_speed, GUARD_WITHOUT_SENSOR)
         if self.sensor is not None:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
