@@ -16,7 +16,6 @@ from peginsert.planner import Motion, verify_motion
 from peginsert.program import Program
 from peginsert.scenario import Scenario
 from peginsert.study.rare import (
-    RARE_SETTINGS,
     RareEventSettings,
     estimate_failure,
     plan_severity,
@@ -227,7 +226,7 @@ def verify_plan(
     study: Any = None,
     n: int | None = None,
     progress: bool = True,
-    rare_settings: RareEventSettings = RARE_SETTINGS,
+    rare_settings: RareEventSettings | None = None,
 ) -> Verification:
     """Verify ``plan`` on its cell's nominal part and, with a ``study``
     (:class:`~peginsert.study.StudyConfig`), judge it on the study's held-out rows (its first
@@ -235,7 +234,7 @@ def verify_plan(
     form: the same rows and noise keys, the same evaluator, so the same figure. Where the study's
     request is more than its rows can show (:func:`~peginsert.study.certify.needs_rare_estimate`),
     the plan's failure rate is also estimated by importance sampling over the population
-    (:func:`~peginsert.study.rare.estimate_failure`, ``rare_settings``), from the stream the study
+    (:func:`~peginsert.study.rare.estimate_failure`, ``rare_settings``, default the study's ``rare``), from the stream the study
     drew its own estimate of the form from (its seed, the plan file's form and design size), so a
     plan the study exported gets the study's figure; that estimate decides :attr:`Verification.safe`."""
     s = plan.scenario
@@ -268,7 +267,7 @@ def verify_plan(
                     plan_severity(evaluator, s.force_limit),
                     study.tolerances,
                     rng=_rare_stream(plan, study),
-                    settings=rare_settings,
+                    settings=study.rare if rare_settings is None else rare_settings,
                 )
             population["rare_event"] = estimate.to_dict()
     return Verification(plan, motion, nominal, population)

@@ -26,6 +26,7 @@ from peginsert.scenario import (
 )
 from peginsert.scenario_columns import RULES, check_column
 from peginsert.sensor import WristSensor
+from peginsert.study.rare import RARE_SETTINGS, RareEventSettings
 from peginsert.study.sampling import MAX_SAMPLES, SAMPLERS
 from peginsert.study.tolerances import Tolerance, ToleranceSpec, check_spec_not_empty
 
@@ -83,6 +84,10 @@ class StudyConfig:
     sensor : WristSensor or None, default None
         The cell's wrist sensor (the study TOML's ``[sensor]`` table), for the touch-triggered
         robust forms; None: the scenario's, if it has one.
+    rare : RareEventSettings, default RARE_SETTINGS
+        The rare-event estimator's tunables (the study TOML's ``[rare]`` table), where the study
+        asks for more than its held-out rows can show: its robust forms' estimates and
+        ``peginsert verify --study``'s, which reproduces the study's figure with the same ones.
     """
 
     scenario: Scenario
@@ -97,6 +102,7 @@ class StudyConfig:
     robust_heldout: int = 2048
     sensor: WristSensor | None = None
     robust_forms: tuple[str, ...] = ROBUST_FORMS
+    rare: RareEventSettings = RARE_SETTINGS
 
     def __post_init__(self) -> None:
         for name in ("n", "chunk_size", "robust_samples", "robust_heldout"):
@@ -125,6 +131,8 @@ class StudyConfig:
             raise ParameterError("robust_probability", p, "in [0, 1): 0 to skip the robust plan")
         if self.sensor is None and self.scenario.sensor is None and self.scenario.guard_speed is not None:
             raise ParameterError("motion.guard_speed", self.scenario.guard_speed, GUARD_WITHOUT_SENSOR)
+        if not isinstance(self.rare, RareEventSettings):
+            raise ParameterError("rare", type(self.rare).__name__, "a peginsert.study.RareEventSettings")
         if self.sensor is not None:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
@@ -158,12 +166,12 @@ class StudyConfig:
         """Build from a parsed TOML document."""
         if not isinstance(data, Mapping):
             raise ConfigError("<document>", data, "a TOML table", source)
-        unknown = sorted(set(data) - {"study", "tolerances", "sensor", "simulation", "controller"})
+        unknown = sorted(set(data) - {"study", "tolerances", "sensor", "simulation", "controller", "rare"})
         if unknown:
             raise ConfigError(
                 unknown[0],
                 data[unknown[0]],
-                "one of the sections study, tolerances, sensor, controller, simulation",
+                "one of the sections study, tolerances, sensor, controller, simulation, rare",
                 source,
             )
         study = data.get("study", {})
@@ -230,11 +238,27 @@ class StudyConfig:
                 kwargs[key] = float(v) if kind is float else v
         if "sensor" in data:
             kwargs["sensor"] = read_sensor_table(data["sensor"], source)
+        if "rare" in data:
+            kwargs["rare"] = _read_rare(data["rare"], source)
         try:
             return cls(scenario, spec, **kwargs)
         except ParameterError as e:  # a value out of range: name the key and the file
             key = f"study.{e.field}" if e.field in _STUDY_KEYS else e.field  # "sensor.sample_period" as it is
             raise ConfigError(key, e.value, e.allowed, source) from None
+
+
+def _read_rare(table: Any, source: str | None) -> RareEventSettings:
+    """A ``[rare]`` table as :class:`RareEventSettings`, errors naming ``rare.KEY`` and the file."""
+    if not isinstance(table, Mapping):
+        raise ConfigError("rare", table, "a table of the rare-event estimator's settings", source)
+    keys = set(RareEventSettings.__dataclass_fields__)
+    bad = sorted(set(table) - keys)
+    if bad:
+        raise ConfigError(f"rare.{bad[0]}", table[bad[0]], f"one of {', '.join(sorted(keys))}", source)
+    try:
+        return RareEventSettings(**table)
+    except ParameterError as e:
+        raise ConfigError(e.field, e.value, e.allowed, source) from None
 
 
 def check_rows_of(spec: ToleranceSpec, scenario: Scenario) -> None:

@@ -69,7 +69,7 @@ from peginsert.study.certify import (
 from peginsert.study.config import StudyConfig
 from peginsert.study.judgement import heldout_rows, judge_evaluator
 from peginsert.study.plan_evaluator import PlanEvaluator, scenario_rows_of
-from peginsert.study.rare import RARE_SETTINGS, FailureEstimate, RareEventSettings, estimate_failure, plan_severity
+from peginsert.study.rare import FailureEstimate, RareEventSettings, estimate_failure, plan_severity
 from peginsert.study.sampling import case_keys, check_sampler, derived_generator, sample_inputs
 from peginsert.trigger import Command, TouchTriggered
 
@@ -285,7 +285,7 @@ def find_robust_plans(
     probability: float | None = None,
     forms: Sequence[str] | None = None,
     threads: int | None = None,
-    rare_settings: RareEventSettings = RARE_SETTINGS,
+    rare_settings: RareEventSettings | None = None,
 ) -> RobustForms:
     """Every robust form of ``forms`` for the study ``config`` (see the module docstring):
     designed on ``config.robust_samples`` parts drawn at indices from ``config.n`` on, judged on
@@ -295,7 +295,8 @@ def find_robust_plans(
     reported as not available. ``forms`` defaults to the study's ``robust_forms``. Where the
     held-out rows are too few to certify the request (:func:`~peginsert.study.certify.needs_rare_estimate`), each form's
     failure rate is estimated by importance sampling (:func:`~peginsert.study.rare.estimate_failure`,
-    ``rare_settings``), and that estimate certifies it."""
+    ``rare_settings``, default the study's ``config.rare``), and that estimate certifies it."""
+    rare_settings = config.rare if rare_settings is None else rare_settings
     p = config.robust_probability if probability is None else probability
     forms = config.robust_forms if forms is None else forms
     s = config.scenario
