@@ -722,20 +722,53 @@ URDF_CASES: list[Case] = [
     ),  # fmt: skip
     urdf("a link without a name", _once('<link name="upper_arm">', "<link>"), "<link> without name", found=POOR),
     urdf("a joint without its child", _once('<child link="upper_arm"/>', ""), "without <child>", found=POOR),
-    urdf("two root elements", lambda t: t + '<robot name="other"/>\n', "Extra content"),
+    urdf("two root elements", lambda t: t + '<robot name="other"/>\n', "Extra content", found=POOR),
     urdf(
         "a DOCTYPE without entities",
         _once('<?xml version="1.0"?>', '<?xml version="1.0"?>\n<!DOCTYPE robot>'),
         "without a DOCTYPE",
+        found=POOR,
     ),  # fmt: skip
-    urdf("TOML in a .urdf", lambda t: PRIOR.to_toml(), "well-formed XML"),
-    urdf("only a comment", lambda t: "<!-- nothing here -->\n", "well-formed XML"),
+    urdf("TOML in a .urdf", lambda t: PRIOR.to_toml(), "well-formed XML", found=POOR),
+    urdf("only a comment", lambda t: "<!-- nothing here -->\n", "well-formed XML", found=POOR),
     urdf(
-        "an <sdf> root", lambda t: t.replace("<robot ", "<sdf ").replace("</robot>", "</sdf>"), "a <robot> root element"
+        "an <sdf> root",
+        lambda t: t.replace("<robot ", "<sdf ").replace("</robot>", "</sdf>"),
+        "a <robot> root element",
+        found=POOR,
     ),
-    urdf("cut mid-tag", lambda t: t[: t.index("<joint") + 12], "well-formed XML"),
-    urdf("a stray '<<'", _once('<link name="forearm">', '<<link name="forearm">'), "well-formed XML"),
-    urdf("an '&' in a name", _once('<robot name="test_scara">', '<robot name="a & b">'), "well-formed XML"),
+    urdf("cut mid-tag", lambda t: t[: t.index("<joint") + 12], "well-formed XML", found=POOR),
+    urdf("a stray '<<'", _once('<link name="forearm">', '<<link name="forearm">'), "well-formed XML", found=POOR),
+    urdf("an '&' in a name", _once('<robot name="test_scara">', '<robot name="a & b">'), "well-formed XML", found=POOR),
+    urdf("a mismatched closing tag", _once("</robot>", "</robt>"), "well-formed XML", found=POOR),
+    urdf(
+        "an attribute without quotes", _once('<mass value="6.0"/>', "<mass value=6.0/>"), "well-formed XML", found=POOR
+    ),  # fmt: skip
+    urdf(
+        "a duplicate attribute",
+        _once('<mass value="6.0"/>', '<mass value="6.0" value="7.0"/>'),
+        "well-formed XML",
+        found=POOR,
+    ),  # fmt: skip
+    urdf(
+        "an unclosed comment", _once('<link name="tool0"/>', '<link name="tool0"/><!-- '), "well-formed XML", found=POOR
+    ),  # fmt: skip
+    urdf(
+        "a control character",
+        _once('<robot name="test_scara">', '<robot name="test\x01scara">'),
+        "well-formed XML",
+        found=POOR,
+    ),  # fmt: skip
+    urdf(
+        "an inertial origin of NaN",
+        _once('<inertial><origin xyz="0.22', '<inertial><origin xyz="nan'),
+        "xyz as 3 finite numbers",
+        found=POOR,
+    ),  # fmt: skip
+    urdf(
+        "an origin of 1e400", _once('xyz="0.1 0.2 0.3"', 'xyz="1e400 0.2 0.3"'), "xyz as 3 finite numbers", found=POOR
+    ),  # fmt: skip
+    urdf("an inertia of inf", _once('izz="0.4"', 'izz="inf"'), "izz as a finite number", found=POOR),
 ]
 
 
@@ -954,6 +987,18 @@ def _mode_in(value: float) -> Callable[[], list[list[float]]]:
     return rows
 
 
+def _repeated(which: Sequence[int], times: int) -> list[list[float]]:
+    """The pushes ``which`` of :func:`static_rows`, each measured ``times`` times (the same pose
+    and load, the deflection with its noise)."""
+    rng = np.random.default_rng(2)
+    rows = static_rows()
+    return [
+        [*rows[i][:6], *(np.array(rows[i][6:]) + rng.normal(0.0, [1e-6, 1e-6, 1e-5]))]
+        for i in which
+        for _ in range(times)
+    ]
+
+
 def _statuses(doc: dict[str, Any]) -> dict[str, str]:
     return {p["label"]: p["status"] for p in doc["parameters"]}
 
@@ -1042,6 +1087,18 @@ IDENTIFY_CASES: list[Case] = [
         0,
         check=_json(
             lambda d: d["duplicate_rows"] == {"modal": [8, 9, 10, 11, 12, 13]} or pytest.fail(str(d["duplicate_rows"]))
+        ),
+        found=BAD,
+    ),  # fmt: skip
+    case(
+        "two pushes repeated 20 times: the experiments counted",
+        _ident("--static", _csv("p.csv", STATIC_HEADER, lambda: _repeated([0, 5], 20)), "--json", static=False),
+        0,
+        check=_json(
+            lambda d: (
+                d["distinct_experiments"] == {"static": {"rows": 40, "distinct": 2}}
+                or pytest.fail(str(d["distinct_experiments"]))
+            )
         ),
         found=BAD,
     ),  # fmt: skip
@@ -1349,14 +1406,14 @@ OUTPUT_CASES: list[Case] = [
         2,
         "--vplus = '{tmp}/o.txt'",
         "both would be written",
-        found=BAD,
+        found=GOOD,
     ),  # fmt: skip
     case(
         "plan --csv and --plot onto one new file",
         _plan("--csv", _new("o.png"), "--plot", _new("o.png")),
         2,
         "both would be written",
-        found=BAD,
+        found=GOOD,
     ),  # fmt: skip
     case(
         "study --csv and --plan-out onto one new file",
@@ -1364,14 +1421,14 @@ OUTPUT_CASES: list[Case] = [
         2,
         "--plan-out = '{tmp}/o.txt'",
         "both would be written",
-        found=BAD,
+        found=GOOD,
     ),  # fmt: skip
     case(
         "plan --csv and --vplus, two spellings",
         _plan("--csv", _new("o.txt"), "--vplus", lambda t: f"{t}/./o.txt"),
         2,
         "both would be written",
-        found=BAD,
+        found=GOOD,
     ),  # fmt: skip
     case(
         "plan --csv onto its --config",
@@ -1410,7 +1467,7 @@ OUTPUT_CASES: list[Case] = [
     ),  # fmt: skip
     case(
         "response --plot onto its --robot",
-        lambda t: ["response", "--robot", _file("r.png", PRIOR.to_toml())(t), "--plot", t / "r.png", "--force"],
+        lambda t: ["response", "--robot", _file("r.png", PRIOR.to_toml())(t), "--plot", t / "r.png"],
         2,
         "--plot = '{tmp}/r.png'",
         "another file than the input",
@@ -1735,7 +1792,7 @@ DIR_CASES: list[DirCase] = [
         2,
         ("{dir}", "config"),
         damage=_drop_from_manifest("config"),
-        found=BAD,
+        found=POOR,
         xfail="KeyError: 'config' traceback (contributors_of reads manifest['config'] unchecked)",
     ),
     DirCase(
@@ -1895,7 +1952,7 @@ MARGIN_CASES: list[PlanCase] = [
     PlanCase("the contact damping has a margin, both ends", _two_sided("contact_damping")),
     PlanCase("the JSON gives each end's value, factor and status", _json_ends),
     PlanCase("the report names both ends of every margin", _names_both_ends),
-    PlanCase("the report has no 'infx the assumed 0' nor numpy reprs", _no_inf_factor, found=POOR),
+    PlanCase("the report has no 'infx the assumed 0' nor numpy reprs", _no_inf_factor, found=GOOD),
 ]
 
 
@@ -1924,7 +1981,7 @@ CATEGORIES: dict[str, Sequence[Any]] = {
     "identification": IDENTIFY_CASES,
     "output files": [*OUTPUT_CASES, *MODE_CASES],
     "log-uniform tolerances": [*LOG_CASES, Extra("peg_width log-uniform: plain numbers", POOR, _PLAIN_XFAIL)],
-    "what-if": [*WHAT_IF_CASES, Extra("what-if spread beyond the bounds", BAD, _SPREAD_XFAIL)],
+    "what-if": [*WHAT_IF_CASES, Extra("what-if spread beyond the bounds", POOR, _SPREAD_XFAIL)],
     "analyze and resume": DIR_CASES,
     "margins": MARGIN_CASES,
 }
