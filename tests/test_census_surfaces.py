@@ -10,13 +10,17 @@ input, 3 a file could not be read or written), the field, option or file as the 
 (``sensor.threshold_n``, ``--write``, ``row 2, column mode``), one error line without a
 traceback, plain numbers (no ``np.float64(...)``), and that nothing was written or overwritten.
 
-``found`` records what the code the issue was filed on (commit a144bb0) did with the input:
-GOOD, a clear answer (the case passes there too: the security cases and regression guards);
-POOR, the right code but an unclear message, or a value accepted silently; BAD, a traceback, a
-wrong code, a file overwritten or lost, or a hang. A case the present code still answers badly
-is a strict ``xfail`` with the reason. Nothing here plans a motion except the margins' one
-nominal plan (made once per worker) and inputs that would hang use a FIFO fed by a thread (the
-old code reads it and ends), never ``/dev/zero`` in this process.
+``found`` records what the code the issue was filed on (commit a144bb0) did with the input, in
+the issue's classes: GOOD, a clear answer (the case passes there too: the security cases and
+regression guards); POOR, the right refusal with an unclear message (an internal name, a numpy
+repr, a raw traceback, a broken URDF read leniently) or a value accepted silently; BAD, a file
+overwritten or lost, an input read forever, unbounded work, one-sided margins, log-uniform
+samples all at one bound, or identification's false precision. A case the present code still
+answers badly is a strict ``xfail`` with the reason. On a144bb0 the 139 POOR and BAD cases fail
+and the 109 GOOD ones pass (248 in all; 30 are strict xfails today). Nothing here plans a motion
+except the margins' one nominal plan (conftest's cache, once per worker); inputs that would hang
+are FIFOs fed by a thread (the old code reads them and ends), and ``/dev/zero`` is read only in
+a child process with a deadline.
 """
 
 from __future__ import annotations
