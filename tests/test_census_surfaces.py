@@ -15,9 +15,9 @@ the issue's classes: GOOD, a clear answer (the case passes there too: the securi
 regression guards); POOR, the right refusal with an unclear message (an internal name, a numpy
 repr, a raw traceback, a broken URDF read leniently) or a value accepted silently; BAD, a file
 overwritten or lost, an input read forever, unbounded work, one-sided margins, log-uniform
-samples all at one bound, or identification's false precision. A case the present code still
-answers badly is a strict ``xfail`` with the reason. On a144bb0 the 139 POOR and BAD cases fail
-and the 109 GOOD ones pass (248 in all; 30 are strict xfails today). Nothing here plans a motion
+samples all at one bound, or identification's false precision. On a144bb0 the 139 POOR and BAD
+cases fail and the 109 GOOD ones pass (248 in all). When the census was written, 30 of them
+were still answered badly (strict xfails); each was then fixed, by its mechanism, and passes. Nothing here plans a motion
 except the margins' one nominal plan (conftest's cache, once per worker); inputs that would hang
 are FIFOs fed by a thread (the old code reads them and ends), and ``/dev/zero`` is read only in
 a child process with a deadline.
@@ -254,6 +254,22 @@ SCENARIO_CASES: list[Case] = [
     sc("guard_speed=true", "motion.guard_speed", sets={"sensor": WRIST, "motion.guard_speed": True}),
     sc("guard_speed=10 (above full speed)", "motion.guard_speed", sets={"sensor": WRIST, "motion.guard_speed": 10.0}),
     sc("guard_speed=-1e-3", "motion.guard_speed", sets={"sensor": WRIST, "motion.guard_speed": -1e-3}),
+    # Accepted silently: without a [sensor] no motion is guarded, the key had no effect. A
+    # scenario may hold one (a study's [sensor] uses it): plan refuses it before any work.
+    sc(
+        "guard_speed=0.01 without a sensor",
+        "motion.guard_speed",
+        "sensor",
+        sets={"motion.guard_speed": 0.01},
+        found=POOR,
+    ),
+    sc(
+        "guard_speed=1e-6 without a sensor",
+        "motion.guard_speed",
+        "sensor",
+        sets={"motion.guard_speed": 1e-6},
+        found=POOR,
+    ),
     # [simulation]: the adaptive step's tolerances
     sc(
         "integrator='RK4-adaptive'",
@@ -300,31 +316,12 @@ LOAD_CASES: list[LoadCase] = [
         {"sensor": WRIST, "motion.guard_speed": 1e-6},
         "motion.guard_speed",
         found=BAD,
-        xfail="accepted: the plan then runs for minutes (no lower bound on the guard speed)",
     ),
     LoadCase(
         "guard_speed=1e-300 (with a sensor)",
         {"sensor": WRIST, "motion.guard_speed": 1e-300},
         "motion.guard_speed",
         found=BAD,
-        xfail="accepted: no lower bound on the guard speed",
-    ),
-    # Accepted silently: without a [sensor] no motion is guarded, the key has no effect.
-    LoadCase(
-        "guard_speed=0.01 without a sensor",
-        {"motion.guard_speed": 0.01},
-        "motion.guard_speed",
-        "sensor",
-        found=POOR,
-        xfail="accepted silently: without a [sensor] the guard speed is ignored",
-    ),
-    LoadCase(
-        "guard_speed=1e-6 without a sensor",
-        {"motion.guard_speed": 1e-6},
-        "motion.guard_speed",
-        "sensor",
-        found=POOR,
-        xfail="accepted silently: without a [sensor] the guard speed is ignored",
     ),
     # A contact 1e-300 N/m is no contact at all: the peg passes through the hole's walls; it
     # was planned SAFE (census: POOR).
@@ -333,21 +330,18 @@ LOAD_CASES: list[LoadCase] = [
         {"contact.stiffness": 1e-300},
         "contact.stiffness",
         found=POOR,
-        xfail="accepted: planned with exit 0 (the walls do not hold the peg)",
     ),
     LoadCase(
         "contact.stiffness=1e-6",
         {"contact.stiffness": 1e-6},
         "contact.stiffness",
         found=POOR,
-        xfail="accepted: planned with exit 0 (the walls do not hold the peg)",
     ),
     LoadCase(
         "sensor.threshold_n=1e308",
         {"sensor": {**WRIST, "threshold_n": 1e308}},
         "sensor.threshold_n",
         found=POOR,
-        xfail="accepted: a threshold far above the force limit never triggers the touch",
     ),
     LoadCase("sensor.sample_period=1.0", {"sensor": {**WRIST, "sample_period": 1.0}}, "sensor.sample_period"),
 ]
@@ -503,7 +497,6 @@ PATH_CASES: list[Case] = [
         "/dev/null",
         "a device",
         found=POOR,
-        xfail=_AS_MISSING,
     ),  # fmt: skip
     case(
         "robot.urdf = a FIFO",
@@ -512,7 +505,6 @@ PATH_CASES: list[Case] = [
         "{tmp}/arm.urdf",
         "a FIFO",
         found=BAD,
-        xfail=_AS_MISSING,
     ),  # fmt: skip
     case(
         "robot.urdf = a directory",
@@ -521,7 +513,6 @@ PATH_CASES: list[Case] = [
         "{tmp}/arm.urdf",
         "a directory",
         found=POOR,
-        xfail=_AS_MISSING,
     ),  # fmt: skip
     case(
         "robot.urdf over the size cap",
@@ -538,7 +529,6 @@ PATH_CASES: list[Case] = [
         "/dev/null",
         "a device",
         found=POOR,
-        xfail=_AS_MISSING,
     ),  # fmt: skip
     case(
         "robot.servo = a FIFO",
@@ -547,7 +537,6 @@ PATH_CASES: list[Case] = [
         "{tmp}/gains.toml",
         "a FIFO",
         found=BAD,
-        xfail=_AS_MISSING,
     ),
     case(
         "robot.servo over the size cap",
@@ -565,7 +554,6 @@ PATH_CASES: list[Case] = [
         "study.scenario = ",
         "FIFO",
         found=BAD,
-        xfail="refused as 'not one' (an existing scenario TOML), without saying it is a FIFO",
     ),
     case(
         "study.scenario over the size cap",
@@ -1106,14 +1094,17 @@ IDENTIFY_CASES: list[Case] = [
         ),
         found=BAD,
     ),  # fmt: skip
-    # a parameter at its search bound is reported, not raised as an internal field
+    # drove a stiffness to its search bound, then raised it as an internal field ("servo_stiffness[2]
+    # = 0.000999999000000501 is out of range"); past any servo's deflection, it is refused on reading
+    # (a parameter at its bound is reported: tests/test_identify_experiments.py)
     case(
         "deflections a million times too large",
         _ident("--static", _csv("p.csv", STATIC_HEADER, lambda: static_rows(1e6)), "--json", static=False),
-        0,
-        check=_json(lambda d: _statuses(d)["Kp4"] != "determined" or pytest.fail(str(_statuses(d)))),
+        2,
+        "{tmp}/p.csv",
+        "dx_m",
         found=POOR,
-    ),  # fmt: skip  # was "servo_stiffness[2] = 0.000999999000000501 is out of range"
+    ),  # fmt: skip
     # values accepted silently
     case(
         "deflections given in mm",
@@ -1122,7 +1113,6 @@ IDENTIFY_CASES: list[Case] = [
         "{tmp}/p.csv",
         "dx_m",
         found=POOR,
-        xfail="accepted silently: deflections 1000 times the push's (mm for m) fit Kp 1000 times softer, exit 0",
     ),  # fmt: skip
     case(
         "a damping ratio of 50",
@@ -1130,7 +1120,6 @@ IDENTIFY_CASES: list[Case] = [
         2,
         "{tmp}/m.csv: row 2, column damping_ratio = 50",
         found=POOR,
-        xfail="accepted silently: a modal test cannot measure a damping ratio of 50 (no oscillation)",
     ),  # fmt: skip
     case(
         "a damping ratio of 5",
@@ -1138,7 +1127,6 @@ IDENTIFY_CASES: list[Case] = [
         2,
         "{tmp}/m.csv: row 2, column damping_ratio = 5",
         found=POOR,
-        xfail="accepted silently: a modal test cannot measure a damping ratio of 5 (no oscillation)",
     ),  # fmt: skip
     # messages: the file, the row and the column, plain numbers
     case(
@@ -1147,7 +1135,6 @@ IDENTIFY_CASES: list[Case] = [
         2,
         "{tmp}/m.csv: row 2, column mode = 4",
         found=POOR,
-        xfail="the value is shown as np.float64(4.0)",
     ),  # fmt: skip
     case(
         "mode 0",
@@ -1155,7 +1142,6 @@ IDENTIFY_CASES: list[Case] = [
         2,
         "{tmp}/m.csv: row 2, column mode = 0",
         found=POOR,
-        xfail="the value is shown as np.float64(0.0)",
     ),  # fmt: skip
     case(
         "mode 1.5",
@@ -1163,7 +1149,6 @@ IDENTIFY_CASES: list[Case] = [
         2,
         "{tmp}/m.csv: row 2, column mode = 1.5",
         found=POOR,
-        xfail="the value is shown as np.float64(1.5)",
     ),  # fmt: skip
     case(
         "a step test whose pose moves",
@@ -1172,7 +1157,6 @@ IDENTIFY_CASES: list[Case] = [
         "{tmp}/s.csv: row 7, column q1_rad = 0.5",
         "0.0 rad",
         found=POOR,
-        xfail="the expected pose is shown as np.float64(0.0)",
     ),  # fmt: skip
     case(
         "a push file not UTF-8",
@@ -1181,7 +1165,6 @@ IDENTIFY_CASES: list[Case] = [
         "{tmp}/p.csv",
         "UTF-8",
         found=POOR,
-        xfail="the message does not name the file: 'a file is not UTF-8 text'",
     ),  # fmt: skip
     case(
         "a modal file not UTF-8",
@@ -1190,7 +1173,6 @@ IDENTIFY_CASES: list[Case] = [
         "{tmp}/m.csv",
         "UTF-8",
         found=POOR,
-        xfail="the message does not name the file: 'a file is not UTF-8 text'",
     ),  # fmt: skip
     case(
         "a NUL in a cell",
@@ -1497,7 +1479,6 @@ OUTPUT_CASES: list[Case] = [
         2,
         "--write-config = '/proc/version'",
         found=POOR,
-        xfail="passes the pre-check; exit 3 naming the temporary file /proc/.version.tmp-XXXX",
     ),  # fmt: skip
     case(
         "identify --write /proc/version --force",
@@ -1505,7 +1486,6 @@ OUTPUT_CASES: list[Case] = [
         2,
         "--write = '/proc/version'",
         found=POOR,
-        xfail="passes the pre-check; the fit runs, then exit 3 naming a temporary file",
     ),  # fmt: skip
 ]
 
@@ -1589,14 +1569,14 @@ class LogCase:
 
 
 LOG_CASES: list[LogCase] = [
-    LogCase("contact_stiffness in [1e-300, 1e300]", "contact_stiffness", (1e-300, 1e300)),
-    LogCase("contact_stiffness in [1e-308, 1e308]", "contact_stiffness", (1e-308, 1e308)),
-    LogCase("contact_stiffness in [5e-324, 1e308] (subnormal)", "contact_stiffness", (5e-324, 1e308)),
-    LogCase("contact_stiffness in [1e-200, 1e200]", "contact_stiffness", (1e-200, 1e200)),
+    LogCase("contact_damping in [1e-250, 1e250]", "contact_damping", (1e-250, 1e250)),
+    LogCase("contact_damping in [1e-308, 1e308]", "contact_damping", (1e-308, 1e308)),
+    LogCase("contact_damping in [5e-324, 1e308] (subnormal)", "contact_damping", (5e-324, 1e308)),
+    LogCase("contact_damping in [1e-200, 1e200]", "contact_damping", (1e-200, 1e200)),
     LogCase("contact_damping in [1e-300, 1e300]", "contact_damping", (1e-300, 1e300)),
     LogCase("servo_stiffness_scale in [1e-300, 1e300]", "servo_stiffness_scale", (1e-300, 1e300)),
     LogCase("friction in [1e-300, 1] (no overflow)", "friction", (1e-300, 1.0), found=GOOD),
-    LogCase("contact_stiffness in [1, 1e308] (no overflow)", "contact_stiffness", (1.0, 1e308), found=GOOD),
+    LogCase("contact_damping in [1, 1e308] (no overflow)", "contact_damping", (1.0, 1e308), found=GOOD),
     LogCase("contact_stiffness in [5e6, 2e7] (the default's)", "contact_stiffness", (5e6, 2e7), found=GOOD),
 ]
 
@@ -1629,7 +1609,6 @@ def test_a_loguniform_tolerance_samples_its_whole_range(c: LogCase, tmp_path: Pa
 _PLAIN_XFAIL = "peg_width/2 is printed with 300 decimals (0.000...0005)"
 
 
-@pytest.mark.xfail(strict=True, reason=_PLAIN_XFAIL)
 def test_a_loguniform_peg_width_that_breaks_the_chamfer_is_named_in_plain_numbers(tmp_path: Path) -> None:
     """Census (log-uniform tolerances): the chamfer's bound against half the smallest peg width
     was printed with 300 decimals ("peg_width/2 = 0.00000...")."""
@@ -1646,11 +1625,11 @@ def test_a_loguniform_peg_width_that_breaks_the_chamfer_is_named_in_plain_number
 _SPREAD_XFAIL = "ValueError: math domain error in what_if._logpdf, after both studies ran"
 
 
-@pytest.mark.xfail(strict=True, reason=_SPREAD_XFAIL)
 def test_what_if_a_spread_beyond_every_bound_is_refused_or_reweighted_not_raised() -> None:
     """``--what-if dx.sigma*=1e308``: the what-if ran after both studies, then a traceback
     (ValueError: math domain error) in its density ratio (census: BAD)."""
     from peginsert.study import StudyConfig
+    from peginsert.study.what_if import _logpdf as what_if_logpdf
     from peginsert.study.what_if import apply_changes, density_ratio
 
     spec = StudyConfig.default().tolerances
@@ -1661,8 +1640,12 @@ def test_what_if_a_spread_beyond_every_bound_is_refused_or_reweighted_not_raised
         return
     old_dx = [t for t in spec.tolerances if t.name == "dx"][0]
     new_dx = [t for t in new.tolerances if t.name == "dx"][0]
-    ratio = density_ratio(old_dx, new_dx, np.array([0.0, 1e-5]))
-    assert np.all(np.isfinite(ratio)), ratio
+    lo, hi = old_dx.bounds
+    ratio = density_ratio(old_dx, new_dx, np.linspace(lo, hi, 5))  # the studied rows lie within its bounds
+    assert np.all(np.isfinite(ratio)) and np.all(ratio > 0), ratio
+    # So wide a normal is uniform over the bounds: the ratio is the uniform's over the studied normal's.
+    uniform = 1.0 / (hi - lo)
+    assert np.allclose(ratio, uniform / np.exp(what_if_logpdf(old_dx, np.linspace(lo, hi, 5))), rtol=1e-9)
 
 
 WHAT_IF_CODE = [
@@ -1797,7 +1780,6 @@ DIR_CASES: list[DirCase] = [
         ("{dir}", "config"),
         damage=_drop_from_manifest("config"),
         found=POOR,
-        xfail="KeyError: 'config' traceback (contributors_of reads manifest['config'] unchecked)",
     ),
     DirCase(
         "--analyze a manifest without tolerances' quantities",
@@ -1819,7 +1801,6 @@ DIR_CASES: list[DirCase] = [
         2,
         ("--robust = 2.0",),
         found=POOR,
-        xfail="named as an internal argument: 'probability = 2.0 is out of range'",
     ),
     DirCase(
         "--resume a manifest that is a FIFO",
@@ -1828,7 +1809,6 @@ DIR_CASES: list[DirCase] = [
         ("{dir}", "manifest.json", "FIFO"),
         damage=_manifest_fifo,
         found=BAD,
-        xfail="refused as 'no study in DIR (no manifest.json)': the manifest exists, it is a FIFO",
     ),
     DirCase(
         "--analyze a manifest that is a FIFO",
@@ -1837,7 +1817,6 @@ DIR_CASES: list[DirCase] = [
         ("{dir}", "manifest.json", "FIFO"),
         damage=_manifest_fifo,
         found=BAD,
-        xfail="the FIFO is opened and read (here fed by a thread; with no writer --analyze waits forever)",
     ),
     DirCase(
         "--analyze a manifest linked to /dev/null",

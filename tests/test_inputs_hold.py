@@ -55,7 +55,7 @@ def test_a_file_over_the_size_cap_is_refused(tmp_path: Path) -> None:
 def test_loguniform_bounds_whose_ratio_overflows_sample_their_whole_range() -> None:
     """Bounds 1e-300 and 1e300: hi / lo is inf; the samples are log-uniform over 600 decades, not
     every one at the upper bound."""
-    t = Tolerance.loguniform("contact_stiffness", 1e-300, 1e300)
+    t = Tolerance.loguniform("contact_damping", 1e-300, 1e300)
     u = np.random.default_rng(5).random(2000)
     x = t.ppf(u)
     assert np.all(np.isfinite(x)) and x.min() >= 1e-300 and x.max() <= 1e300

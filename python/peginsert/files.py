@@ -97,6 +97,14 @@ def check_output_file(field: str, path: _Path, *, overwrite: bool = True, inputs
         raise ParameterError(field, value, f"a file in an existing directory ({fspath(parent)} is not one)")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ParameterError(field, value, f"a file in a writable directory ({fspath(parent)} is not writable)")
+    try:  # the writer's own first step (a system directory like /proc passes os.access as root)
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}{TEMP_MARK}", dir=parent)
+    except OSError as e:
+        raise ParameterError(
+            field, value, f"a file in a directory that takes new files ({fspath(parent)}: {e.strerror})"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
     for other in inputs:
         if other is not None and same_file(p, Path(fspath(other))):
             raise ParameterError(field, value, f"another file than the input {fspath(other)}")
@@ -164,7 +172,10 @@ def atomic_path(path: _Path) -> Iterator[Path]:
     through here."""
     target = Path(fspath(path))
     parent = target.parent if fspath(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}{TEMP_MARK}", dir=parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}{TEMP_MARK}", dir=parent)
+    except OSError as e:  # named by the file asked for, not the temporary one
+        raise OSError(e.errno, f"cannot write {fspath(target)}: {e.strerror} in {fspath(parent)}") from None
     os.close(fd)
     try:
         yield Path(tmp)

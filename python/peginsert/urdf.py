@@ -163,8 +163,10 @@ def robot_from_scenario_table(value: Mapping[str, Any], source: str | None, base
         p = Path(given)
         if base is not None and not p.is_absolute():
             p = base / p
-        if not p.is_file():
-            raise ConfigError(f"robot.{key}", given, f"an existing file (looked for {p})", source)
+        try:
+            check_input_file(f"robot.{key}", p)
+        except ParameterError as e:  # missing, a FIFO, a device, a directory: said as such
+            raise ConfigError(f"robot.{key}", given, f"{e.allowed} (looked for {p})", source) from None
         return p
 
     urdf = resolve("urdf")

@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     if args.resume and not args.out:
         print("peginsert study: error: --resume needs --out DIR (the study to continue)", file=sys.stderr)
         return 2
-    if args.resume and not (Path(args.out) / MANIFEST_NAME).is_file():
+    if args.resume and not (Path(args.out) / MANIFEST_NAME).exists():
         print(
             f"peginsert study: error: --resume: no study in {args.out} (no {MANIFEST_NAME}); start one with "
             f"--out {args.out} and without --resume",
@@ -157,6 +157,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.analyze:
         p = args.robust if args.robust else None
+        if p is not None and not 0.0 < p < 1.0:
+            raise ParameterError(
+                "--robust", p, "a probability in (0, 1) (0.99 or 99%): the success the range must meet"
+            )
         table = contributors_of(args.analyze, probability=p).to_dict()
         if args.plot:
             from peginsert.study.plots import plot_contributors

@@ -171,6 +171,26 @@ class StepData:
         return np.flatnonzero(self.test_index == k)
 
 
+#: The largest deflection a servo test can show (m, m, rad): a deflection past it is a motion,
+#: or a column in other units (millimetres in ``dx_m``, degrees in ``dpsi_rad``).
+MAX_DEFLECTION = {"dx_m": 0.05, "dy_m": 0.05, "dpsi_rad": 0.5}
+
+
+def _check_deflections(source: str, rows: NDArray[np.int64], table: dict[str, _F64]) -> None:
+    for column, most in MAX_DEFLECTION.items():
+        over = np.flatnonzero(np.abs(table[column]) > most)
+        if over.size:
+            i = int(over[0])
+            unit = column.rsplit("_", 1)[1]
+            raise ConfigError(
+                f"row {rows[i]}, column {column}",
+                float(table[column][i]),
+                f"in [-{most:g}, {most:g}] ({unit}): a servo's deflection under a test load, not a motion "
+                f"(a column in other units? {column} is in {unit})",
+                source,
+            )
+
+
 def read_static_csv(path: str | PathLike[str], robot: _core.Scara | None = None) -> StaticData:
     """Read a static push test (see the module's docstring for the columns).
 
@@ -180,6 +200,7 @@ def read_static_csv(path: str | PathLike[str], robot: _core.Scara | None = None)
     """
     source, rows, table, _ = _read(path, STATIC_COLUMNS)
     _check_poses(source, rows, table, robot)
+    _check_deflections(source, rows, table)
     return StaticData(
         source,
         np.column_stack([table[c] for c in _POSE]),
@@ -198,12 +219,18 @@ def read_modal_csv(path: str | PathLike[str], robot: _core.Scara | None = None) 
     for i, (row, m) in enumerate(zip(rows, table["mode"])):
         if m not in (1.0, 2.0, 3.0):
             raise ConfigError(
-                f"row {row}, column mode", m, "1, 2 or 3 (the mode's rank by ascending frequency)", source
+                f"row {row}, column mode", float(m), "1, 2 or 3 (the mode's rank by ascending frequency)", source
             )
         if not table["frequency_hz"][i] > 0:
-            raise ConfigError(f"row {row}, column frequency_hz", table["frequency_hz"][i], "> 0 (Hz)", source)
-        if not table["damping_ratio"][i] >= 0:
-            raise ConfigError(f"row {row}, column damping_ratio", table["damping_ratio"][i], ">= 0", source)
+            raise ConfigError(f"row {row}, column frequency_hz", float(table["frequency_hz"][i]), "> 0 (Hz)", source)
+        if not 0 <= table["damping_ratio"][i] < 1:
+            raise ConfigError(
+                f"row {row}, column damping_ratio",
+                float(table["damping_ratio"][i]),
+                "in [0, 1): a mode the test measures rings (a damping ratio of 1 or more has no oscillation "
+                "to measure; a percentage must be divided by 100)",
+                source,
+            )
     return ModalData(
         source,
         np.column_stack([table[c] for c in _POSE]),
@@ -228,6 +255,7 @@ def read_step_csv(
     cfg = IdentifySettings() if settings is None else settings
     source, rows, table, text = _read(path, STEP_COLUMNS, text_columns=("test",))
     _check_poses(source, rows, table, robot)
+    _check_deflections(source, rows, table)
     names = text["test"]
     tests: list[str] = []
     index = np.empty(rows.size, dtype=np.int64)
@@ -274,7 +302,7 @@ def read_step_csv(
                 raise ConfigError(
                     f"row {rows[i]}, column {column}",
                     float(q[i, j]),
-                    f"{q[idx[0], j]!r} rad, test {name!r}'s pose from row {first} (to {cfg.pose_tolerance_rad:g} rad): "
+                    f"{float(q[idx[0], j])!r} rad, test {name!r}'s pose from row {first} (to {cfg.pose_tolerance_rad:g} rad): "
                     "one test holds one pose; give another pose another test name",
                     source,
                 )
@@ -315,8 +343,11 @@ def _read(
 ) -> tuple[str, NDArray[np.int64], dict[str, _F64], dict[str, list[str]]]:
     p = check_input_file(fspath(path), path)
     source = fspath(path)
-    with open(p, encoding="utf-8-sig", newline="") as f:
-        lines = list(csv.reader(f))
+    try:
+        with open(p, encoding="utf-8-sig", newline="") as f:
+            lines = list(csv.reader(f))
+    except UnicodeDecodeError as e:
+        raise ConfigError("file", source, f"UTF-8 text ({e.reason} at byte {e.start})", source) from None
     if not lines:
         raise ConfigError("row 1", "", f"a header: {','.join(columns)}", source)
     header = [h.strip() for h in lines[0]]

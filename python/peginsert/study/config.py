@@ -15,6 +15,7 @@ import numpy as np
 
 from peginsert._toml import read_toml, tomllib
 from peginsert.errors import ConfigError, ParameterError
+from peginsert.files import check_input_file
 from peginsert.insertion import SCENARIO_COLUMNS
 from peginsert.plan_file import ROBUST_FORMS
 from peginsert.scenario import (
@@ -137,6 +138,7 @@ class StudyConfig:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
             self.sensor.check_step(self.scenario.dt)
+            self.sensor.check_limit(self.scenario.force_limit)
         check_rows_of(self.tolerances, self.scenario)
 
     def replace(self, **changes: Any) -> StudyConfig:
@@ -196,9 +198,11 @@ class StudyConfig:
             path = Path(where)
             if base is not None and not path.is_absolute():
                 path = base / path
-            if not path.is_file():
-                allowed = f'"default" or the path of an existing scenario TOML ({path} is not one)'
-                raise ConfigError("study.scenario", where, allowed, source)
+            try:
+                check_input_file("study.scenario", path)
+            except ParameterError as e:  # missing, a FIFO, a device, a directory: said as such
+                allowed = f'"default" or the path of a scenario TOML: {e.allowed} ({path})'
+                raise ConfigError("study.scenario", where, allowed, source) from None
             scenario = Scenario.from_toml(path)
         if "simulation" in data:  # the study's own [simulation] table replaces the scenario's
             simulation = read_simulation_table(data["simulation"], source)

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import stats  # type: ignore[import-untyped, unused-ignore]
 
 from peginsert._json import finite_or_none
-from peginsert.errors import ParameterError
+from peginsert.errors import ParameterError, PeginsertError
 from peginsert.study.quantities import QUANTITIES
 from peginsert.study.sampling import derived_generator
 from peginsert.study.statistics import clopper_pearson
@@ -596,7 +596,18 @@ def contributors_of(
     manifest = read_manifest(out_dir)
     if not manifest.get("chunks"):
         raise StudyDirectoryError(out_dir, "holds no rows yet (no chunk is done): run or resume the study first")
-    spec = ToleranceSpec.from_mapping(manifest["config"]["tolerances"])
+    config = manifest.get("config")
+    tolerances = config.get("tolerances") if isinstance(config, dict) else None
+    if not isinstance(tolerances, dict):
+        raise StudyDirectoryError(
+            out_dir,
+            "manifest.json holds no config.tolerances (the quantities the study varied): not a study of "
+            "peginsert study's, or a damaged one",
+        )
+    try:
+        spec = ToleranceSpec.from_mapping(tolerances)
+    except PeginsertError as e:
+        raise StudyDirectoryError(out_dir, f"manifest.json: config.tolerances: {e}") from None
     statuses = list(manifest["statuses"])
     inserted, diverged = statuses.index("inserted"), statuses.index("diverged")
     names = list(spec.varied)

@@ -38,6 +38,7 @@ simply redone on resume.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
@@ -54,7 +55,7 @@ from numpy.typing import NDArray
 
 from peginsert._core import __version__
 from peginsert.errors import ConfigError
-from peginsert.files import TEMP_MARK, write_bytes_atomic
+from peginsert.files import TEMP_MARK, not_regular, write_bytes_atomic
 from peginsert.study._hashing import sha256_hex
 
 if sys.platform != "win32":
@@ -192,6 +193,10 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     Raises :class:`StudyDirectoryError` when there is none or it is unreadable.
     """
     path = Path(out_dir) / MANIFEST_NAME
+    with contextlib.suppress(OSError):
+        kind = not_regular(path.stat().st_mode)
+        if kind is not None and kind != "a directory":  # a FIFO would be waited on forever
+            raise StudyDirectoryError(out_dir, f"{MANIFEST_NAME} is {kind}, not a manifest; delete it")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:

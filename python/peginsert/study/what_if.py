@@ -258,8 +258,16 @@ def _logpdf(t: Tolerance, x: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(stats.norm.logpdf(x, mean, sigma), dtype=np.float64)
     lo, hi = t.bounds
     mass = float(stats.norm.cdf(hi, mean, sigma) - stats.norm.cdf(lo, mean, sigma))
+    norm = sigma * math.sqrt(2.0 * math.pi) * mass
+    if not (math.isfinite(norm) and norm > 0):
+        # The bounds hold a sliver of the normal (a sigma of 1e300 about them, or bounds far in
+        # its tail) and the plain mass underflows: scipy's truncated normal works in logs.
+        a, b = (lo - mean) / sigma, (hi - mean) / sigma
+        if b - a < 1e-6:  # the normal is flat over the bounds: uniform on them, to 1e-12
+            return np.where((x >= lo) & (x <= hi), -math.log(hi - lo), -np.inf)
+        return np.asarray(stats.truncnorm.logpdf(x, a, b, loc=mean, scale=sigma), dtype=np.float64)
     z = (x - mean) / sigma
-    inside = -0.5 * z * z - math.log(sigma * math.sqrt(2.0 * math.pi) * mass)
+    inside = -0.5 * z * z - math.log(norm)
     return np.where((x >= lo) & (x <= hi), inside, -np.inf)
 
 

@@ -115,6 +115,10 @@ impl ColumnSpec {
     }
 }
 
+/// The softest contact accepted (N/m), 1 N/mm: softer, the penalty contact lets the peg pass
+/// through the walls it should meet (a 1e-300 N/m contact was planned SAFE: no force at all).
+pub const MIN_CONTACT_STIFFNESS: f64 = 1e3;
+
 /// The columns of a scenario row, in order: what each holds and the range the core accepts.
 /// The Python package derives its checks from this table (`peginsert.scenario_columns`).
 pub const SCENARIO_COLUMNS: [ColumnSpec; 15] = {
@@ -215,7 +219,7 @@ pub const SCENARIO_COLUMNS: [ColumnSpec; 15] = {
         column(
             "contact_stiffness",
             "N/m",
-            open(0.0),
+            closed(MIN_CONTACT_STIFFNESS),
             UNBOUNDED,
             "penalty stiffness of each contact: the series compliance of holder, parts and fixture",
         ),
@@ -269,7 +273,7 @@ impl ColumnRule {
             "> {} / {} = {}{}",
             SCENARIO_COLUMNS[self.column].name,
             self.factor,
-            column_value / self.factor,
+            crate::error::check::num(column_value / self.factor),
             unit_words(SCENARIO_COLUMNS[self.of].unit),
         )
     }
@@ -283,7 +287,7 @@ impl ColumnRule {
             if spec.lower_closed { '[' } else { '(' },
             limit_words(spec.lower),
             self.words,
-            self.factor * of_value,
+            crate::error::check::num(self.factor * of_value),
             unit_words(spec.unit),
         )
     }
