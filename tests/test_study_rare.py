@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import special
 
-from peginsert.errors import ParameterError
+from peginsert.errors import ConfigError, ParameterError
 from peginsert.study import StudyConfig, Tolerance, ToleranceSpec
 from peginsert.study.certify import HELDOUT_CONFIDENCE, HELDOUT_FACTOR, needs_rare_estimate
 from peginsert.study.rare import FailureEstimate, RareEventSettings, estimate_failure, inputs_of_normals, ppm_text
@@ -227,7 +227,8 @@ def test_verify_gives_an_exported_plan_the_studys_failure_rate(tmp_path: Path) -
     """``peginsert verify --study`` of a plan a study exported at a request its rows cannot show:
     the same rare-event estimate as the study's (the same stream: its seed, the form, the design
     size), recorded in the plan file, and that estimate decides the verdict; a request the rows
-    can show gets no estimate."""
+    can show gets no estimate. The estimator's settings are the study's (``config.rare``, a
+    study file's ``[rare]`` table), for the study and for verify alike."""
     from types import SimpleNamespace
 
     from peginsert.export.forms import chosen_of_study
@@ -235,9 +236,11 @@ def test_verify_gives_an_exported_plan_the_studys_failure_rate(tmp_path: Path) -
     from peginsert.study import find_robust_plans
     from peginsert.verify import load_plan, verify_plan
 
-    config = StudyConfig.default().replace(n=2000, robust_probability=0.999, robust_samples=256, robust_heldout=256)
     small = RareEventSettings(level_samples=200, final_samples=400, design_parts=256)
-    r = find_robust_plans(config, forms=["segments"], rare_settings=small)
+    config = StudyConfig.default().replace(
+        n=2000, robust_probability=0.999, robust_samples=256, robust_heldout=256, rare=small
+    )
+    r = find_robust_plans(config, forms=["segments"])  # the study's own settings, config.rare
     f = r.forms["segments"]
     assert f.achieved and f.rare is not None
     report = SimpleNamespace(robust=r, config=config, result=SimpleNamespace(config_hash="0" * 64))
@@ -250,7 +253,8 @@ def test_verify_gives_an_exported_plan_the_studys_failure_rate(tmp_path: Path) -
 
     (line,) = [x for x in header_lines(PlanFile.read(path)) if x.startswith("Its failure rate")]
     assert f.rare.summary() in line and ("NOT certified" in line) != f.certifies(0.999)
-    v = verify_plan(load_plan(path, study=config), study=config, progress=False, rare_settings=small)
+    # verify takes the study's settings too: with the defaults it would draw another estimate.
+    v = verify_plan(load_plan(path, study=config), study=config, progress=False)
     assert v.population is not None
     got = v.population["rare_event"]
     assert got is not None and (got["failure_probability"], got["failure_ci"]) == (f.rare.probability, list(f.rare.ci))
@@ -263,3 +267,21 @@ def test_verify_gives_an_exported_plan_the_studys_failure_rate(tmp_path: Path) -
     plain = config.replace(robust_probability=0.9)
     v = verify_plan(load_plan(path, study=plain), study=plain, progress=False)
     assert v.population is not None and v.population["rare_event"] is None
+
+
+def test_a_study_files_rare_table_sets_the_estimators_settings(tmp_path: Path) -> None:
+    """``[rare]`` in a study TOML: its keys are :class:`RareEventSettings`' fields, the others
+    keep their defaults; an unknown key or a value out of range names ``rare.KEY`` and the file."""
+    from importlib import resources
+
+    text = resources.files("peginsert").joinpath("data/default_study.toml").read_text(encoding="utf-8")
+    path = tmp_path / "study.toml"
+    path.write_text(text + "\n[rare]\nfinal_samples = 600\nlevel_samples = 300\n", encoding="utf-8")
+    rare = StudyConfig.from_toml(path).rare
+    assert (rare.final_samples, rare.level_samples, rare.max_levels) == (600, 300, RareEventSettings().max_levels)
+    assert StudyConfig.default().rare == RareEventSettings()
+    for table, field in (("samples = 600", "rare.samples"), ("final_samples = 1", "rare.final_samples")):
+        path.write_text(text + f"\n[rare]\n{table}\n", encoding="utf-8")
+        with pytest.raises(ConfigError) as e:
+            StudyConfig.from_toml(path)
+        assert e.value.field == field and e.value.source == str(path)
