@@ -530,7 +530,7 @@ mod tests {
         assert_eq!(words[6], "in (0, pi/2) (rad)");
         assert_eq!(words[10], ">= 0");
         assert_eq!(words[11], "> 0");
-        assert_eq!(words[13], "> 0 (N/m)");
+        assert_eq!(words[13], ">= 1000 (N/m)");
         assert_eq!(words[14], ">= 0 (N s/m)");
         let mut row = good();
         row[7] = f64::NAN;
