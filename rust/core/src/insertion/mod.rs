@@ -466,7 +466,34 @@ pub fn simulate_insertion_batch(
         .zip(split(u8s, of(Dtype::U8), ns, n_phases, blocks))
         .map(|((f, u), b)| block_out(InsertionBuffers::from_columns((f, u, b)), ns, n_phases))
         .collect();
-    let kernel = KernelSetup {
+    let kernel = kernel_setup(setup, steps_per_sample);
+    let per_case = case_steps(&rates, setup.integrator, dt);
+    outs.into_par_iter()
+        .enumerate()
+        .for_each(|(b, mut block_out)| {
+            let mut block = Block::gather(
+                b,
+                n,
+                &kernel,
+                setup.q0,
+                &rows,
+                command_ids,
+                case_keys,
+                per_case,
+            );
+            insertion_block(&kernel, &mut block, &mut block_out);
+        });
+    Ok(())
+}
+
+/// The constants every block of a batch shares (`steps_per_sample`: the sensor's, from
+/// [`validate`]).
+fn kernel_setup<'a>(
+    setup: &InsertionSetup<'a>,
+    steps_per_sample: Option<usize>,
+) -> KernelSetup<'a> {
+    let robot = setup.robot;
+    KernelSetup {
         c: *robot.consts(),
         limits: robot.params().joint_limits,
         quill: [
@@ -499,9 +526,17 @@ pub fn simulate_insertion_batch(
                     .collect()
             }
         },
-    };
-    let adaptive = matches!(setup.integrator, Integrator::Adaptive(_));
-    let per_case = |s: &Scenario| {
+    }
+}
+
+/// Each case's step check: whether `dt` (s) resolves it, and the error-controlled step's bounds.
+fn case_steps<'a>(
+    rates: &'a RateBound,
+    integrator: Integrator,
+    dt: f64,
+) -> impl Fn(&Scenario) -> CaseSteps + Copy + Sync + 'a {
+    let adaptive = matches!(integrator, Integrator::Adaptive(_));
+    move |s: &Scenario| {
         let bound = |contact: bool| {
             let (oscillation, decay) = rates.rates(s, contact);
             MAX_STABLE_RATE_DT / oscillation.max(decay)
@@ -511,23 +546,7 @@ pub fn simulate_insertion_batch(
             h_contact: bound(true),
             h_free: bound(false),
         }
-    };
-    outs.into_par_iter()
-        .enumerate()
-        .for_each(|(b, mut block_out)| {
-            let mut block = Block::gather(
-                b,
-                n,
-                &kernel,
-                setup.q0,
-                &rows,
-                command_ids,
-                case_keys,
-                per_case,
-            );
-            insertion_block(&kernel, &mut block, &mut block_out);
-        });
-    Ok(())
+    }
 }
 
 /// Checks the inputs; returns the sensor's steps per sample (None without a sensor).
