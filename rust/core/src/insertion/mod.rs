@@ -29,6 +29,8 @@
 //! joint-limit checks; `rate_bound` the per-case step check.
 
 mod adaptive;
+#[doc(hidden)]
+pub mod bench_api;
 mod block;
 mod bounds;
 mod kernel;
