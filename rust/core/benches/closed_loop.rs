@@ -22,7 +22,7 @@
 //! **The whole loop** is timed as in `benches/response.rs`: a hand-rolled timer (`harness =
 //! false`, no criterion), one warm-up run then `--repeats` runs, the best reported with the
 //! spread `max/min - 1`, in nanoseconds per case-step per core; and (1) the least CPU time of
-//! the process's threads over the runs (`/proc/self/task/*/schedstat`) per case-step, which on a
+//! the process's threads over the runs (`CLOCK_PROCESS_CPUTIME_ID`) per case-step, which on a
 //! machine shared with other work leaves out the waits for a CPU (figures compared side by side
 //! with another build use it). `--isa NAME` runs one instruction set only. The portable kernels (scalar,
 //! a libm call per fused multiply-add) run the first eighth of the cases. Every output field of
@@ -321,19 +321,36 @@ impl Outputs {
     }
 }
 
-/// CPU time of every thread of this process so far (s), from `/proc/self/task/*/schedstat`
-/// (time on a CPU, ns): on a shared machine, unlike the wall clock, it leaves out the time the
-/// threads wait for a CPU (not what other work on the same core does to the caches). NaN where
-/// there is no such file.
-fn cpu_seconds() -> f64 {
-    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
-        return f64::NAN;
-    };
-    let ns: u64 = tasks
-        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
-        .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        .sum();
-    ns as f64 * 1e-9
+/// CPU time of every thread of this process so far (s), `clock_gettime(CLOCK_PROCESS_CPUTIME_ID)`
+/// (to the nanosecond): on a shared machine, unlike the wall clock, it leaves out the time the
+/// threads wait for a CPU (not what other work on the same core does to the caches). NaN off
+/// 64-bit Linux.
+#[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+pub(crate) fn cpu_seconds() -> f64 {
+    /// `struct timespec` of 64-bit Linux.
+    #[repr(C)]
+    struct Timespec {
+        sec: i64,
+        nsec: i64,
+    }
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
+    }
+    const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
+    let mut t = Timespec { sec: 0, nsec: 0 };
+    // SAFETY: clock_gettime (libc, which std links) writes one timespec through a valid pointer.
+    let rc = unsafe { clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &raw mut t) };
+    if rc == 0 {
+        t.sec as f64 + t.nsec as f64 * 1e-9
+    } else {
+        f64::NAN
+    }
+}
+
+/// CPU time (s): not measured here.
+#[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
+pub(crate) fn cpu_seconds() -> f64 {
+    f64::NAN
 }
 
 /// FNV-1a over the bits: a digest to compare two builds by.
