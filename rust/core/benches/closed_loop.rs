@@ -13,8 +13,8 @@
 //! scenario's row (a 20 mm peg with a 1 mm x 45 deg chamfer into a 20.05 mm sharp hole, off by
 //! (-0.3, -0.1) mm and 0.1 deg), each case's `dx`, `dy` drawn around it (normal, 30 um rms, from
 //! a seeded generator: not numpy's numbers), following the nominal varying-speed plan's
-//! verification window (approach stop, touch, chamfer crossing, bore, settle: 1,685 steps of
-//! dt = 1e-4 s), no sensor, no samples (the per-case summaries only, as a study runs). The
+//! verification window (approach stop, touch, chamfer crossing, bore, settle: 1,686 steps of
+//! dt = 1e-4 s; `bench_insertion.py` counts 1,685, rounding), no sensor, no samples (the per-case summaries only, as a study runs). The
 //! window's knots are `plan_insertion(Scenario.default(), baseline=False).varying.profile
 //! .window(window_start)`, printed once from Python and written out below. A second run with a
 //! sample every 10 steps checks the sampled outputs too (it is not timed).
@@ -24,8 +24,9 @@
 //! spread `max/min - 1`, in nanoseconds per case-step per core; and (1) the least CPU time of
 //! the process's threads over the runs (`CLOCK_PROCESS_CPUTIME_ID`) per case-step, which on a
 //! machine shared with other work leaves out the waits for a CPU (figures compared side by side
-//! with another build use it). `--isa NAME` runs one instruction set only. The portable kernels (scalar,
-//! a libm call per fused multiply-add) run the first eighth of the cases. Every output field of
+//! with another build use it). `--isa NAME` runs one instruction set only, `--no-breakdown`
+//! skips the breakdown. The portable kernels (scalar, a libm call per fused multiply-add) run
+//! the first eighth of the cases. Every output field of
 //! every run is compared bit for bit with the first instruction set's single-threaded run (and a
 //! case run alone with the same case in the batch); a digest of all the bits is printed, so that
 //! two builds can be compared by eye. Exits non-zero on any difference.

@@ -5,18 +5,19 @@
 //! once, its right-hand side wrapped so as to keep the state of every evaluation (4 per step) of
 //! every `stride`-th step, with its stage; then each component's inputs are computed from those
 //! states, and each component is timed alone, as a loop over the kept evaluations (or steps)
-//! compiled for the current instruction set like the kernel ([`crate::multiversion`]). Each
-//! loop folds its outputs' bits into a checksum (an xor per lane: a few vector instructions),
+//! compiled for the current instruction set like the kernel ([`crate::multiversion`]), in runs
+//! of [`CHUNK`] states each looped over `passes` times (so that a run's inputs are in L1). Each
+//! loop adds its outputs' bits into a checksum (a 64-bit add per lane: one vector instruction),
 //! which keeps the work alive and lets the bench check that every instruction set computes the
 //! same bits.
 //!
 //! Its limits: a component alone is not a component inside the kernel. Alone, its inputs come
-//! from memory (the kept states, a few hundred kB, from L2) rather than registers or L1, its
-//! outputs are folded rather than consumed, and it does not overlap with its neighbours' work
-//! as it does in the kernel's instruction stream; the kept steps are a sample of the run (every
-//! `stride`-th). So the parts do not sum to the whole; [`Part::Whole`] rows (the right-hand side
-//! as the kernel evaluates it, on the same states, and the real loop of the block) measure that
-//! gap.
+//! from memory (L1) rather than registers, its outputs are folded rather than consumed, its
+//! block-level branches (which pairs to skip) see the same states again on every pass, and it
+//! does not overlap with its neighbours' work as it does in the kernel's instruction stream; the
+//! kept steps are a sample of the run (every `stride`-th). So the parts do not sum to the whole;
+//! [`Part::Whole`] rows (the right-hand side as the kernel evaluates it, on the same states,
+//! and the real loop of the block) measure that gap.
 
 use crate::dynamics::ServoTerms;
 use crate::error::Result;
