@@ -3,9 +3,9 @@
 //! instruction set and thread count gives the same bits.
 //!
 //! ```text
-//! cargo bench -p peginsert-core --bench closed_loop              # 2,048 cases, best of 5
-//! cargo bench -p peginsert-core --bench closed_loop -- --quick   # 512 cases, best of 3
-//! cargo bench -p peginsert-core --bench closed_loop -- --cases 4096 --repeats 7
+//! cargo bench -p peginsert-core --features bench-api --bench closed_loop              # 2,048 cases, best of 5
+//! cargo bench -p peginsert-core --features bench-api --bench closed_loop -- --quick   # 512 cases, best of 3
+//! cargo bench -p peginsert-core --features bench-api --bench closed_loop -- --cases 4096 --repeats 7
 //! ```
 //!
 //! **The workload** is the study's, as `benches/bench_insertion.py` runs it ("the plan's window"):

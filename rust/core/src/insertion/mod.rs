@@ -29,6 +29,7 @@
 //! joint-limit checks; `rate_bound` the per-case step check.
 
 mod adaptive;
+#[cfg(feature = "bench-api")]
 #[doc(hidden)]
 pub mod bench_api;
 mod block;
