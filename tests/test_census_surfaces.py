@@ -254,6 +254,14 @@ SCENARIO_CASES: list[Case] = [
     sc("guard_speed=true", "motion.guard_speed", sets={"sensor": WRIST, "motion.guard_speed": True}),
     sc("guard_speed=10 (above full speed)", "motion.guard_speed", sets={"sensor": WRIST, "motion.guard_speed": 10.0}),
     sc("guard_speed=-1e-3", "motion.guard_speed", sets={"sensor": WRIST, "motion.guard_speed": -1e-3}),
+    # A threshold far above the force limit can never see a touch in time: an outcome, not a
+    # malformed file (the feasibility check says why, exit 1, before any simulation).
+    case(
+        "sensor.threshold_n=1e308",
+        lambda tmp: ["plan", "--config", scenario_file(tmp, sensor={**WRIST, "threshold_n": 1e308}), *FAST_PLAN],
+        1,
+        "is not under the force limit 100 N",
+    ),
     # Accepted silently: without a [sensor] no motion is guarded, the key had no effect. A
     # scenario may hold one (a study's [sensor] uses it): plan refuses it before any work.
     sc(
@@ -335,12 +343,6 @@ LOAD_CASES: list[LoadCase] = [
         "contact.stiffness=1e-6",
         {"contact.stiffness": 1e-6},
         "contact.stiffness",
-        found=POOR,
-    ),
-    LoadCase(
-        "sensor.threshold_n=1e308",
-        {"sensor": {**WRIST, "threshold_n": 1e308}},
-        "sensor.threshold_n",
         found=POOR,
     ),
     LoadCase("sensor.sample_period=1.0", {"sensor": {**WRIST, "sample_period": 1.0}}, "sensor.sample_period"),

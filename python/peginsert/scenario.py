@@ -227,7 +227,6 @@ class Scenario:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
             self.sensor.check_step(self.dt)
-            self.sensor.check_limit(float(self.force_limit))
         if not isinstance(self.controller, Controller):
             raise ParameterError("controller", type(self.controller).__name__, "a peginsert.controller.Controller")
         for name in ("friction", "force_limit", "start_height", "standoff", "insertion_depth", "settle_time", "dt"):

@@ -92,17 +92,6 @@ class WristSensor:
         core's words (the core's check, as a simulation makes it)."""
         _core.check_sensor(self.as_core(), dt=float(dt))
 
-    def check_limit(self, force_limit: float) -> None:
-        """Refuse a threshold at or above ``force_limit`` (N): the sensor would see the touch only
-        after the limit is broken (a threshold of 1e308 N used to be accepted and never
-        triggered). :class:`~peginsert.ParameterError` on ``sensor.threshold_n``."""
-        if not self.threshold_n < force_limit:
-            raise ParameterError(
-                "sensor.threshold_n",
-                self.threshold_n,
-                f"< the force limit {force_limit:g} (N): a touch seen only above the limit is seen after it is broken",
-            )
-
     def as_core(self, controller: Controller | None = None) -> tuple[float, float, float, str, float, float]:
         """The ``(sample_period, noise_n, threshold_n, measure, latency, signal_cycle)`` tuple the
         core takes, the cycle the ``controller``'s (None: a real-time controller, 0)."""

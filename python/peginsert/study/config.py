@@ -138,7 +138,6 @@ class StudyConfig:
             if not isinstance(self.sensor, WristSensor):
                 raise ParameterError("sensor", type(self.sensor).__name__, "a peginsert.sensor.WristSensor or None")
             self.sensor.check_step(self.scenario.dt)
-            self.sensor.check_limit(self.scenario.force_limit)
         check_rows_of(self.tolerances, self.scenario)
 
     def replace(self, **changes: Any) -> StudyConfig:
