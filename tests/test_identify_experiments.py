@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_identify import PRIOR, PUSHES, TRUTH, static_csv, static_rows, write_csv
 
 import peginsert as pg
 import peginsert.identify.fit as fit_module
 from peginsert.identify import STATIC_COLUMNS, IdentifySettings, identify
 from peginsert.identify.experiments import experiment_ids
 from peginsert.progress import EvaluationMeter
-from tests.test_identify import PRIOR, PUSHES, TRUTH, static_csv, static_rows, write_csv
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "identify"
 
