@@ -1640,11 +1640,11 @@ CATEGORIES: dict[str, Sequence[Any]] = {
 }
 
 
-def census() -> dict[str, dict[str, int]]:
-    """Per category: the cases, and how many the census found GOOD, POOR and BAD (before this
-    file's fixes), and how many remain defects (xfail)."""
+def census(categories: dict[str, Any] | None = None) -> dict[str, dict[str, int]]:
+    """Per category of ``categories`` (default: this file's): the cases, and how many the census
+    found GOOD, POOR and BAD (before the fixes), and how many remain defects (xfail)."""
     table = {}
-    for name, cases in CATEGORIES.items():
+    for name, cases in (CATEGORIES if categories is None else categories).items():
         row = {"cases": len(cases), GOOD: 0, POOR: 0, BAD: 0, "xfail": 0}
         for c in cases:
             row[c.found] += 1

@@ -51,6 +51,7 @@ from test_bad_inputs import (
     _params,
     _study,
     _study_text,
+    census,
     error_line,
     expect_refusal,
     planned,
@@ -1972,20 +1973,7 @@ CATEGORIES: dict[str, Sequence[Any]] = {
 }
 
 
-def census() -> dict[str, dict[str, int]]:
-    """Per surface: the cases, how many the census found GOOD, POOR and BAD on the code the
-    issue was filed on, and how many remain defects (xfail)."""
-    table = {}
-    for name, cases in CATEGORIES.items():
-        row = {"cases": len(cases), GOOD: 0, POOR: 0, BAD: 0, "xfail": 0}
-        for c in cases:
-            row[c.found] += 1
-            row["xfail"] += bool(getattr(c, "xfail", None))
-        table[name] = row
-    return table
-
-
 def test_the_census_of_the_surfaces_holds_at_least_150_cases() -> None:
-    table = census()
+    table = census(CATEGORIES)
     assert sum(r["cases"] for r in table.values()) >= 150, table
     assert all(r["cases"] == r[GOOD] + r[POOR] + r[BAD] for r in table.values()), table

@@ -34,6 +34,11 @@
 //! **The breakdown** (`closed_loop/breakdown.rs`) times each component of a step alone on the
 //! states of a real run; see that file for the method and its limits.
 
+#[path = "common/splitmix.rs"]
+#[allow(dead_code)] // each bench uses some of its draws
+mod splitmix;
+use splitmix::SplitMix64;
+
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -197,26 +202,6 @@ pub(crate) fn adept_one() -> Scara {
 /// The window's command.
 pub(crate) fn command() -> Command {
     Command::plain(Profile::try_new("window", KNOTS.to_vec(), PHASE_ENDS.to_vec()).expect("valid"))
-}
-
-/// SplitMix64: a small deterministic generator of uniforms in (0, 1).
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        ((z >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// A standard normal (Box-Muller).
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
 }
 
 /// `n` scenario rows: the default's, the offsets of all but the first drawn around it.

@@ -17,6 +17,11 @@
 //! timed on the first tenth of the cases. Exits non-zero if any output differs by a single bit
 //! from the first instruction set's single-threaded run.
 
+#[path = "common/splitmix.rs"]
+#[allow(dead_code)] // each bench uses some of its draws
+mod splitmix;
+use splitmix::SplitMix64;
+
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -37,24 +42,6 @@ mod adept_one_toml;
 /// The default robot, `python/peginsert/data/adept_one.toml` (illustrative dynamics).
 fn adept_one() -> Scara {
     Scara::try_new(adept_one_toml::adept_params()).expect("the default robot is valid")
-}
-
-/// SplitMix64: a small deterministic generator of uniforms in [0, 1).
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.uniform()
-    }
 }
 
 /// Poses over the workspace (elbow at least 0.3 rad from straight) and wrenches of up to
