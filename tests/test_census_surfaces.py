@@ -47,6 +47,7 @@ from test_bad_inputs import (
     GOOD,
     POOR,
     SMALL_STUDY,
+    Extra,
     Run,
     _params,
     _study,
@@ -1948,15 +1949,6 @@ def test_a_margin_is_an_interval_around_the_assumption(c: PlanCase, nominal_plan
 
 
 # -- the census ------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Extra:
-    """A census entry for a test outside the tables."""
-
-    id: str
-    found: str
-    xfail: str | None = None
 
 
 CATEGORIES: dict[str, Sequence[Any]] = {

@@ -39,6 +39,11 @@
 mod splitmix;
 use splitmix::SplitMix64;
 
+#[path = "common/options.rs"]
+#[allow(dead_code)] // each bench reads some of the options
+mod options;
+use options::Options;
+
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -366,29 +371,18 @@ struct Args {
 }
 
 fn parse_args() -> Args {
-    let mut args = Args {
-        cases: 2048,
-        repeats: 5,
-        breakdown: true,
-        isa: None,
+    let o = Options::from_env();
+    let (cases, repeats) = if o.flag("--quick") {
+        (512, 3)
+    } else {
+        (2048, 5)
     };
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut number = |name: &str| -> usize {
-            it.next()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or_else(|| panic!("{name} takes a positive integer"))
-        };
-        match a.as_str() {
-            "--quick" => (args.cases, args.repeats) = (512, 3),
-            "--cases" => args.cases = number("--cases").max(16),
-            "--repeats" => args.repeats = number("--repeats").max(1),
-            "--no-breakdown" => args.breakdown = false,
-            "--isa" => args.isa = it.next(),
-            _ => {} // cargo passes `--bench`; ignore it and anything else
-        }
+    Args {
+        cases: o.number("--cases").map_or(cases, |c| c.max(16)),
+        repeats: o.number("--repeats").map_or(repeats, |r| r.max(1)),
+        breakdown: !o.flag("--no-breakdown"),
+        isa: o.value("--isa").map(str::to_owned),
     }
-    args
 }
 
 /// The ISAs this CPU has, best first (only `--isa`'s, if given).

@@ -22,6 +22,11 @@
 mod splitmix;
 use splitmix::SplitMix64;
 
+#[path = "common/options.rs"]
+#[allow(dead_code)] // each bench reads some of the options
+mod options;
+use options::Options;
+
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -158,25 +163,13 @@ struct Args {
 }
 
 fn parse_args() -> Args {
-    let mut args = Args {
-        cases: 10_000,
-        repeats: 3,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        let mut number = |name: &str| -> usize {
-            it.next()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or_else(|| panic!("{name} takes a positive integer"))
-        };
-        match a.as_str() {
-            "--quick" => args.cases = 2_000,
-            "--cases" => args.cases = number("--cases"),
-            "--repeats" => args.repeats = number("--repeats").max(1),
-            _ => {} // cargo passes `--bench`; ignore it and anything else
-        }
+    let o = Options::from_env();
+    Args {
+        cases: o
+            .number("--cases")
+            .unwrap_or(if o.flag("--quick") { 2_000 } else { 10_000 }),
+        repeats: o.number("--repeats").map_or(3, |r| r.max(1)),
     }
-    args
 }
 
 fn main() -> ExitCode {
