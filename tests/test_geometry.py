@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from peginsert import ParameterError, ShapeError
+from peginsert import ParameterError, ShapeError, _core
 from peginsert.geometry import (
     Capture,
     Hole,
@@ -714,11 +714,16 @@ def test_shape_errors_are_shape_errors() -> None:
 def test_errors_report_the_value_and_range() -> None:
     with pytest.raises(ParameterError) as info:
         Peg(10 * MM, 6 * MM)
+    # The parts' ranges are the scenario row's, in the core's words (one source per quantity).
     assert info.value.value == 6 * MM
-    assert "< peg.width/2" in info.value.allowed and "(m)" in info.value.allowed
+    assert info.value.allowed == _core.rule_allowed("peg_chamfer_width", 10 * MM) == "in [0, peg_width/2 = 0.005) (m)"
     with pytest.raises(ParameterError) as info:
         Hole(10 * MM, 0.5 * MM, math.radians(90))
-    assert info.value.value == math.radians(90) and "pi/2" in info.value.allowed
+    assert info.value.value == math.radians(90)
+    assert info.value.allowed == _core.column_allowed("hole_chamfer_angle") == "in (0, pi/2) (rad)"
+    with pytest.raises(ParameterError) as info:
+        Peg(2.0)
+    assert (info.value.field, info.value.allowed) == ("peg.width", _core.column_allowed("peg_width"))
 
 
 def test_parts_accessors_and_profiles() -> None:

@@ -16,18 +16,11 @@ from peginsert.geometry.scalars import FloatOrArray, float_out
 from peginsert.geometry.validators import (
     finite_array,
     first_flagged,
-    open_quarter_angle,
-    positive_length,
-    real_number,
 )
 from peginsert.geometry.yaw import dominant_offset, yaw_factor, yaw_factor_array
-from peginsert.scenario_columns import RULES
+from peginsert.scenario_columns import check_column, check_rules
 
 __all__ = ["Hole", "Misalignment", "Peg", "check_misalignment", "check_parts", "factor_and_offset"]
-
-
-#: The core's rule that a peg's chamfers leave a tip: ``chamfer_width < width / 2``.
-_TIP_RULE = next(r for r in RULES if (r.column, r.of) == ("peg_chamfer_width", "peg_width"))
 
 
 @dataclass(frozen=True)
@@ -37,9 +30,10 @@ class Peg:
     Parameters
     ----------
     width : float
-        Body width ``p`` (m), finite and > 0.
+        Body width ``p`` (m), in (0, 1] (the scenario row's ``peg_width``: every range here is
+        its column's in :mod:`peginsert.scenario_columns`, in the core's words).
     chamfer_width : float, default 0.0
-        Horizontal width of the chamfer on each side (m), finite, >= 0 and < ``width/2``; 0 is
+        Horizontal width of the chamfer on each side (m), in [0, 1] and < ``width/2``; 0 is
         a sharp peg. The leading face (tip) is ``B = width - 2*chamfer_width`` wide.
     chamfer_angle : float, default radians(45)
         Angle of the chamfer faces from the horizontal (rad), in (0, pi/2). Checked, but
@@ -56,12 +50,11 @@ class Peg:
     chamfer_angle: float = math.radians(45)
 
     def __post_init__(self) -> None:
-        width = positive_length("peg.width", self.width)
-        cw = real_number("peg.chamfer_width", self.chamfer_width, f">= 0 and < peg.width/2 = {width / 2!r} (m)")
-        if not (cw >= 0.0 and _TIP_RULE.holds(cw, width)):  # the core's row rule
-            allowed = f"finite, >= 0 and < peg.width/2 = {width / 2!r} (m)"
-            raise ParameterError("peg.chamfer_width", cw, allowed)
-        angle = open_quarter_angle("peg.chamfer_angle", self.chamfer_angle)
+        # The scenario row's columns and rule, in the core's words: one range per quantity.
+        width = check_column("peg_width", self.width, "peg.width")
+        cw = check_column("peg_chamfer_width", self.chamfer_width, "peg.chamfer_width")
+        check_rules({"peg_chamfer_width": cw, "peg_width": width}, {"peg_chamfer_width": "peg.chamfer_width"})
+        angle = check_column("peg_chamfer_angle", self.chamfer_angle, "peg.chamfer_angle")
         object.__setattr__(self, "width", width)
         object.__setattr__(self, "chamfer_width", cw)
         object.__setattr__(self, "chamfer_angle", angle)
@@ -105,9 +98,9 @@ class Hole:
     Parameters
     ----------
     width : float
-        Bore width ``W`` (m), finite and > 0.
+        Bore width ``W`` (m), in (0, 1] (the scenario row's ``hole_width``).
     chamfer_width : float, default 0.0
-        Horizontal width of the chamfer on each side (m), finite and >= 0; 0 is a sharp hole.
+        Horizontal width of the chamfer on each side (m), in [0, 1]; 0 is a sharp hole.
         The mouth (the opening in the top face) is ``b = width + 2*chamfer_width`` wide.
     chamfer_angle : float, default radians(45)
         Angle of the chamfer faces from the horizontal (rad), in (0, pi/2). Checked, but
@@ -124,11 +117,9 @@ class Hole:
     chamfer_angle: float = math.radians(45)
 
     def __post_init__(self) -> None:
-        width = positive_length("hole.width", self.width)
-        cw = real_number("hole.chamfer_width", self.chamfer_width, "finite and >= 0 (m)")
-        if not cw >= 0.0:
-            raise ParameterError("hole.chamfer_width", cw, "finite and >= 0 (m)")
-        angle = open_quarter_angle("hole.chamfer_angle", self.chamfer_angle)
+        width = check_column("hole_width", self.width, "hole.width")
+        cw = check_column("hole_chamfer_width", self.chamfer_width, "hole.chamfer_width")
+        angle = check_column("hole_chamfer_angle", self.chamfer_angle, "hole.chamfer_angle")
         object.__setattr__(self, "width", width)
         object.__setattr__(self, "chamfer_width", cw)
         object.__setattr__(self, "chamfer_angle", angle)
