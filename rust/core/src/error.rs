@@ -1,7 +1,7 @@
 //! The one error type of the core.
 //!
-//! Errors are for inputs that are malformed (a negative mass, a NaN, a wrong length). What a
-//! simulation *finds* (a run that diverged, a peg that jammed) is never an error: it is a
+//! Errors are for inputs that are malformed (a negative mass, a NaN, a wrong length), or that
+//! ask for more output than the machine can hold. What a simulation *finds* (a run that diverged, a peg that jammed) is never an error: it is a
 //! [`Status`](crate::Status) in the result.
 //!
 //! Each variant names the offending field, the value and the allowed range, so that a caller can
@@ -52,6 +52,16 @@ pub enum Error {
         /// The smallest |sin(theta2)| accepted.
         min_abs_sin: f64,
     },
+    /// Output buffers that cannot be allocated: a size that overflows the address space, more
+    /// than the machine's memory (RAM and swap), or a request the allocator refuses. Checked
+    /// before anything is allocated or computed.
+    #[error("{what}: {message}")]
+    Memory {
+        /// The request: the simulation asked of (e.g. `simulate_insertion`), or the buffer.
+        what: String,
+        /// Its size and why it cannot be had, with what to ask for instead.
+        message: String,
+    },
 }
 
 impl Error {
@@ -76,6 +86,15 @@ impl Error {
             field: field.into(),
             found: found.into(),
             expected: expected.into(),
+        }
+    }
+
+    /// A [`Error::Memory`] from its parts.
+    #[must_use]
+    pub fn memory(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Memory {
+            what: what.into(),
+            message: message.into(),
         }
     }
 }

@@ -24,6 +24,7 @@ pub mod insertion;
 pub mod integrator;
 pub mod kinematics;
 pub mod lanes;
+mod memory;
 pub mod model;
 pub mod modes;
 pub mod profile;
@@ -39,14 +40,15 @@ pub use contact::ContactLaw;
 pub use error::{Error, Result};
 pub use grid::TimeGrid;
 pub use insertion::{
-    Abort, Dtype, InsertionBuffers, InsertionSetup, OUTPUT_FIELDS, OutputColumns, OutputField,
-    PEAK_KINDS, PerCase, resolved_force_scales, simulate_insertion_batch,
+    Abort, Dtype, FieldValues, InsertionBuffers, InsertionOutputs, InsertionSetup, OUTPUT_FIELDS,
+    OutputColumns, OutputField, PEAK_KINDS, PerCase, resolved_force_scales,
+    simulate_insertion_batch,
 };
 pub use integrator::{Integrator, Tolerances};
 pub use kinematics::Mat3;
 pub use model::{Scara, ScaraParams};
 pub use profile::Profile;
-pub use response::{ResponseBuffers, WrenchFrame, simulate_response_batch};
+pub use response::{ResponseBuffers, ResponseOutputs, WrenchFrame, simulate_response_batch};
 pub use scenario::{ColumnRule, ColumnSpec, N_COLUMNS, SCENARIO_COLUMNS, SCENARIO_RULES, Scenario};
 pub use sensor::{Measure, WristSensor};
 pub use status::Status;

@@ -7,11 +7,13 @@
 
 mod common;
 
+use std::collections::HashMap;
+
 use common::adept;
 use peginsert_core::sensor::cycle_phase;
 use peginsert_core::{
-    Command, ContactLaw, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure, N_COLUMNS,
-    Profile, Reaction, TimeGrid, WristSensor, simulate_insertion_batch,
+    Command, ContactLaw, FieldValues, Finish, InsertionOutputs, InsertionSetup, Integrator,
+    Measure, N_COLUMNS, Profile, Reaction, TimeGrid, WristSensor, simulate_insertion_batch,
 };
 
 const DT: f64 = 1e-4;
@@ -129,48 +131,27 @@ fn run(
         abort: None,
         integrator: Integrator::Fixed,
     };
-    let mut buf: Vec<Vec<f64>> = (0..4).map(|_| vec![0.0; n * ns * 3]).collect();
-    let mut per: Vec<Vec<f64>> = (0..3).map(|_| vec![0.0; n * ns]).collect();
-    let mut peaks = vec![0.0; n * 5 * 6];
-    let (mut fd, mut fc, mut det, mut status) =
-        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0u8; n]);
-    let (mut steps, mut rejected) = (vec![0u32; n], vec![0u32; n]);
-    let [fh, mh, sm, ph] = &mut buf[..] else {
-        unreachable!()
+    let mut out = InsertionOutputs::try_new(n, ns, commands[0].n_phases()).unwrap();
+    simulate_insertion_batch(&setup, rows, ids, keys, out.buffers()).unwrap();
+    let mut fields: HashMap<&str, FieldValues> =
+        out.into_fields().map(|(f, _, v)| (f.name, v)).collect();
+    let mut f64s = |name: &str| match fields.remove(name) {
+        Some(FieldValues::F64(v)) => v,
+        other => panic!("{name}: {other:?}"),
     };
-    let [de, dc, pe] = &mut per[..] else {
-        unreachable!()
+    let (force, depth, depth_cmd) = (f64s("force_hand"), f64s("depth"), f64s("depth_cmd"));
+    let (detect, first_contact, peaks) =
+        (f64s("detect_time"), f64s("first_contact"), f64s("peaks"));
+    let Some(FieldValues::U8(status)) = fields.remove("status") else {
+        unreachable!("status is u8")
     };
-    simulate_insertion_batch(
-        &setup,
-        rows,
-        ids,
-        keys,
-        InsertionBuffers {
-            force_hand: fh,
-            moment_hand: mh,
-            sensor_moment: sm,
-            pose_hole: ph,
-            depth: de,
-            depth_cmd: dc,
-            penetration: pe,
-            peaks: &mut peaks,
-            final_depth: &mut fd,
-            first_contact: &mut fc,
-            detect_time: &mut det,
-            steps: &mut steps,
-            rejected: &mut rejected,
-            status: &mut status,
-        },
-    )
-    .unwrap();
     Run {
         ns,
-        force: buf[0].clone(),
-        depth: per[0].clone(),
-        depth_cmd: per[1].clone(),
-        detect: det,
-        first_contact: fc,
+        force,
+        depth,
+        depth_cmd,
+        detect,
+        first_contact,
         peaks,
         status,
     }

@@ -1,8 +1,10 @@
 //! Core errors to Python exceptions, variant by variant. The classes live in
 //! `peginsert/errors.py` (one root, `PeginsertError`, and field-carrying subclasses); this
 //! module resolves them once, when `_core` is imported, and only instantiates them after that.
+//! An output too large to allocate is Python's own `MemoryError`.
 
 use peginsert_core::Error;
+use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyType;
@@ -94,6 +96,7 @@ pub fn to_py(py: Python<'_>, err: Error) -> PyErr {
             |c| &c.singular,
             (field, value, format!("|sin(theta2)| >= {min_abs_sin}")),
         ),
+        Error::Memory { what, message } => PyMemoryError::new_err(format!("{what}: {message}")),
     }
 }
 

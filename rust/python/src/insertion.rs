@@ -3,14 +3,13 @@
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use peginsert_core::scenario::N_COLUMNS;
 use peginsert_core::{
-    Abort, Command, Dtype, Finish, InsertionBuffers, InsertionSetup, Integrator, Measure,
-    OUTPUT_FIELDS, OutputColumns, OutputField, Profile, Reaction, TimeGrid, Tolerances,
-    WristSensor, batch, simulate_insertion_batch,
+    Abort, Command, FieldValues, Finish, InsertionOutputs, InsertionSetup, Integrator, Measure,
+    OUTPUT_FIELDS, Profile, Reaction, TimeGrid, Tolerances, WristSensor, batch,
+    simulate_insertion_batch,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::alloc;
 use crate::convert::{rows, slice1, vec3};
 use crate::errors::{IntoPyResult, parameter_error, shape_error};
 use crate::robot::PyScara;
@@ -227,36 +226,7 @@ pub fn simulate_insertion<'py>(
         },
     );
     let n_phases = commands.first().map_or(1, Command::n_phases);
-    // Every output buffer, as the table sizes it, checked before anything is allocated.
-    let dims = |f: &OutputField| {
-        let mut d = vec![n];
-        d.extend(f.per_case.dims(ns, n_phases));
-        d
-    };
-    let mut total: usize = 0;
-    for f in &OUTPUT_FIELDS {
-        let bytes =
-            alloc::elements("simulate_insertion", &dims(f), f.dtype.size())? * f.dtype.size();
-        total = total
-            .checked_add(bytes)
-            .filter(|&t| t <= isize::MAX as usize)
-            .ok_or_else(|| {
-                pyo3::exceptions::PyMemoryError::new_err(
-                    "simulate_insertion: the outputs together overflow the address space",
-                )
-            })?;
-    }
-    alloc::check_total("simulate_insertion", total)?;
-    let of = |d: Dtype| OUTPUT_FIELDS.iter().filter(move |f| f.dtype == d);
-    let mut f64s: Vec<Vec<f64>> = of(Dtype::F64)
-        .map(|f| alloc::zeroed(f.name, &dims(f)))
-        .collect::<PyResult<_>>()?;
-    let mut u32s: Vec<Vec<u32>> = of(Dtype::U32)
-        .map(|f| alloc::zeroed(f.name, &dims(f)))
-        .collect::<PyResult<_>>()?;
-    let mut u8s: Vec<Vec<u8>> = of(Dtype::U8)
-        .map(|f| alloc::zeroed(f.name, &dims(f)))
-        .collect::<PyResult<_>>()?;
+    let mut outputs = InsertionOutputs::try_new(n, ns, n_phases).into_py_result(py)?;
     let model = &robot.inner;
     let computed = py.detach(|| {
         let setup = InsertionSetup {
@@ -271,20 +241,8 @@ pub fn simulate_insertion<'py>(
             abort: abort.map(|(kind, level)| Abort { kind, level }),
             integrator: integrator(tolerances),
         };
-        let (mut fi, mut ui, mut bi) = (f64s.iter_mut(), u32s.iter_mut(), u8s.iter_mut());
-        let columns: OutputColumns<'_> = (
-            std::array::from_fn(|_| fi.next().map_or(&mut [][..], |v| v.as_mut_slice())),
-            std::array::from_fn(|_| ui.next().map_or(&mut [][..], |v| v.as_mut_slice())),
-            std::array::from_fn(|_| bi.next().map_or(&mut [][..], |v| v.as_mut_slice())),
-        );
         batch::install(threads, || {
-            simulate_insertion_batch(
-                &setup,
-                &rows,
-                &ids,
-                keys,
-                InsertionBuffers::from_columns(columns),
-            )
+            simulate_insertion_batch(&setup, &rows, &ids, keys, outputs.buffers())
         })
         .and_then(|r| r)
     });
@@ -296,21 +254,13 @@ pub fn simulate_insertion<'py>(
         Vec::new()
     };
     out.set_item("t", PyArray1::from_vec(py, t))?;
-    let (mut f64s, mut u32s, mut u8s) = (f64s.into_iter(), u32s.into_iter(), u8s.into_iter());
-    for f in &OUTPUT_FIELDS {
-        let shape = dims(f);
-        let array = match f.dtype {
-            Dtype::F64 => PyArray1::from_vec(py, f64s.next().unwrap_or_default())
-                .reshape(shape)?
-                .into_any(),
-            Dtype::U32 => PyArray1::from_vec(py, u32s.next().unwrap_or_default())
-                .reshape(shape)?
-                .into_any(),
-            Dtype::U8 => PyArray1::from_vec(py, u8s.next().unwrap_or_default())
-                .reshape(shape)?
-                .into_any(),
+    for (field, shape, values) in outputs.into_fields() {
+        let array = match values {
+            FieldValues::F64(v) => PyArray1::from_vec(py, v).reshape(shape)?.into_any(),
+            FieldValues::U32(v) => PyArray1::from_vec(py, v).reshape(shape)?.into_any(),
+            FieldValues::U8(v) => PyArray1::from_vec(py, v).reshape(shape)?.into_any(),
         };
-        out.set_item(f.name, array)?;
+        out.set_item(field.name, array)?;
     }
     Ok(out)
 }

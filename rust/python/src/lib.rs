@@ -2,7 +2,6 @@
 //! arguments, release the GIL, call the core, convert back. The public API is the
 //! `peginsert` package, which imports from here name by name.
 
-mod alloc;
 mod convert;
 mod errors;
 mod insertion;

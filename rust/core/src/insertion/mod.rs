@@ -35,6 +35,7 @@ pub mod bench_api;
 mod block;
 mod bounds;
 mod kernel;
+mod outputs;
 mod rate_bound;
 mod record;
 mod rhs;
@@ -55,6 +56,8 @@ use crate::sensor::WristSensor;
 use block::{Block, BlockOut, CaseSteps, KernelSetup};
 use kernel::insertion_block;
 use rate_bound::RateBound;
+
+pub use outputs::{FieldValues, InsertionOutputs};
 
 /// The force measures whose peaks are recorded per phase, in output order.
 pub const PEAK_KINDS: [&str; 6] = [
