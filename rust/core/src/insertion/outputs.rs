@@ -1,5 +1,5 @@
 //! The batch's output buffers, owned: sized by [`OUTPUT_FIELDS`] and checked before anything is
-//! allocated ([`crate::memory`]), lent to [`simulate_insertion_batch`](super::simulate_insertion_batch)
+//! allocated (`crate::memory`), lent to [`simulate_insertion_batch`](super::simulate_insertion_batch)
 //! as [`InsertionBuffers`], then handed out field by field with the shape of its array.
 
 use crate::error::Result;
