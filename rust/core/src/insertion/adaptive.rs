@@ -12,8 +12,8 @@ use crate::status::Status;
 
 use super::N_KINDS;
 use super::block::{Block, BlockOut, Cursors, DEPTH, KernelSetup, Record, State, park, soonest};
-use super::bounds::{all_stopped, mark_failures, mark_over_limit, out_of_bounds};
-use super::record::{SQUARED_KINDS, advance_lane, kind_values, over_abort, write_sample_lane};
+use super::bounds::stop_lanes;
+use super::record::{SQUARED_KINDS, advance_lane, kind_values, write_sample_lane};
 use super::rhs::Closed;
 use super::trigger::sense_lane;
 
@@ -246,15 +246,7 @@ pub(super) fn run_adaptive<const EXTRAS: bool>(
         if any_detect {
             block.soonest_phase_end = soonest(&block.phase_end);
         }
-        if out_of_bounds(&k.limits, block, &y) {
-            mark_failures(&k.limits, block, &mut y);
-        }
-        if let Some(abort) = k.abort {
-            if over_abort(block, abort) {
-                mark_over_limit(block, &mut y, abort);
-            }
-        }
-        if block.parked_any && all_stopped(block) {
+        if stop_lanes(k, block, &mut y, true) {
             break;
         }
     }

@@ -9,8 +9,8 @@ use crate::status::Status;
 
 use super::adaptive::run_adaptive;
 use super::block::{Block, BlockOut, DEPTH, DEPTH_RATE, KernelSetup, State, park};
-use super::bounds::{all_stopped, mark_failures, mark_over_limit, out_of_bounds};
-use super::record::{fill_stopped, finish, over_abort, record_step, write_sample};
+use super::bounds::stop_lanes;
+use super::record::{fill_stopped, finish, record_step, write_sample};
 use super::rhs::Closed;
 use super::trigger::sense;
 
@@ -87,15 +87,8 @@ fn run<const EXTRAS: bool>(
             write_sample(k, block, out, sample);
             sample += 1;
         }
-        if step < n_steps && out_of_bounds(&k.limits, block, &y) {
-            mark_failures(&k.limits, block, &mut y);
-        }
-        if let Some(abort) = k.abort {
-            if over_abort(block, abort) {
-                mark_over_limit(block, &mut y, abort);
-            }
-        }
-        if block.parked_any && all_stopped(block) {
+        // The last sample's state is not stepped from: its bounds are not checked.
+        if stop_lanes(k, block, &mut y, step < n_steps) {
             // Nothing left to integrate: the remaining samples of every case are NaN.
             fill_stopped(block, out, sample);
             break;

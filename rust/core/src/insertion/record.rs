@@ -63,17 +63,6 @@ pub(super) fn abort_level(kind: usize, level: f64) -> (usize, f64) {
     )
 }
 
-/// Whether some running lane's current peak of the abort kind passed its level (non-short-
-/// circuit, so that it vectorises).
-#[inline(always)]
-pub(super) fn over_abort(b: &Block, (kind, level): (usize, f64)) -> bool {
-    let mut any = false;
-    for l in 0..LANES {
-        any |= (b.peak[kind][l] > level) & !b.parked[l];
-    }
-    any
-}
-
 /// The peaks of one lane as reported: the square roots of the kinds kept squared.
 #[inline]
 fn reported_peaks(b: &Block, l: usize) -> [f64; N_KINDS] {
