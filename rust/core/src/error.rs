@@ -1,12 +1,14 @@
 //! The one error type of the core.
 //!
 //! Errors are for inputs that are malformed (a negative mass, a NaN, a wrong length), or that
-//! ask for more output than the machine can hold. What a simulation *finds* (a run that diverged, a peg that jammed) is never an error: it is a
-//! [`Status`](crate::Status) in the result.
+//! ask for more output than the machine can hold. What a simulation *finds* (a run that
+//! diverged, a peg that jammed) is never an error: it is a [`Status`](crate::Status) in the
+//! result.
 //!
-//! Each variant names the offending field, the value and the allowed range, so that a caller can
-//! tell the user exactly what to change. The Python bindings map the variants one by one to
-//! Python exception classes that share the root `peginsert.PeginsertError`.
+//! Each variant names the offending field, the value and the allowed range (the memory's, the
+//! request and its size), so that a caller can tell the user exactly what to change. The Python
+//! bindings map the variants one by one to Python exception classes that share the root
+//! `peginsert.PeginsertError`, but for the memory's: Python's own `MemoryError`.
 
 use thiserror::Error;
 

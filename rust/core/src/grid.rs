@@ -1,4 +1,5 @@
-//! The fixed-step time grid of a simulation and the steps at which it is sampled.
+//! The time grid of a simulation and the steps at which it is sampled: the fixed step's, and the
+//! error-controlled step's first step and sampling base.
 
 use crate::error::{Error, Result, check};
 

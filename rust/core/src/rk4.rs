@@ -1,4 +1,5 @@
-//! Classic fixed-step RK4 on a block of lanes.
+//! Classic RK4 on a block of lanes: every lane at one step ([`Rk4`]), or each lane at its own
+//! step with an embedded error estimate ([`Rk4Fsal`], for [`crate::integrator`]).
 //!
 //! `y_{n+1} = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4)` with the stages at `t`, `t + dt/2` (twice) and
 //! `t + dt`. Each kernel supplies its right-hand side through [`BlockRhs`]; everything here is

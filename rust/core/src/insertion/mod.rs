@@ -19,14 +19,16 @@
 //! first sample whose measured force exceeds the threshold (see [`crate::command`]); each case's
 //! sensor noise comes from its own key, so results do not depend on the batch.
 //!
-//! The parts: this module holds the batch's entry point and its validation; `rhs` the
-//! right-hand side of one block of lanes, with the corner-side contact pairs; `kernel` the
-//! fixed-step RK4 loop over it, `adaptive` the error-controlled one (each imports `rhs`, neither
-//! the other but for `kernel`'s dispatch); `block`
-//! the block's inputs, state and output slices (a leaf: the other parts build on it, it on none
-//! of them but `soa`); `soa` the per-lane mirrors of the contact types;
-//! `record` the per-step peaks, the samples and the summaries; `bounds` the divergence and
-//! joint-limit checks; `rate_bound` the per-case step check.
+//! The parts: this module holds the batch's entry point, its validation and its output table;
+//! `outputs` the owned output buffers; `rhs` the right-hand side of one block of lanes, with
+//! the corner-side contact pairs; `kernel` the fixed-step RK4 loop over it, `adaptive` the
+//! error-controlled one (each imports `rhs`, neither the other but for `kernel`'s dispatch);
+//! `block` the block's inputs, state and output slices (a leaf: the other parts build on it, it
+//! on none of them but `soa`); `soa` the per-lane mirrors of the contact types; `record` the
+//! per-step peaks, the samples and the summaries; `trigger` the wrist sensor's samples and the
+//! reaction to a touch; `bounds` the divergence, joint-limit and abort checks after each step,
+//! the same for both drivers; `rate_bound` the per-case step check; `bench_api` (with the
+//! `bench-api` feature) the breakdown's hooks.
 
 mod adaptive;
 #[cfg(feature = "bench-api")]
@@ -220,7 +222,8 @@ const fn field(name: &'static str, per_case: PerCase, dtype: Dtype) -> OutputFie
 }
 
 /// The per-case output fields, in [`InsertionBuffers`] order (see there what each holds): what
-/// splits the buffers into blocks, what the bindings allocate and how they shape the arrays.
+/// splits the buffers into blocks, what [`InsertionOutputs`] allocates and the shape of each
+/// field's array.
 pub const OUTPUT_FIELDS: [OutputField; 14] = {
     use Dtype::{F64, U8, U32};
     use PerCase::{PhaseKinds, Sample, SampleVector, Scalar};

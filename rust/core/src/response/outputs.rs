@@ -32,7 +32,8 @@ pub struct ResponseOutputs {
 impl ResponseOutputs {
     /// Allocates the outputs of `n_cases` cases of `n_samples` samples. A request whose size
     /// overflows, that exceeds the machine's memory, or that the allocator refuses is an
-    /// [`Error::Memory`](crate::Error::Memory), found before anything is allocated (but for the allocator's refusal).
+    /// [`Error::Memory`](crate::Error::Memory), found before anything is allocated (but for the
+    /// allocator's refusal).
     pub fn try_new(n_cases: usize, n_samples: usize) -> Result<Self> {
         let (per_sample, per_case) = ([n_cases, n_samples, 3], [n_cases]);
         let samples =
