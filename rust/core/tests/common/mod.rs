@@ -5,7 +5,7 @@
 #![allow(dead_code)]
 
 use peginsert_core::{
-    ResponseBuffers, Scara, ScaraParams, TimeGrid, WrenchFrame, simulate_response_batch,
+    ResponseOutputs, Scara, ScaraParams, TimeGrid, WrenchFrame, simulate_response_batch,
 };
 
 pub const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -170,37 +170,31 @@ pub fn simulate_with(
     grid: &TimeGrid,
     integrator: peginsert_core::Integrator,
 ) -> Run {
-    let (n, s) = (q0s.len(), grid.n_samples());
-    let mut run = Run {
+    let (n, samples) = (q0s.len(), grid.n_samples());
+    let mut out = ResponseOutputs::try_new(n, samples).expect("a small batch");
+    simulate_response_batch(robot, q0s, wrenches, frame, grid, integrator, out.buffers())
+        .expect("valid inputs");
+    let ResponseOutputs {
+        q,
+        qd,
+        deflection,
+        deflection_rate: rate,
+        status,
+        steps,
+        rejected,
+        ..
+    } = out;
+    Run {
         n,
-        samples: s,
-        q: vec![0.0; n * s * 3],
-        qd: vec![0.0; n * s * 3],
-        deflection: vec![0.0; n * s * 3],
-        rate: vec![0.0; n * s * 3],
-        status: vec![0; n],
-        steps: vec![0; n],
-        rejected: vec![0; n],
-    };
-    simulate_response_batch(
-        robot,
-        q0s,
-        wrenches,
-        frame,
-        grid,
-        integrator,
-        ResponseBuffers {
-            q: &mut run.q,
-            qd: &mut run.qd,
-            deflection: &mut run.deflection,
-            deflection_rate: &mut run.rate,
-            status: &mut run.status,
-            steps: &mut run.steps,
-            rejected: &mut run.rejected,
-        },
-    )
-    .expect("valid inputs");
-    run
+        samples,
+        q,
+        qd,
+        deflection,
+        rate,
+        status,
+        steps,
+        rejected,
+    }
 }
 
 pub fn grid(dt: f64, duration: f64, sample_every: usize) -> TimeGrid {
