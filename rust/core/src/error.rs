@@ -1,12 +1,14 @@
 //! The one error type of the core.
 //!
-//! Errors are for inputs that are malformed (a negative mass, a NaN, a wrong length). What a
-//! simulation *finds* (a run that diverged, a peg that jammed) is never an error: it is a
-//! [`Status`](crate::Status) in the result.
+//! Errors are for inputs that are malformed (a negative mass, a NaN, a wrong length), or that
+//! ask for more output than the machine can hold. What a simulation *finds* (a run that
+//! diverged, a peg that jammed) is never an error: it is a [`Status`](crate::Status) in the
+//! result.
 //!
-//! Each variant names the offending field, the value and the allowed range, so that a caller can
-//! tell the user exactly what to change. The Python bindings map the variants one by one to
-//! Python exception classes that share the root `peginsert.PeginsertError`.
+//! Each variant names the offending field, the value and the allowed range (the memory's, the
+//! request and its size), so that a caller can tell the user exactly what to change. The Python
+//! bindings map the variants one by one to Python exception classes that share the root
+//! `peginsert.PeginsertError`, but for the memory's: Python's own `MemoryError`.
 
 use thiserror::Error;
 
@@ -52,6 +54,16 @@ pub enum Error {
         /// The smallest |sin(theta2)| accepted.
         min_abs_sin: f64,
     },
+    /// Output buffers that cannot be allocated: a size that overflows the address space, more
+    /// than the machine's memory (RAM and swap), or a request the allocator refuses. Checked
+    /// before anything is allocated or computed.
+    #[error("{what}: {message}")]
+    Memory {
+        /// The request: the simulation asked of (e.g. `simulate_insertion`), or the buffer.
+        what: String,
+        /// Its size and why it cannot be had, with what to ask for instead.
+        message: String,
+    },
 }
 
 impl Error {
@@ -76,6 +88,15 @@ impl Error {
             field: field.into(),
             found: found.into(),
             expected: expected.into(),
+        }
+    }
+
+    /// A [`Error::Memory`] from its parts.
+    #[must_use]
+    pub fn memory(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Memory {
+            what: what.into(),
+            message: message.into(),
         }
     }
 }
