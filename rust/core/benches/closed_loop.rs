@@ -50,8 +50,9 @@ use std::time::Instant;
 
 use peginsert_core::lanes::Isa;
 use peginsert_core::{
-    Command, Dtype, InsertionBuffers, InsertionSetup, Integrator, N_COLUMNS, OUTPUT_FIELDS,
-    OutputColumns, Profile, Scara, ScaraParams, Status, TimeGrid, batch, simulate_insertion_batch,
+    Command, Dtype, FieldView, InsertionBuffers, InsertionOutputs, InsertionSetup, Integrator,
+    N_COLUMNS, OUTPUT_FIELDS, Profile, Scara, ScaraParams, Status, TimeGrid, batch,
+    simulate_insertion_batch,
 };
 
 #[path = "closed_loop/breakdown.rs"]
@@ -249,66 +250,38 @@ pub(crate) fn setup<'a>(
     }
 }
 
-/// Every output field of one run, by dtype, in [`OUTPUT_FIELDS`] order.
-#[derive(Clone, PartialEq)]
-struct Outputs {
-    f64s: Vec<Vec<f64>>,
-    u32s: Vec<Vec<u32>>,
-    u8s: Vec<Vec<u8>>,
-}
+/// Every output field of one run: the core's own buffers.
+struct Outputs(InsertionOutputs);
 
 impl Outputs {
     fn new(n: usize, samples: usize, phases: usize) -> Self {
-        let len = |d: Dtype| -> Vec<usize> {
-            OUTPUT_FIELDS
-                .iter()
-                .filter(|f| f.dtype == d)
-                .map(|f| n * f.per_case.len(samples, phases).expect("small"))
-                .collect()
-        };
-        Self {
-            f64s: len(Dtype::F64).into_iter().map(|k| vec![0.0; k]).collect(),
-            u32s: len(Dtype::U32).into_iter().map(|k| vec![0; k]).collect(),
-            u8s: len(Dtype::U8).into_iter().map(|k| vec![0; k]).collect(),
-        }
+        Self(InsertionOutputs::try_new(n, samples, phases).expect("a small request"))
     }
 
     fn buffers(&mut self) -> InsertionBuffers<'_> {
-        let (mut f, mut u, mut b) = (
-            self.f64s.iter_mut(),
-            self.u32s.iter_mut(),
-            self.u8s.iter_mut(),
-        );
-        let columns: OutputColumns<'_> = (
-            std::array::from_fn(|_| f.next().expect("field").as_mut_slice()),
-            std::array::from_fn(|_| u.next().expect("field").as_mut_slice()),
-            std::array::from_fn(|_| b.next().expect("field").as_mut_slice()),
-        );
-        InsertionBuffers::from_columns(columns)
+        self.0.buffers()
     }
 
     /// The bits of every value, field after field (each field's per-case chunk for the first
     /// `k` of `n` cases).
     fn bits(&self, k: usize, n: usize) -> Vec<u64> {
         let mut out = Vec::new();
-        let mut take = |len: usize, bits: &mut dyn Iterator<Item = u64>| {
-            out.extend(bits.take(len / n * k));
-        };
-        for a in &self.f64s {
-            take(a.len(), &mut a.iter().map(|x| x.to_bits()));
-        }
-        for a in &self.u32s {
-            take(a.len(), &mut a.iter().map(|&x| u64::from(x)));
-        }
-        for a in &self.u8s {
-            take(a.len(), &mut a.iter().map(|&x| u64::from(x)));
+        for (_, view) in self.0.fields() {
+            match view {
+                FieldView::F64(a) => out.extend(a[..a.len() / n * k].iter().map(|x| x.to_bits())),
+                FieldView::U32(a) => out.extend(a[..a.len() / n * k].iter().map(|&x| u64::from(x))),
+                FieldView::U8(a) => out.extend(a[..a.len() / n * k].iter().map(|&x| u64::from(x))),
+            }
         }
         out
     }
 
     /// The status of every case.
     fn status(&self) -> &[u8] {
-        &self.u8s[0]
+        match self.0.fields().find(|(f, _)| f.name == "status") {
+            Some((_, FieldView::U8(a))) => a,
+            _ => unreachable!("the table has a u8 status"),
+        }
     }
 }
 

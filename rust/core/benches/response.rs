@@ -32,7 +32,7 @@ use std::time::Instant;
 
 use peginsert_core::lanes::Isa;
 use peginsert_core::{
-    ResponseBuffers, Scara, ScaraParams, Status, TimeGrid, WrenchFrame, batch,
+    ResponseOutputs, Scara, ScaraParams, Status, TimeGrid, WrenchFrame, batch,
     simulate_response_batch,
 };
 
@@ -71,58 +71,34 @@ fn workload(n: usize) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     (q0s, wrenches)
 }
 
-/// The output arrays of one run.
-#[derive(Clone, PartialEq)]
-struct Outputs {
-    q: Vec<f64>,
-    qd: Vec<f64>,
-    deflection: Vec<f64>,
-    rate: Vec<f64>,
-    status: Vec<u8>,
-    steps: Vec<u32>,
-    rejected: Vec<u32>,
-}
+/// The output arrays of one run: the core's own buffers.
+struct Outputs(ResponseOutputs);
 
 impl Outputs {
     fn new(n: usize, grid: &TimeGrid) -> Self {
-        let len = n * grid.n_samples() * 3;
-        Self {
-            q: vec![0.0; len],
-            qd: vec![0.0; len],
-            deflection: vec![0.0; len],
-            rate: vec![0.0; len],
-            status: vec![0; n],
-            steps: vec![0; n],
-            rejected: vec![0; n],
-        }
+        Self(ResponseOutputs::try_new(n, grid.n_samples()).expect("a small request"))
     }
 
-    /// The outputs of the first `k` cases.
-    fn prefix(&self, k: usize, grid: &TimeGrid) -> Self {
-        let len = k * grid.n_samples() * 3;
-        Self {
-            q: self.q[..len].to_vec(),
-            qd: self.qd[..len].to_vec(),
-            deflection: self.deflection[..len].to_vec(),
-            rate: self.rate[..len].to_vec(),
-            status: self.status[..k].to_vec(),
-            steps: self.steps[..k].to_vec(),
-            rejected: self.rejected[..k].to_vec(),
-        }
-    }
-
-    /// True when every value has the same bits as in `other` (NaN included).
-    fn bit_identical(&self, other: &Self) -> bool {
-        let same = |a: &[f64], b: &[f64]| {
-            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    /// True when every value of the first `k` cases has the same bits as in `other` (NaN
+    /// included).
+    fn same_prefix(&self, other: &Self, k: usize) -> bool {
+        let (a, b) = (&self.0, &other.0);
+        let len = k * a.sample_dims()[1] * 3;
+        let same = |x: &[f64], y: &[f64]| {
+            x.len() >= len
+                && y.len() >= len
+                && x[..len]
+                    .iter()
+                    .zip(&y[..len])
+                    .all(|(p, q)| p.to_bits() == q.to_bits())
         };
-        same(&self.q, &other.q)
-            && same(&self.qd, &other.qd)
-            && same(&self.deflection, &other.deflection)
-            && same(&self.rate, &other.rate)
-            && self.status == other.status
-            && self.steps == other.steps
-            && self.rejected == other.rejected
+        same(&a.q, &b.q)
+            && same(&a.qd, &b.qd)
+            && same(&a.deflection, &b.deflection)
+            && same(&a.deflection_rate, &b.deflection_rate)
+            && a.status[..k] == b.status[..k]
+            && a.steps[..k] == b.steps[..k]
+            && a.rejected[..k] == b.rejected[..k]
     }
 }
 
@@ -142,15 +118,7 @@ fn run(
             WrenchFrame::Hand,
             grid,
             peginsert_core::Integrator::Fixed,
-            ResponseBuffers {
-                q: &mut out.q,
-                qd: &mut out.qd,
-                deflection: &mut out.deflection,
-                deflection_rate: &mut out.rate,
-                status: &mut out.status,
-                steps: &mut out.steps,
-                rejected: &mut out.rejected,
-            },
+            out.0.buffers(),
         )
     })
     .expect("a pool of this size starts")
@@ -223,10 +191,10 @@ fn main() -> ExitCode {
             let worst = times.iter().copied().fold(0.0, f64::max);
             let identical = match &reference {
                 None => {
-                    reference = Some((isa, out.clone()));
+                    reference = Some((isa, std::mem::replace(&mut out, Outputs::new(k, &grid))));
                     true
                 }
-                Some((_, r)) => out.bit_identical(&r.prefix(k, &grid)),
+                Some((_, r)) => out.same_prefix(r, k),
             };
             all_identical &= identical;
             if isa == detected {
@@ -282,6 +250,7 @@ fn main() -> ExitCode {
         );
     }
     let (ref_isa, r) = reference.expect("the portable kernels always run");
+    let r = &r.0;
     let ok = r.status.iter().filter(|&&s| s == Status::Ok as u8).count();
     println!(
         "reference: {} threads=1; {ok}/{n} cases ok; last deflection sample {:.9e} m",

@@ -40,8 +40,8 @@ pub use contact::ContactLaw;
 pub use error::{Error, Result};
 pub use grid::TimeGrid;
 pub use insertion::{
-    Abort, Dtype, FieldValues, InsertionBuffers, InsertionOutputs, InsertionSetup, OUTPUT_FIELDS,
-    OutputColumns, OutputField, PEAK_KINDS, PerCase, resolved_force_scales,
+    Abort, Dtype, FieldValues, FieldView, InsertionBuffers, InsertionOutputs, InsertionSetup,
+    OUTPUT_FIELDS, OutputColumns, OutputField, PEAK_KINDS, PerCase, resolved_force_scales,
     simulate_insertion_batch,
 };
 pub use integrator::{Integrator, Tolerances};

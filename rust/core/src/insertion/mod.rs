@@ -59,7 +59,7 @@ use block::{Block, BlockOut, CaseSteps, KernelSetup};
 use kernel::insertion_block;
 use rate_bound::RateBound;
 
-pub use outputs::{FieldValues, InsertionOutputs};
+pub use outputs::{FieldValues, FieldView, InsertionOutputs};
 
 /// The force measures whose peaks are recorded per phase, in output order.
 pub const PEAK_KINDS: [&str; 6] = [

@@ -20,6 +20,17 @@ pub enum FieldValues {
     U8(Vec<u8>),
 }
 
+/// One field's values, borrowed (see [`InsertionOutputs::fields`]).
+#[derive(Debug, Clone, Copy)]
+pub enum FieldView<'a> {
+    /// A `float64` field.
+    F64(&'a [f64]),
+    /// A `uint32` field.
+    U32(&'a [u32]),
+    /// A `uint8` field.
+    U8(&'a [u8]),
+}
+
 /// The outputs of a batch of `N` cases with `S` samples (0: only the per-case summaries) and
 /// `P` phases: every field of [`OUTPUT_FIELDS`], zeroed, row-major.
 #[derive(Debug)]
@@ -67,6 +78,22 @@ impl InsertionOutputs {
             self.u32s.each_mut().map(Vec::as_mut_slice),
             self.u8s.each_mut().map(Vec::as_mut_slice),
         ))
+    }
+
+    /// Every field in [`OUTPUT_FIELDS`] order, borrowed: its entry and its values (row-major,
+    /// `(N, ...per case)`), to read a batch without taking the outputs apart.
+    pub fn fields(&self) -> impl Iterator<Item = (OutputField, FieldView<'_>)> {
+        let mut f64s = self.f64s.iter().map(|v| FieldView::F64(v));
+        let mut u32s = self.u32s.iter().map(|v| FieldView::U32(v));
+        let mut u8s = self.u8s.iter().map(|v| FieldView::U8(v));
+        OUTPUT_FIELDS.into_iter().map(move |f| {
+            let view = match f.dtype {
+                Dtype::F64 => f64s.next(),
+                Dtype::U32 => u32s.next(),
+                Dtype::U8 => u8s.next(),
+            };
+            (f, view.unwrap_or_else(|| unreachable!("by the table")))
+        })
     }
 
     /// Every field in [`OUTPUT_FIELDS`] order: its entry, the shape of its array
@@ -139,6 +166,30 @@ mod tests {
             };
             assert_eq!(dims, per_case, "{}", f.name);
         }
+    }
+
+    #[test]
+    fn the_view_reads_what_the_buffers_hold_field_by_field() {
+        let mut out = InsertionOutputs::try_new(2, 3, 1).unwrap();
+        let b = out.buffers();
+        b.depth[4] = 0.25;
+        b.steps[1] = 7;
+        b.status[0] = 3;
+        let seen: Vec<(&str, f64)> = out
+            .fields()
+            .map(|(f, v)| {
+                let sum = match v {
+                    FieldView::F64(a) => a.iter().sum(),
+                    FieldView::U32(a) => a.iter().map(|&x| f64::from(x)).sum(),
+                    FieldView::U8(a) => a.iter().map(|&x| f64::from(x)).sum(),
+                };
+                (f.name, sum)
+            })
+            .filter(|&(_, sum)| sum != 0.0)
+            .collect();
+        assert_eq!(seen, [("depth", 0.25), ("steps", 7.0), ("status", 3.0)]);
+        let names: Vec<&str> = out.fields().map(|(f, _)| f.name).collect();
+        assert_eq!(names, OUTPUT_FIELDS.map(|f| f.name));
     }
 
     #[test]
