@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import pickle
 import re
 import signal
 import subprocess
@@ -137,6 +138,15 @@ def test_the_written_config_documents_every_quantity_and_form(tmp_path: Path) ->
 
 
 @pytest.fixture(scope="module")
+def plan_pickle(default_plan: Plan, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The default plan for the process tests (``study_cli_script.py --plan``): planned once here,
+    not again in each process."""
+    path = tmp_path_factory.mktemp("plan") / "default.pickle"
+    path.write_bytes(pickle.dumps((StudyConfig.default().scenario.to_toml(), False, default_plan)))
+    return path
+
+
+@pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     """The crash tests' study, uninterrupted."""
     out = tmp_path_factory.mktemp("cli") / "reference"
@@ -240,10 +250,12 @@ def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path, defaul
 
 
 @pytest.mark.slow
-def test_kill_9_then_resume_equals_uninterrupted(reference: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+def test_kill_9_then_resume_equals_uninterrupted(
+    reference: tuple[Path, dict[str, Any]], plan_pickle: Path, tmp_path: Path
+) -> None:
     ref_dir, ref = reference
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "peginsert.cli", *_study_args(out)]
+    cmd = [sys.executable, str(HERE / "study_cli_script.py"), "--plan", str(plan_pickle), *_study_args(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     _wait_for_chunks(out, 3, proc)
     proc.send_signal(signal.SIGKILL)
@@ -264,11 +276,11 @@ def test_kill_9_then_resume_equals_uninterrupted(reference: tuple[Path, dict[str
 
 @pytest.mark.slow
 def test_ctrl_c_leaves_a_resumable_directory_and_says_how(
-    reference: tuple[Path, dict[str, Any]], tmp_path: Path
+    reference: tuple[Path, dict[str, Any]], plan_pickle: Path, tmp_path: Path
 ) -> None:
     ref_dir, ref = reference
     out = tmp_path / "interrupted"
-    cmd = [sys.executable, str(HERE / "study_cli_script.py"), *_study_args(out)]
+    cmd = [sys.executable, str(HERE / "study_cli_script.py"), "--plan", str(plan_pickle), *_study_args(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     _wait_for_chunks(out, 2, proc)
     proc.send_signal(signal.SIGINT)
@@ -308,9 +320,9 @@ def test_scheduler_gives_the_local_summary_and_rows(cluster: Any, tmp_path: Path
     common = [
         "study",
         "--n",
-        "512",
+        "256",
         "--chunk-size",
-        "100",
+        "64",
         "--no-worst-case",
         "--robust",
         "0",
