@@ -30,15 +30,14 @@ from peginsert.scenario import Scenario
 
 def _use_plan(path: str) -> None:
     """The study's planner answers the pickled scenario with the pickled plan."""
-    toml, baseline, plan = pickle.loads(Path(path).read_bytes())
+    toml, with_baseline, plan = pickle.loads(Path(path).read_bytes())
     real = workflow.plan_insertion
 
     def planned(scenario: Scenario, *, baseline: bool = True, **kw: Any) -> Plan:
-        if not kw and (scenario.to_toml(), baseline) == (toml, made_with_baseline):
+        if not kw and (scenario.to_toml(), baseline) == (toml, with_baseline):
             return plan
         return real(scenario, baseline=baseline, **kw)
 
-    made_with_baseline = baseline
     workflow.plan_insertion = planned  # type: ignore[assignment]
 
 
