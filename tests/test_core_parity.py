@@ -223,10 +223,8 @@ def test_a_study_whose_rows_break_the_rule_is_refused_at_config_time() -> None:
 
 
 @pytest.fixture(scope="module")
-def plan() -> Any:
-    from peginsert.planner import plan_insertion
-
-    return plan_insertion(Scenario.default(), baseline=False)
+def plan(planned: Any) -> Any:
+    return planned(Scenario.default(), baseline=False)
 
 
 def test_the_python_profile_is_the_core_depth_cmd(plan: Any) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -72,9 +73,9 @@ def _assert_ends_match_a_scan(s: Scenario, motion: object, m: object) -> None:
 
 
 @pytest.mark.parametrize("variant", ["default", "looser limit"])
-def test_the_margin_search_agrees_with_a_direct_scan(variant: str) -> None:
+def test_the_margin_search_agrees_with_a_direct_scan(variant: str, planned: Callable[..., Any]) -> None:
     s = Scenario.default() if variant == "default" else Scenario.default().replace(force_limit=150.0)
-    p = plan_insertion(s, baseline=False)
+    p = planned(s, baseline=False)
     m = p.margins["contact_stiffness"]
     assert m.assumed == s.contact.stiffness and 1.0 < m.upper_factor < 16.0
     _assert_ends_match_a_scan(s, p.recommended, m)
@@ -110,11 +111,9 @@ def test_friction_margin_and_the_verdict_names_a_thin_margin(plan: object) -> No
     assert thin == any(m.factor < 1.5 for m in plan.margins.values())  # type: ignore[attr-defined]
 
 
-def test_a_stiff_contact_is_verified_at_a_finer_step_not_refused() -> None:
+def test_a_stiff_contact_is_verified_at_a_finer_step_not_refused(plan: Any) -> None:
     """At dt = 1e-4 the step check refuses 2x the stiffness; the margin's runs resolve it."""
-    s = Scenario.default()
-    p = plan_insertion(s, baseline=False)
-    m = p.margins["contact_stiffness"]
+    m = plan.margins["contact_stiffness"]
     assert m.status_at_double in ("ok", "over_limit") and math.isfinite(m.peak_at_double_n)
 
 

@@ -5,12 +5,13 @@ monotone-cached search they use; the report and JSON of every form side by side.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 from quill_limits import assert_within_quill_limits
 
-from peginsert.planner import SETTINGS
+from peginsert.planner import SETTINGS, Plan
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.verify import verify_rows
 from peginsert.study import ROBUST_FORMS, PlanEvaluator, StudyConfig, ToleranceSpec, find_robust_plans
@@ -177,7 +178,9 @@ def test_the_constant_speed_is_judged_where_it_peaks(default_forms: RobustForms)
     np.testing.assert_allclose(short.peak_force_n, whole.peak_force_n, rtol=0, atol=1e-9)
 
 
-def test_the_report_and_json_put_every_form_side_by_side(default_forms: RobustForms) -> None:
+def test_the_report_and_json_put_every_form_side_by_side(
+    default_forms: RobustForms, planned: Callable[..., Plan]
+) -> None:
     from peginsert.study.report import study_dict
 
     d = default_forms.to_dict()
@@ -194,12 +197,11 @@ def test_the_report_and_json_put_every_form_side_by_side(default_forms: RobustFo
         ):
             assert f[key] is not None, key
     # Through the study summary: the JSON keys the issue names, and the printed table.
-    from peginsert.planner import plan_insertion
     from peginsert.study import run_study
 
     result = run_study(
         DEFAULT.tolerances,
-        PlanEvaluator.from_plan(plan_insertion(DEFAULT.scenario, baseline=False)),
+        PlanEvaluator.from_plan(planned(DEFAULT.scenario, baseline=False)),
         n=16,
         progress=False,
     )
@@ -223,12 +225,13 @@ def test_without_a_sensor_the_touch_triggered_forms_say_why() -> None:
     assert r.forms["segments"].achieved and r.forms["segments"].certified_by == "held-out rows"
 
 
-def test_the_study_figure_draws_every_form(default_forms: RobustForms, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_study_figure_draws_every_form(
+    default_forms: RobustForms, monkeypatch: pytest.MonkeyPatch, planned: Callable[..., Plan]
+) -> None:
     """The last row of the study figure: each form's force histories on the same held-out parts,
     and its held-out success (with the interval) against its cycle time."""
     pytest.importorskip("matplotlib")
     import peginsert.study.plots as study_plots
-    from peginsert.planner import plan_insertion
     from peginsert.study import run_study
     from peginsert.study.report import study_dict
 
@@ -236,7 +239,7 @@ def test_the_study_figure_draws_every_form(default_forms: RobustForms, monkeypat
     monkeypatch.setattr(study_plots, "_save", lambda fig, path: drawn.append(fig))
     result = run_study(
         DEFAULT.tolerances,
-        PlanEvaluator.from_plan(plan_insertion(DEFAULT.scenario, baseline=False)),
+        PlanEvaluator.from_plan(planned(DEFAULT.scenario, baseline=False)),
         n=16,
         progress=False,
     )

@@ -418,18 +418,17 @@ def test_study_refuses_n_past_the_sampler_bound() -> None:
         )
 
 
-def test_the_configuration_hash_does_not_depend_on_how_the_scenario_file_is_laid_out() -> None:
+def test_the_configuration_hash_does_not_depend_on_how_the_scenario_file_is_laid_out(planned: Any) -> None:
     import dataclasses
 
     import tomli_w
 
     from peginsert._toml import tomllib
-    from peginsert.planner import plan_insertion
     from peginsert.scenario import Scenario
     from peginsert.study import PlanEvaluator
     from peginsert.study._hashing import canonical_json
 
-    evaluator = PlanEvaluator.from_plan(plan_insertion(Scenario.default(), baseline=False))
+    evaluator = PlanEvaluator.from_plan(planned(Scenario.default(), baseline=False))
     # The same table written plainly (no comments, one number a line) hashes the same ...
     plain = dataclasses.replace(evaluator, scenario_toml=tomli_w.dumps(tomllib.loads(evaluator.scenario_toml)))
     assert plain.scenario_toml != evaluator.scenario_toml

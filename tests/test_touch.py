@@ -10,12 +10,12 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_call import run_cli
 
 from peginsert.controller import Controller
 from peginsert.errors import ConfigError, ParameterError
@@ -76,7 +76,9 @@ def run(
 
 
 @pytest.mark.parametrize("quantity", ["dz", "peg_chamfer_width"])
-def test_the_post_touch_history_does_not_depend_on_where_contact_happens(realtime_plan: Plan, quantity: str) -> None:
+def test_the_post_touch_history_does_not_depend_on_where_contact_happens(
+    realtime_plan: Plan, quantity: str, planned: Callable[..., Plan]
+) -> None:
     """Shift the contact depth, by the hole's height or by the peg's chamfer width. Under the
     touch-triggered plan of a real-time controller (under V+ the delay to the reaction depends
     on where in its cycle the detection falls: the same part reacts up to 16 ms later or sooner,
@@ -117,7 +119,7 @@ def test_the_post_touch_history_does_not_depend_on_where_contact_happens(realtim
     peaks = b.peak()
     assert np.max(np.abs(peaks - peaks[3])) < 3.0, peaks
     # The unguarded plan, shaped for the nominal contact depth, is pressed by the shift.
-    u = plan_insertion(DEFAULT, baseline=False).varying
+    u = planned(DEFAULT, baseline=False).varying
     assert u is not None
     pu = run(DEFAULT, rows_for(np.array([-6e-5, 0.0, 6e-5])), u.profile, u.window_start, u.cycle_time_s).peak()
     assert np.all(np.abs(pu[[0, 2]] - pu[1]) >= 0.25 * series_stiffness(s) * 6e-5), pu
@@ -302,14 +304,9 @@ def test_plan_with_a_sensor_from_the_command_line(tmp_path: Path) -> None:
     text = path.read_text()
     assert '[sensor]\nkind = "wrist"' in text
     assert Scenario.from_toml(path).sensor == WristSensor()
-    done = subprocess.run(
-        [sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path), "--no-baseline", "--json"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
-    d = json.loads(done.stdout)
+    rc, out, err = run_cli("plan", "--config", path, "--no-baseline", "--json")
+    assert rc == 0, err
+    d = json.loads(out)
     assert d["plan"]["touch_triggered"] and d["plan"]["trigger"]["detect_s"] is not None
 
 
@@ -349,13 +346,8 @@ def test_a_bad_sensor_is_a_config_error_naming_the_key(tmp_path: Path, sensor: s
     with pytest.raises(ConfigError) as err:
         Scenario.from_toml(path)
     assert err.value.field == field and err.value.source == str(path)
-    done = subprocess.run(
-        [sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert done.returncode == 2 and field in done.stderr and "Traceback" not in done.stderr
+    rc, out, err = run_cli("plan", "--config", path)
+    assert rc == 2 and out == "" and field in err and "Traceback" not in err
 
 
 def test_the_threshold_must_clear_the_noise() -> None:
@@ -385,13 +377,8 @@ def test_a_guard_speed_whose_stop_exceeds_the_limit_is_infeasible_with_the_large
     high = quiet.replace(force_limit=4.0)
     assert "not under the force limit" in (plan_insertion(high, baseline=False).feasibility.reason or "")
     path = _scenario_with(tmp_path, 'kind = "wrist"\n', motion=f"guard_speed = {1.5 * fits}")
-    done = subprocess.run(
-        [sys.executable, "-m", "peginsert.cli", "plan", "--config", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert done.returncode == 1 and "largest guard speed that fits" in done.stdout
+    rc, out, _ = run_cli("plan", "--config", path)
+    assert rc == 1 and "largest guard speed that fits" in out
     with pytest.raises(ParameterError) as e:
         quiet.replace(guard_speed=2.0)
     assert e.value.field == "guard_speed"
