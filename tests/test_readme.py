@@ -16,7 +16,9 @@ def _blocks(lang: str) -> list[str]:
 
 
 @pytest.mark.slow
-def test_python_examples_run() -> None:
+def test_python_examples_run(plan_once: None) -> None:
+    """Every Python block of the README, in order (the plans they make, each planned once: the
+    blocks plan the default scenario twice)."""
     blocks = _blocks("python")
     assert blocks, "the README has Python examples"
     for code in blocks:

@@ -111,14 +111,20 @@ def test_analyze_draws_what_to_tighten_from_the_table_it_prints(
 
     d, out = default_study
     png = tmp_path / "tighten.png"
+    # The figure drawn, and saved as it would be (one analysis: each takes seconds).
+    drawn: list[Any] = []
+    save = study_plots._save
+
+    def keep(fig: Any, path: Any) -> Any:
+        drawn.append(fig)
+        return save(fig, path)
+
+    monkeypatch.setattr(study_plots, "_save", keep)
     rc, text, err = _main("study", "--analyze", out, "--plot", png)
     assert rc == 0, err
     assert text.splitlines()[-1] == f"wrote the contributors' figure to {png}"
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    drawn: list[Any] = []
-    monkeypatch.setattr(study_plots, "_save", lambda fig, path: drawn.append(fig))
-    assert _main("study", "--analyze", out, "--plot", png, "--json", "--force")[0] == 0
     (fig,) = drawn
     c = d["contributors"]
     (tornado,) = [a for a in fig.axes if a.get_title().startswith("what to tighten")]
