@@ -164,6 +164,52 @@ def test_the_rare_estimate_is_needed_exactly_where_the_rows_cannot_certify() -> 
     assert rare_design_sizes(config, 8192, 0.9998) == [4096, 8192]
 
 
+@pytest.mark.parametrize("free_certifies", [True, False])
+def test_a_floored_varying_design_not_certified_is_designed_again_without_its_floor(
+    monkeypatch: pytest.MonkeyPatch, free_certifies: bool
+) -> None:
+    """The sequential design's order, with the designs and estimates replaced by stand-ins that
+    log their calls: the varying form held to the segments' floor and not certified is designed
+    again on the same parts without it; that design, certified, is the answer, before any larger
+    sample; not certified, the doubling goes on (the larger sizes have no floor)."""
+    import peginsert.study.robust as robust
+
+    calls: list[tuple[int, float | None]] = []
+
+    class Stand:
+        achieved = True
+
+        def __init__(self, size: int, floor: float | None) -> None:
+            self.size, self.floor, self.parameters = size, floor, {"crossing_speed_mps": 1e-3}
+
+        def certifies(self, p: float) -> bool:
+            return self.size == 4096 or (self.floor is None and free_certifies)
+
+    def design(form: str, config: object, rows: object, keys: object, target: float, size: int, *a: object) -> Stand:
+        calls.append((size, a[-1]))  # type: ignore[arg-type]
+        return Stand(size, a[-1])  # type: ignore[arg-type]
+
+    monkeypatch.setattr(robust, "_design", design)
+    monkeypatch.setattr(robust, "_judge", lambda plan, *a: plan)
+    monkeypatch.setattr(robust, "_estimate_rare", lambda plan, *a: plan)
+    config = StudyConfig.default()
+    n = 4096
+    design_rows = (np.zeros((n, 15)), np.zeros(n, dtype=np.uint64), np.ones(n, dtype=bool))
+    got = robust._design_until_certified(
+        "varying", config, 0.999, design_rows, ({}, np.zeros(0, dtype=np.uint64)), None, {1024: 2e-3}, config.rare
+    )
+    if free_certifies:
+        assert calls == [(1024, 2e-3), (1024, None)] and got.size == 1024 and got.floor is None
+    else:
+        assert calls == [(1024, 2e-3), (1024, None), (2048, None), (4096, None)] and got.size == 4096
+    # Without a floor at a size there is no second design there.
+    calls.clear()
+    robust._design_until_certified(
+        "varying", config, 0.999, design_rows, ({}, np.zeros(0, dtype=np.uint64)), None, {}, config.rare
+    )
+    assert calls == ([(1024, None)] if free_certifies else [(1024, None), (2048, None), (4096, None)])
+
+
 @settings(max_examples=60)
 @given(
     uppers=st.lists(st.floats(1e-6, 1e-3), min_size=len(ROBUST_FORMS), max_size=len(ROBUST_FORMS)),

@@ -582,12 +582,20 @@ def _design_until_certified(
     judged and its failure rate estimated; while that estimate does not certify the request, on
     twice as many (a larger sample is a more demanding design, so a slower plan). The segments
     form leaves its crossing speed at each size in ``floors``; the varying form's floor is the one
-    of its own size (a speed known to meet the target on those parts), else none."""
+    of its own size (a speed known to meet the target on those parts), else none. Held to that
+    floor and not certified, the varying form is designed once more on the same parts without it
+    (slower where the parts need it) before a larger sample: on the default study at 99.9 % the
+    floored 1,024-part design missed by 8 ppm (its interval's upper end 1,008 ppm) and the
+    doubling went on to 4,096 parts, 60 s for a 0.827 s plan, where the same parts without the
+    floor certified a 0.595 s one. Its estimate reuses the size's draw, so ``verify --study``
+    reproduces either from the form and the design size."""
     rows, keys, captured = design
     plan = _failed(form, 0, "no design sample")
     for size in rare_design_sizes(config, rows.shape[0], probability):
         c = captured[:size]
-        plan = _design(form, config, rows[:size][c], keys[:size][c], 1.0, size, threads, floors.get(size))
+        parts = (rows[:size][c], keys[:size][c])
+        floor = floors.get(size)
+        plan = _design(form, config, *parts, 1.0, size, threads, floor)
         if not plan.achieved:
             return plan
         if form == "segments":
@@ -595,6 +603,12 @@ def _design_until_certified(
         plan = _estimate_rare(_judge(plan, config, *held, threads), config, threads, settings)
         if plan.certifies(probability):
             break
+        if floor is not None:
+            free = _design(form, config, *parts, 1.0, size, threads, None)
+            if free.achieved:
+                free = _estimate_rare(_judge(free, config, *held, threads), config, threads, settings)
+                if free.certifies(probability):
+                    return free
     return plan
 
 
