@@ -584,12 +584,15 @@ def _design_until_certified(
     form leaves its crossing speed at each size in ``floors``; the varying form's floor is the one
     of its own size (a speed known to meet the target on those parts), else none. Held to that
     floor and not certified, the varying form is designed once more on the same parts without it
-    (slower where the parts need it) before a larger sample: on the default study at 99.9 % the
-    floored 1,024-part design missed by 8 ppm (its interval's upper end 1,008 ppm) and the
-    doubling went on to 4,096 parts, 60 s for a 0.827 s plan, where the same parts without the
-    floor certified a 0.595 s one. Its estimate reuses the size's draw, so ``verify --study``
-    reproduces either from the form and the design size."""
+    (slower where the parts need it) before a larger sample (docs/method.md, "Rare failure
+    rates", has the default study's case). Its estimate reuses the size's draw, so ``verify
+    --study`` reproduces either from the form and the design size."""
     rows, keys, captured = design
+
+    def judged(plan: RobustPlan) -> RobustPlan:
+        """The design judged on the held-out rows, its failure rate estimated."""
+        return _estimate_rare(_judge(plan, config, *held, threads), config, threads, settings)
+
     plan = _failed(form, 0, "no design sample")
     for size in rare_design_sizes(config, rows.shape[0], probability):
         c = captured[:size]
@@ -600,13 +603,13 @@ def _design_until_certified(
             return plan
         if form == "segments":
             floors[size] = plan.parameters["crossing_speed_mps"]
-        plan = _estimate_rare(_judge(plan, config, *held, threads), config, threads, settings)
+        plan = judged(plan)
         if plan.certifies(probability):
             break
         if floor is not None:
             free = _design(form, config, *parts, 1.0, size, threads, None)
             if free.achieved:
-                free = _estimate_rare(_judge(free, config, *held, threads), config, threads, settings)
+                free = judged(free)
                 if free.certifies(probability):
                     return free
     return plan
