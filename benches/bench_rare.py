@@ -2,12 +2,15 @@
 rate on the default study against plain Monte Carlo on many more parts. Run on demand, never in
 CI::
 
-    python benches/bench_rare.py [--form varying] [--n 200000] [--seeds 3] [--json out.json]
+    python benches/bench_rare.py [--form varying] [--probability 0.99] [--n 200000] [--seeds 3] [--json out.json]
 
-The form is designed as ``peginsert study`` designs it (the default study at p = 0.99); its
-failure rate is then estimated (a) by :func:`peginsert.study.rare.estimate_failure` with the
-default settings, for ``--seeds`` seeds, and (b) by plain Monte Carlo on ``--n`` parts drawn
-from the same population (Clopper-Pearson interval). Check next to the timing: the two
+The form is designed as ``peginsert study --robust P`` designs it (the default study at
+``--probability``, default 0.99; the segments form is designed before the varying one, whose
+floor it sets); its failure rate is then estimated (a) by the study itself where the request
+needs a rare-event estimate (0.999 and beyond), (b) by
+:func:`peginsert.study.rare.estimate_failure` with the default settings, for ``--seeds`` seeds,
+and (c) by plain Monte Carlo on ``--n`` parts drawn from the same population (Clopper-Pearson
+interval). Check next to the timing: the two
 intervals overlap (``extra_info["correct"]``). The figures, with the machine, go to
 ``benches/README.md``.
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -29,6 +33,7 @@ from bench_response import machine_info  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--form", default="varying")
+    ap.add_argument("--probability", type=float, default=0.99)
     ap.add_argument("--n", type=int, default=200_000)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--json")
@@ -43,15 +48,20 @@ def main() -> None:
 
     config = StudyConfig.default()
     t = time.perf_counter()
-    plan = find_robust_plans(config, forms=[args.form]).forms[args.form]
+    forms = ["segments", args.form] if args.form == "varying" else [args.form]
+    plan = find_robust_plans(config, probability=args.probability, forms=forms).forms[args.form]
     design_s = time.perf_counter() - t
+    print(f"{args.form} designed at p = {args.probability}: {plan.cycle_time_s:.3f} s in {design_s:.1f} s", flush=True)
+    rare = []
+    if plan.rare is not None:
+        rare.append({"seconds": math.nan, "source": "the study's own estimate", **plan.rare.to_dict()})
+        print(f"the study's estimate: {plan.rare.summary()}", flush=True)
     evaluator = form_evaluator(plan, config)
     severity = plan_severity(evaluator, config.scenario.force_limit)
-    rare = []
     for seed in range(args.seeds):
         t = time.perf_counter()
         e = estimate_failure(severity, config.tolerances, rng=seed)
-        rare.append({"seconds": time.perf_counter() - t, **e.to_dict()})
+        rare.append({"seconds": time.perf_counter() - t, "source": f"seed {seed}", **e.to_dict()})
         print(f"seed {seed}: {e.summary()} in {rare[-1]['seconds']:.1f} s", flush=True)
 
     # Plain Monte Carlo on parts after the study's own (random sampler: any n).
@@ -75,6 +85,7 @@ def main() -> None:
     result = {
         "machine": machine_info(None),
         "form": args.form,
+        "probability": args.probability,
         "cycle_time_s": plan.cycle_time_s,
         "design_s": design_s,
         "rare_event": rare,

@@ -25,6 +25,7 @@ from peginsert.planner import Plan, guard_speed_limit, plan_insertion, stop_forc
 from peginsert.planner.guard import series_stiffness
 from peginsert.planner.settings import SETTINGS
 from peginsert.planner.touch import GuardWindow, contact_depths, crossing_moves
+from peginsert.planner.verify import react_times
 from peginsert.profile import CommandProfile
 from peginsert.report import plan_report
 from peginsert.scenario import Scenario
@@ -148,15 +149,15 @@ def test_the_python_command_is_the_one_the_core_follows(touch_plan: Plan) -> Non
 
 
 def test_a_case_with_noise_is_the_same_whatever_runs_beside_it(quiet: Scenario) -> None:
-    # A threshold the contact's first force (its damping) does not jump past, so that the noise
-    # decides at which sample the force is seen over it.
-    s = quiet.replace(sensor=WristSensor(noise_n=7.9, threshold_n=40.0))
+    # A threshold near the noise, so that the noise decides at which sample the force is seen
+    # over it; the holes no lower than the armed window reaches, so that every part reacts.
+    s = quiet.replace(sensor=WristSensor(noise_n=1.0, threshold_n=5.5))
     plan = plan_insertion(quiet, baseline=False)
     m = plan.varying
     assert m is not None and m.command is not None
     rng = np.random.default_rng(4)
     rows = np.tile(s.row(), (19, 1))
-    rows[:, COL["dz"]] = rng.uniform(-8e-5, 8e-5, 19)
+    rows[:, COL["dz"]] = rng.uniform(-2e-5, 8e-5, 19)
     rows[:, COL["friction"]] = rng.uniform(0.08, 0.15, 19)
     keys = rng.integers(0, 2**63, 19, dtype=np.uint64)
     kw = {"sample_every": 7, "case_keys": keys}
@@ -171,7 +172,117 @@ def test_a_case_with_noise_is_the_same_whatever_runs_beside_it(quiet: Scenario) 
                 assert np.array_equal(a, x, equal_nan=a.dtype.kind == "f"), name
     # The noise matters: the same rows with other keys detect at some other sample.
     other = run(s, rows, m.command, m.window_start, m.cycle_time_s, case_keys=keys + np.uint64(1))
+    assert np.all(np.isfinite(both[0].detect_time)) and np.all(np.isfinite(other.detect_time))
     assert not np.array_equal(other.detect_time, both[0].detect_time)
+
+
+@pytest.mark.parametrize("end", ["finish", "crossing"])
+def test_a_case_stopped_at_its_own_end_is_the_case_run_until_then(touch_plan: Plan, quiet: Scenario, end: str) -> None:
+    """``reacted_end`` stops each case that reacted at its own end: ``settle`` after its finish
+    comes to rest, or after its crossing ends. Each case of the batch (its hole height, friction
+    and sensor noise its own, so that the cases react at different times) is then, bit for bit,
+    the same case run alone on a grid that ends at the first step at or after that end (the
+    peaks, the final depth, the detection, the steps, and every sample up to the end; NaN
+    after). On two threads the same, and the batch takes fewer steps than one run to the latest
+    end."""
+    # The hole no lower than the plan's armed window reaches (a part it misses does not react).
+    s = quiet.replace(sensor=WristSensor(noise_n=1.0, threshold_n=5.5))
+    m = touch_plan.varying
+    assert m is not None and m.command is not None and s.timing is not None
+    c = m.command
+    rng = np.random.default_rng(11)
+    n = 12
+    rows = np.tile(s.row(), (n, 1))
+    rows[:, COL["dz"]] = rng.uniform(-2e-5, 8e-5, n)
+    rows[:, COL["friction"]] = rng.uniform(0.08, 0.15, n)
+    keys = rng.integers(0, 2**63, n, dtype=np.uint64)
+    settle = 0.01
+    kw = {"sample_every": 1, "case_keys": keys, "reacted_end": (end, settle)}
+    latest = c.latest_end(s.timing.max_delay)
+    batches = [run(s, rows, c, m.window_start, latest, threads=th, **kw) for th in (1, 2)]
+    full = run(s, rows, c, m.window_start, latest, sample_every=1, case_keys=keys)
+    react = react_times(s, batches[0].detect_time, keys) + m.window_start
+    assert np.all(np.isfinite(react)) and np.ptp(react) > 10 * s.dt
+    own = (c.finish_ends(react) if end == "finish" else react + c.crossing.end_time) + settle - m.window_start
+    steps = np.ceil(own / s.dt - 1e-9).astype(int)
+    assert np.all(steps < full.steps)
+    for i in range(n):
+        alone = simulate_insertion_batch(
+            s.robot,
+            s.q0,
+            rows[i : i + 1],
+            [c.window(m.window_start)],
+            s.contact,
+            sensor=s.sensor,
+            controller=s.controller,
+            case_keys=keys[i : i + 1],
+            duration=steps[i] * s.dt,
+            dt=s.dt,
+            sample_every=1,
+        )
+        assert alone.steps[0] == steps[i]
+        for b in batches:
+            for name in ("peaks", "final_depth", "detect_time", "first_contact", "steps", "status"):
+                a, x = np.asarray(getattr(alone, name))[0], np.asarray(getattr(b, name))[i]
+                assert np.array_equal(a, x, equal_nan=a.dtype.kind == "f"), (name, i)
+            k = steps[i] + 1
+            assert np.array_equal(b.force_hand[i, :k], alone.force_hand[0])
+            assert np.array_equal(b.depth[i, :k], alone.depth[0])
+            assert np.all(np.isnan(b.depth[i, k:]))
+    assert int(batches[0].steps.sum()) < int(full.steps.sum())
+
+
+def test_under_error_control_a_case_stops_at_its_own_end_whatever_runs_beside_it(
+    touch_plan: Plan, quiet: Scenario
+) -> None:
+    """With error-controlled steps, ``reacted_end`` stops each case that reacted at its finish's
+    rest plus the settle: the same bits alone and in the batch, fewer steps than the run to the
+    latest end, its samples NaN from the first after its end, and its final depth the fixed
+    step's to 1 um."""
+    s = quiet.replace(sensor=WristSensor(noise_n=1.0, threshold_n=5.5))
+    m = touch_plan.varying
+    assert m is not None and m.command is not None and s.timing is not None
+    c = m.command
+    rng = np.random.default_rng(5)
+    n = 10
+    rows = np.tile(s.row(), (n, 1))
+    rows[:, COL["dz"]] = rng.uniform(-2e-5, 8e-5, n)
+    keys = rng.integers(0, 2**63, n, dtype=np.uint64)
+    latest = c.latest_end(s.timing.max_delay)
+    kw = {"sample_every": 10, "case_keys": keys, "tolerances": (1e-4, 1e-8, 0.5)}
+    ended = run(s, rows, c, m.window_start, latest, reacted_end=("finish", 0.01), **kw)
+    full = run(s, rows, c, m.window_start, latest, **kw)
+    fixed = run(s, rows, c, m.window_start, latest, case_keys=keys, reacted_end=("finish", 0.01))
+    assert np.all(ended.status == Status.OK) and np.all(ended.steps < full.steps)
+    react = react_times(s, ended.detect_time, keys) + m.window_start
+    own = c.finish_ends(react) + 0.01 - m.window_start
+    for i in (0, 4, 9):
+        alone = run(
+            s,
+            rows[i : i + 1],
+            c,
+            m.window_start,
+            latest,
+            reacted_end=("finish", 0.01),
+            **(kw | {"case_keys": keys[i : i + 1]}),
+        )
+        for name in ("peaks", "final_depth", "detect_time", "steps", "depth"):
+            a, x = np.asarray(getattr(alone, name))[0], np.asarray(getattr(ended, name))[i]
+            assert np.array_equal(a, x, equal_nan=True), (name, i)
+        after = ended.t > own[i] + 1e-9
+        assert after.any() and np.all(np.isnan(ended.depth[i, after]))
+        assert np.all(np.isfinite(ended.depth[i, ~after]))
+    np.testing.assert_allclose(ended.final_depth, fixed.final_depth, atol=1e-6, rtol=0)
+
+
+def test_reacted_end_must_name_its_end_and_a_time(touch_plan: Plan, quiet: Scenario) -> None:
+    m = touch_plan.varying
+    assert m is not None and m.command is not None
+    rows = quiet.row()[None, :]
+    for bad, field in [(("bore", 0.01), "reacted_end"), (("finish", -1.0), "reacted_end[1]"), ((0.01,), "reacted_end")]:
+        with pytest.raises(ParameterError) as e:
+            run(quiet, rows, m.command, m.window_start, m.cycle_time_s, reacted_end=bad)
+        assert e.value.field == field
 
 
 def test_the_guard_speed_bound_is_the_stop_force(quiet: Scenario) -> None:

@@ -227,6 +227,7 @@ def simulate_insertion(
     tolerances: tuple[float, float, float] | None = None,
     sample_every: int | None = None,
     threads: int | None = None,
+    reacted_end: tuple[str, float] | None = None,
 ) -> dict[str, NDArray[Any]]:
     """Batched closed-loop insertion with contact. ``scenarios`` has shape (N, 15), columns
     ``SCENARIO_COLUMNS`` (each row carries its contact stiffness and damping); ``commands_`` are ``(profile, reaction)`` with a profile
@@ -235,7 +236,9 @@ def simulate_insertion(
     ``command_ids`` (N,) picks one per case and ``case_keys`` (N,) keys its sensor noise;
     ``sensor_`` is ``(sample_period, noise_n, threshold_n, measure, latency, signal_cycle)``; ``abort`` is
     ``(PEAK_KINDS index, level)``; ``tolerances`` ``(rtol, atol, force_tol)`` takes
-    error-controlled steps. Returns ``t``, ``force_hand``, ``moment_hand``, ``sensor_moment``,
+    error-controlled steps; ``reacted_end`` ``("finish" | "crossing", seconds)`` stops a case
+    that reacted that long after its finish comes to rest or its crossing ends (None: at the
+    grid's end). Returns ``t``, ``force_hand``, ``moment_hand``, ``sensor_moment``,
     ``pose_hole`` (N, S, 3), ``depth``, ``depth_cmd``, ``penetration`` (N, S), ``peaks``
     (N, P, len(PEAK_KINDS)), ``final_depth``, ``first_contact``, ``detect_time``, ``steps``,
     ``rejected``, ``status`` (N,); the per-sample arrays have S = 0 when ``sample_every`` is

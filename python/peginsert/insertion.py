@@ -15,6 +15,7 @@ turns with the tool.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -145,6 +146,12 @@ class InsertionBatch:
                 case[name] = np.asarray(a)
         case["status"] = Status(case["status"])
         return Insertion(self.t, **case, phase_names=self.phase_names)
+
+    def take(self, index: ArrayLike) -> InsertionBatch:
+        """The cases ``index`` (integers, shape (M,)), in that order, as a batch."""
+        i = np.asarray(index, dtype=np.intp)
+        rows = {name: np.asarray(getattr(self, name))[i] for name, _, _ in OUTPUT_FIELDS}
+        return InsertionBatch(t=self.t, phase_names=self.phase_names, **rows)
 
     def peak(self, kind: str = "resultant", phase: str | None = None) -> NDArray[np.float64]:
         """Per case, the peak of measure ``kind`` over all phases or in one, shape (N,)."""
@@ -278,6 +285,7 @@ def simulate_insertion_batch(
     abort_above: tuple[str, float] | None = None,
     tolerances: tuple[float, float, float] | None = None,
     threads: int | None = None,
+    reacted_end: tuple[str, float] | None = None,
 ) -> InsertionBatch:
     """Verify ``N`` insertions in one Rust call, GIL released: case ``i`` is scenario row
     ``scenarios[i]`` following ``commands[command_ids[i]]`` (default: all the first), its sensor
@@ -292,7 +300,10 @@ def simulate_insertion_batch(
     ``Status.OVER_LIMIT``, its peaks so far kept): for searches that need only the verdict.
     ``tolerances = (rtol, atol, force_tol)`` takes error-controlled steps
     (:class:`~peginsert.integrator.ErrorControl`; ``dt`` is then the first step and the base of
-    the samples); None: the fixed step ``dt``.
+    the samples); None: the fixed step ``dt``. ``reacted_end = ("finish", s)`` stops a case that
+    reacted to a touch ``s`` seconds after its finish move comes to rest, ``("crossing", s)``
+    ``s`` seconds after its crossing ends (its outputs are those of the case run until then, its
+    samples after it NaN); None (default): every case runs for ``duration``.
     """
     if not isinstance(robot, _core.Scara):
         raise ParameterError("robot", type(robot).__name__, "a peginsert.Scara")
@@ -328,6 +339,14 @@ def simulate_insertion_batch(
         if abort_above[0] not in PEAK_KINDS:
             raise ParameterError("abort_above[0]", abort_above[0], f"one of {', '.join(PEAK_KINDS)}")
         abort = (_kind_index(abort_above[0]), float(abort_above[1]))
+    if reacted_end is not None:
+        ok = isinstance(reacted_end, tuple) and len(reacted_end) == 2 and reacted_end[0] in ("finish", "crossing")
+        if not ok:
+            raise ParameterError("reacted_end", reacted_end, "('finish' or 'crossing', seconds >= 0) or None")
+        after = float(reacted_end[1])
+        if not (math.isfinite(after) and after >= 0.0):
+            raise ParameterError("reacted_end[1]", reacted_end[1], "finite and >= 0 (s)")
+        reacted_end = (str(reacted_end[0]), after)
     if duration is None:
         delay = 0.0 if sensor is None else sensor.latency + (0.0 if controller is None else controller.cycle)
         duration = max(latest_end(p, delay) for p in commands) + 0.05
@@ -348,6 +367,7 @@ def simulate_insertion_batch(
         tolerances=tolerances,
         sample_every=sample_every,
         threads=threads,
+        reacted_end=reacted_end,
     )
     record(n, float(duration), float(dt))
     return InsertionBatch(phase_names=names, **out)

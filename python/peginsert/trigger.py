@@ -126,15 +126,17 @@ class TouchTriggered:
         ends = t0 + _trapezoid_times(self.target - z0, v0, max(self.finish_speed, v0), self.acceleration)[3]
         return np.asarray(ends, dtype=np.float64)
 
-    def depth_at(self, t: float, react_at: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The commanded depth at profile time ``t`` (s) of cases reacting at ``react_at`` (s;
-        NaN: no reaction), vectorised (m)."""
+    def depth_at(self, t: float | NDArray[np.float64], react_at: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The commanded depth at profile time ``t`` (s; one time, or one per case) of cases
+        reacting at ``react_at`` (s; NaN: no reaction), vectorised (m)."""
         react_at = np.asarray(react_at, dtype=np.float64)
-        z = np.full(react_at.shape, self.profile.at(t)[0])
-        done = np.isfinite(react_at) & (react_at <= t)
+        times = np.broadcast_to(np.asarray(t, dtype=np.float64), react_at.shape)
+        z = np.array(self.profile.sample(times.ravel())[0], dtype=np.float64).reshape(react_at.shape)
+        done = np.isfinite(react_at) & (react_at <= times)
         if not done.any():
             return z
         r = react_at[done]
+        t = times[done]
         anchor, _ = self.profile.sample(r)
         tau = t - r
         crossing, _ = self.crossing.sample(np.minimum(tau, self.crossing.end_time))

@@ -76,12 +76,14 @@ def simulate_resolved(
     sample_every: int | None = None,
     abort_above: tuple[str, float] | None = None,
     threads: int | None = None,
+    reacted_end: tuple[str, float] | None = None,
 ) -> InsertionBatch:
     """:func:`~peginsert.insertion.simulate_insertion_batch` of ``rows`` (N, 15) under
     ``scenario``'s robot, pose, contact, step and integrator, each case at the first of ``dt``,
     ``dt/2``, ... that resolves the forces it may reach (see the module docstring). The samples,
     when asked for, are at the times of ``dt`` and ``sample_every`` whatever the case's step.
-    A touch-triggered command reacts to ``sensor`` as the scenario's controller times it."""
+    A touch-triggered command reacts to ``sensor`` as the scenario's controller times it;
+    ``reacted_end`` as :func:`~peginsert.insertion.simulate_insertion_batch` has it."""
     s = scenario
     n = rows.shape[0]
     ids = np.zeros(n, dtype=np.int64) if command_ids is None else np.asarray(command_ids, dtype=np.int64)
@@ -115,6 +117,7 @@ def simulate_resolved(
             abort_above=abort_above,
             tolerances=s.step_tolerances,
             threads=threads,
+            reacted_end=reacted_end,
         )
         peak = batch.peak("resultant")
         read = np.isin(batch.status, _READ)

@@ -366,7 +366,7 @@ def design_touch_plan(
     noise keyed by ``keys``) is at least ``target``: the crossing searched with a gentle bore,
     judged where the crossing ends, 10 ms after it (for the varying form, the margin gain, after
     measuring the margin; for segments, the crossing speed), then the bore speed with the whole
-    plan verified. ``window`` defaults to the parts' own (:meth:`GuardWindow.of_rows`),
+    plan verified; each part judged at its own end (:func:`~peginsert.planner.verify.verify_rows`). ``window`` defaults to the parts' own (:meth:`GuardWindow.of_rows`),
     ``v_guard`` to the largest whose stop (:func:`~peginsert.planner.guard.stop_force`, on the
     stiffest contact among the parts) stays within ``guard_force_fraction`` of the limit (and
     full speed)."""
@@ -393,11 +393,12 @@ def design_touch_plan(
         command, start = guarded_command(s, window, v_guard, crossing_of(x), v_bore)
         assert s.timing is not None
         cycle = command.latest_end(s.timing.max_delay)
-        # A crossing is judged where it ends (the latest reaction's), after a short hold: a part
-        # still on its chamfer lags its command there.
-        stop = None if whole else command.arm_until + s.timing.max_delay + command.crossing.end_time
+        # A crossing is judged where each part's ends, after a short hold: a part still on its
+        # chamfer lags its command there.
         sel = slice(None) if idx is None else idx
-        v = verify_rows(s, rows[sel], keys[sel], command, start, cycle, stop_time=stop, abort=True, threads=threads)
+        v = verify_rows(
+            s, rows[sel], keys[sel], command, start, cycle, crossing_only=not whole, abort=True, threads=threads
+        )
         ok = v.inserted
         tried.append((what, x if what != "bore" else v_bore, float(np.mean(ok)) if idx is None else math.nan))
         return ok

@@ -13,7 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peginsert.controller import reaction_times
-from peginsert.insertion import InsertionBatch
+from peginsert.geometry import chamfer_depth_arrays
+from peginsert.insertion import SCENARIO_COLUMNS, InsertionBatch
 from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.results import Motion, Segment
 from peginsert.planner.settings import SETTINGS
@@ -207,36 +208,74 @@ def verify_rows(
     stop_time: float | None = None,
     settle: float = 0.01,
     abort: bool = False,
+    crossing_only: bool = False,
     threads: int | None = None,
 ) -> RowVerdicts:
     """Verify ``command`` on the parts of scenario rows ``rows`` (N, 15), their sensor noise
     keyed by ``keys`` (N,), simulated from profile time ``window_start`` until ``cycle_time_s``
     (the command's latest end) or ``stop_time`` if sooner, plus ``settle``; each part is judged
     against where its own command then is. With ``abort``, a part stops as soon as its force
-    passes the limit (its peak is then only known to exceed it): for searches."""
+    passes the limit (its peak is then only known to exceed it): for searches.
+
+    A touch-triggered command's parts that react are each judged at their own end: ``settle``
+    after their finish comes to rest, or with ``crossing_only`` (for searches of the crossing)
+    ``settle`` after their crossing ends, where each part's finish starts; the parts that do not
+    react, at the run's end (with ``crossing_only``, the latest reaction's crossing end). The
+    parts run in the order of their first contact, so that the core's blocks of parts that end
+    together stop together; each part's result does not depend on the order."""
     s = scenario
+    triggered = isinstance(command, TouchTriggered)
+    if crossing_only and isinstance(command, TouchTriggered):
+        assert s.timing is not None
+        stop_time = command.arm_until + s.timing.max_delay + command.crossing.end_time
     stop = cycle_time_s if stop_time is None else min(stop_time, cycle_time_s)
+    order = np.argsort(contact_order(rows), kind="stable") if triggered else None
     batch = simulate_resolved(
         s,
-        rows,
+        rows if order is None else rows[order],
         [command.window(window_start)],
         sensor=_sensor_for(s, [command]),
-        case_keys=keys,
+        case_keys=keys if order is None else np.asarray(keys)[order],
         duration=stop - window_start + settle,
         abort_above=(s.force_limit_kind, s.force_limit) if abort else None,
         threads=threads,
+        reacted_end=(("crossing" if crossing_only else "finish"), settle) if triggered else None,
     )
+    if order is not None:
+        batch = batch.take(np.argsort(order))
     detect = batch.detect_time + window_start
     react_at = react_times(s, batch.detect_time, np.asarray(keys, dtype=np.uint64)) + window_start
-    target = (
-        np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, stop + settle)
-    )
+    at = np.full(len(rows), stop + settle)
+    if crossing_only and isinstance(command, TouchTriggered):
+        reacted = np.isfinite(react_at)
+        at[reacted] = react_at[reacted] + command.crossing.end_time + settle
+    target = np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, at)
     cycle = np.full(len(rows), cycle_time_s)
     if isinstance(command, TouchTriggered):
         reacted = np.isfinite(react_at)
         cycle[reacted] = command.finish_ends(react_at[reacted])
         cycle[~reacted] = command.profile.end_time
     return row_verdicts(s, batch, target, cycle_time_s=cycle, detect_time_s=detect)
+
+
+def contact_order(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A key per scenario row (N, 15) that orders the parts by when a descent first touches
+    them: the command's depth of the first contact with the chamfer (m; ``+inf`` for a part not
+    captured)."""
+    c = {name: rows[:, i] for i, name in enumerate(SCENARIO_COLUMNS)}
+    z = chamfer_depth_arrays(
+        c["peg_width"],
+        c["peg_chamfer_width"],
+        c["peg_chamfer_angle"],
+        c["hole_width"],
+        c["hole_chamfer_width"],
+        c["hole_chamfer_angle"],
+        c["dx"],
+        c["dy"],
+        c["dyaw"],
+    )
+    key = np.asarray(z - c["dz"], dtype=np.float64)
+    return np.where(np.isfinite(key), key, np.inf)
 
 
 def row_verdicts(
@@ -286,9 +325,13 @@ def row_verdicts(
     )
 
 
-def command_depth(command: Command, react_at: NDArray[np.float64], t: float) -> NDArray[np.float64]:
-    """The commanded depth at profile time ``t`` of each case (m): for a touch-triggered
-    command, after its case's reaction at ``react_at`` (NaN: none) when that came before ``t``."""
+def command_depth(
+    command: Command, react_at: NDArray[np.float64], t: float | NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The commanded depth at profile time ``t`` of each case (m; ``t`` one time, or one per
+    case): for a touch-triggered command, after its case's reaction at ``react_at`` (NaN: none)
+    when that came before ``t``."""
     if isinstance(command, CommandProfile):
-        return np.full(react_at.shape, command.at(t)[0])
+        times = np.broadcast_to(np.asarray(t, dtype=np.float64), react_at.shape)
+        return np.asarray(command.sample(times.ravel())[0], dtype=np.float64).reshape(react_at.shape)
     return command.depth_at(t, react_at)

@@ -51,7 +51,7 @@ use std::time::Instant;
 use peginsert_core::lanes::Isa;
 use peginsert_core::{
     Command, Dtype, FieldView, InsertionBuffers, InsertionOutputs, InsertionSetup, Integrator,
-    N_COLUMNS, OUTPUT_FIELDS, Profile, Scara, ScaraParams, Status, TimeGrid, batch,
+    LaneEnd, N_COLUMNS, OUTPUT_FIELDS, Profile, Scara, ScaraParams, Status, TimeGrid, batch,
     simulate_insertion_batch,
 };
 
@@ -246,6 +246,7 @@ pub(crate) fn setup<'a>(
         commands,
         sensor: None,
         abort: None,
+        reacted_end: LaneEnd::Grid,
         integrator: Integrator::Fixed,
     }
 }

@@ -41,7 +41,7 @@ pub use error::{Error, Result};
 pub use grid::TimeGrid;
 pub use insertion::{
     Abort, Dtype, FieldValues, FieldView, InsertionBuffers, InsertionOutputs, InsertionSetup,
-    OUTPUT_FIELDS, OutputColumns, OutputField, PEAK_KINDS, PerCase, resolved_force_scales,
+    LaneEnd, OUTPUT_FIELDS, OutputColumns, OutputField, PEAK_KINDS, PerCase, resolved_force_scales,
     simulate_insertion_batch,
 };
 pub use integrator::{Integrator, Tolerances};

@@ -13,7 +13,8 @@ use common::adept;
 use peginsert_core::sensor::cycle_phase;
 use peginsert_core::{
     Command, ContactLaw, FieldValues, Finish, InsertionOutputs, InsertionSetup, Integrator,
-    Measure, N_COLUMNS, Profile, Reaction, TimeGrid, WristSensor, simulate_insertion_batch,
+    LaneEnd, Measure, N_COLUMNS, Profile, Reaction, TimeGrid, WristSensor,
+    simulate_insertion_batch,
 };
 
 const DT: f64 = 1e-4;
@@ -116,8 +117,20 @@ fn run(
     commands: &[Command],
     s: WristSensor,
 ) -> Run {
+    run_until(rows, ids, keys, commands, s, 0.2, LaneEnd::Grid)
+}
+
+fn run_until(
+    rows: &[[f64; N_COLUMNS]],
+    ids: &[usize],
+    keys: &[u64],
+    commands: &[Command],
+    s: WristSensor,
+    duration: f64,
+    reacted_end: LaneEnd,
+) -> Run {
     let robot = adept();
-    let grid = TimeGrid::try_new(DT, 0.2, 1).unwrap();
+    let grid = TimeGrid::try_new(DT, duration, 1).unwrap();
     let (n, ns) = (rows.len(), grid.n_samples());
     let setup = InsertionSetup {
         robot: &robot,
@@ -129,6 +142,7 @@ fn run(
         commands,
         sensor: Some(s),
         abort: None,
+        reacted_end,
         integrator: Integrator::Fixed,
     };
     let mut out = InsertionOutputs::try_new(n, ns, commands[0].n_phases()).unwrap();
@@ -160,6 +174,81 @@ fn run(
 fn resultant(r: &Run, i: usize, s: usize) -> f64 {
     let b = (i * r.ns + s) * 3;
     (r.force[b].powi(2) + r.force[b + 1].powi(2) + r.force[b + 2].powi(2)).sqrt()
+}
+
+/// A case stopped `hold` after its crossing ends (where its finish starts, `Finish::start` after
+/// the reaction) is the same case on a grid that ends at the first step at or after that: its
+/// peaks, detection and every sample, NaN after; the cases of one batch each at their own end.
+#[test]
+fn a_case_that_reacted_stops_at_its_own_end_as_if_its_grid_ended_there() {
+    let s = sensor(0.0);
+    let c = command(0.005);
+    let rows = [row(0.0), row(4e-5), row(-6e-5)];
+    let hold = 0.01;
+    let ended = run_until(
+        &rows,
+        &[0; 3],
+        &[0; 3],
+        std::slice::from_ref(&c),
+        s,
+        0.3,
+        LaneEnd::AfterCrossing(hold),
+    );
+    let start = c.reaction().unwrap().finish.start;
+    for i in 0..rows.len() {
+        let end = s.reaction_time(ended.detect[i], 0) + start + hold;
+        let k = (end / DT - 1e-9).ceil() as usize;
+        let alone = run_until(
+            &rows[i..=i],
+            &[0],
+            &[0],
+            std::slice::from_ref(&c),
+            s,
+            k as f64 * DT,
+            LaneEnd::Grid,
+        );
+        assert_eq!(alone.ns, k + 1);
+        assert_eq!(ended.status[i], alone.status[0]);
+        assert_eq!(ended.detect[i].to_bits(), alone.detect[0].to_bits());
+        let p = alone.peaks.len();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&ended.peaks[i * p..(i + 1) * p]), bits(&alone.peaks));
+        let row = &ended.depth[i * ended.ns..(i + 1) * ended.ns];
+        assert_eq!(bits(&row[..=k]), bits(&alone.depth));
+        assert!(row[k + 1..].iter().all(|d| d.is_nan()), "case {i}");
+    }
+}
+
+#[test]
+fn a_negative_time_after_the_reaction_is_refused_naming_the_field() {
+    let robot = adept();
+    let c = command(0.005);
+    let grid = TimeGrid::try_new(DT, 0.1, 1).unwrap();
+    for (end, field) in [
+        (LaneEnd::AfterFinish(-1e-3), "reacted_end.after_finish"),
+        (
+            LaneEnd::AfterCrossing(f64::NAN),
+            "reacted_end.after_crossing",
+        ),
+    ] {
+        let setup = InsertionSetup {
+            robot: &robot,
+            q0: Q0,
+            friction_velocity: LAW.friction_velocity,
+            sensor_height: 0.1,
+            force_scale: 100.0,
+            grid,
+            commands: std::slice::from_ref(&c),
+            sensor: Some(sensor(0.0)),
+            abort: None,
+            reacted_end: end,
+            integrator: Integrator::Fixed,
+        };
+        let mut out = InsertionOutputs::try_new(1, grid.n_samples(), c.n_phases()).unwrap();
+        let err =
+            simulate_insertion_batch(&setup, &[row(0.0)], &[0], &[0], out.buffers()).unwrap_err();
+        assert!(err.to_string().contains(field), "{err}");
+    }
 }
 
 #[test]

@@ -3,8 +3,8 @@
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use peginsert_core::scenario::N_COLUMNS;
 use peginsert_core::{
-    Abort, Command, FieldValues, Finish, InsertionOutputs, InsertionSetup, Integrator, Measure,
-    OUTPUT_FIELDS, Profile, Reaction, TimeGrid, Tolerances, WristSensor, batch,
+    Abort, Command, FieldValues, Finish, InsertionOutputs, InsertionSetup, Integrator, LaneEnd,
+    Measure, OUTPUT_FIELDS, Profile, Reaction, TimeGrid, Tolerances, WristSensor, batch,
     simulate_insertion_batch,
 };
 use pyo3::prelude::*;
@@ -183,6 +183,7 @@ pub fn reaction_times<'py>(
     robot, q0, scenarios, commands_, command_ids, case_keys, *,
     friction_velocity, sensor_height, force_scale,
     duration, dt, sensor_ = None, abort = None, tolerances = None, sample_every = None, threads = None,
+    reacted_end = None,
 ))]
 pub fn simulate_insertion<'py>(
     py: Python<'py>,
@@ -202,8 +203,24 @@ pub fn simulate_insertion<'py>(
     tolerances: Option<(f64, f64, f64)>,
     sample_every: Option<usize>,
     threads: Option<usize>,
+    reacted_end: Option<(String, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let q0 = vec3(q0, "q0")?;
+    let reacted_end = match reacted_end {
+        None => LaneEnd::Grid,
+        Some((what, s)) => match what.as_str() {
+            "finish" => LaneEnd::AfterFinish(s),
+            "crossing" => LaneEnd::AfterCrossing(s),
+            _ => {
+                return Err(parameter_error(
+                    py,
+                    "reacted_end[0]",
+                    what,
+                    "'finish' or 'crossing'",
+                ));
+            }
+        },
+    };
     let rows = rows::<N_COLUMNS>(scenarios, "scenarios")?;
     let sensor = sensor(py, sensor_)?;
     let commands = commands(py, commands_, sensor.as_ref())?;
@@ -240,6 +257,7 @@ pub fn simulate_insertion<'py>(
             sensor,
             abort: abort.map(|(kind, level)| Abort { kind, level }),
             integrator: integrator(tolerances),
+            reacted_end,
         };
         batch::install(threads, || {
             simulate_insertion_batch(&setup, &rows, &ids, keys, outputs.buffers())

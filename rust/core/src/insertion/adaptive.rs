@@ -94,7 +94,7 @@ pub(super) fn run_adaptive<const EXTRAS: bool>(
     let mut event = [f64::NEG_INFINITY; LANES];
     loop {
         for l in 0..LANES {
-            done[l] |= block.parked[l] || t[l] >= t_end;
+            done[l] |= block.parked[l] || t[l] >= t_end || t[l] >= block.end_at[l];
         }
         if done.iter().all(|&d| d) {
             break;
@@ -114,7 +114,7 @@ pub(super) fn run_adaptive<const EXTRAS: bool>(
                     block,
                     l,
                     t[l],
-                    t_end,
+                    t_end.min(block.end_at[l]),
                     &sample_steps,
                     next_sample[l],
                     dt,

@@ -13,8 +13,8 @@ use crate::sensor::WristSensor;
 use crate::status::Status;
 use crate::trig::sincos;
 
-use super::N_KINDS;
 use super::soa::GeometryLanes;
+use super::{LaneEnd, N_KINDS};
 
 /// Constants every block shares.
 pub(super) struct KernelSetup<'a> {
@@ -33,6 +33,8 @@ pub(super) struct KernelSetup<'a> {
     pub(super) abort: Option<(usize, f64)>,
     /// How to step.
     pub(super) integrator: Integrator,
+    /// When a lane that reacted to a touch stops.
+    pub(super) reacted_end: LaneEnd,
     /// Per command, the times of its profile's and its crossing's speed jumps (the crossing's
     /// from the reaction) that an error-controlled step stops at (empty for the fixed step).
     pub(super) jumps: Vec<(Vec<f64>, Vec<f64>)>,
@@ -110,6 +112,11 @@ pub(super) struct Block {
     /// Steps each lane took (accepted) and rejected.
     pub(super) steps: [u32; LANES],
     pub(super) rejected: [u32; LANES],
+    /// When a lane that reacted stops (s; infinite: at the grid's end), as
+    /// [`KernelSetup::reacted_end`] says; whether it has, and its depth then (m).
+    pub(super) end_at: Lanes,
+    pub(super) ended: [bool; LANES],
+    pub(super) ended_depth: Lanes,
     /// The error-controlled step's stability bounds (s): in contact, and clear of it.
     pub(super) h_contact: Lanes,
     pub(super) h_free: Lanes,
@@ -175,6 +182,9 @@ impl Block {
             any_reacted: false,
             steps: [0; LANES],
             rejected: [0; LANES],
+            end_at: [f64::INFINITY; LANES],
+            ended: [false; LANES],
+            ended_depth: z,
             h_contact: z,
             h_free: z,
             parked: [false; LANES],
@@ -346,6 +356,15 @@ impl Block {
         self.any_reacted = true;
     }
 
+    /// When lane `l`, which has reacted, stops (s): see [`LaneEnd`].
+    pub(super) fn reacted_end_of(&self, end: LaneEnd, l: usize) -> f64 {
+        match end {
+            LaneEnd::Grid => f64::INFINITY,
+            LaneEnd::AfterFinish(settle) => self.finish_end[l] + settle,
+            LaneEnd::AfterCrossing(hold) => self.finish_from[l] + hold,
+        }
+    }
+
     /// The end of lane `l`'s current phase (s): the profile's, until a reaction; the reaction
     /// ends the phases before the post-touch ones; then the crossing's phases (its ends counted
     /// from the reaction, its last ending where the finish starts), the finish (`bore`, until it
@@ -447,6 +466,29 @@ pub(super) fn park(b: &mut Block, y: &mut State, l: usize) {
     // Its phases stop where it stopped: the peaks of the phases it did not reach stay NaN
     // whether the other lanes of its block run on or not.
     b.phase_end[l] = f64::INFINITY;
+}
+
+/// Stops, at `t`, the running lanes whose [`Block::end_at`] has come: each keeps `depth[l]`, its
+/// depth at `t` (the state the step just taken started from), and is parked with its status
+/// unchanged; the step taken from `t` is not counted. The lane's outputs are then those of a run
+/// whose grid ended at `t`.
+#[cold]
+#[inline(never)]
+pub(super) fn end_lanes(b: &mut Block, y: &mut State, t: f64, depth: &Lanes) {
+    for l in 0..LANES {
+        if !b.parked[l] && t >= b.end_at[l] {
+            b.ended[l] = true;
+            b.ended_depth[l] = depth[l];
+            b.steps[l] = b.steps[l].saturating_sub(1);
+            park(b, y, l);
+        }
+    }
+}
+
+/// Whether some running lane's [`Block::end_at`] has come at `t`.
+#[inline(always)]
+pub(super) fn any_ending(b: &Block, t: f64) -> bool {
+    b.any_reacted && b.end_at.iter().zip(&b.parked).any(|(&e, &p)| t >= e && !p)
 }
 
 /// Where a parked lane's peg waits (m): far above the hole, inside the state's bounds.

@@ -8,7 +8,9 @@ use crate::rk4::{BlockRhs, Rk4, Stage};
 use crate::status::Status;
 
 use super::adaptive::run_adaptive;
-use super::block::{Block, BlockOut, DEPTH, DEPTH_RATE, KernelSetup, State, park};
+use super::block::{
+    Block, BlockOut, DEPTH, DEPTH_RATE, KernelSetup, State, any_ending, end_lanes, park,
+};
 use super::bounds::stop_lanes;
 use super::record::{fill_stopped, finish, record_step, write_sample};
 use super::rhs::Closed;
@@ -54,6 +56,9 @@ fn run<const EXTRAS: bool>(
     for step in 0..=n_steps {
         let t = step as f64 * dt;
         block.command_step(k.commands, t, dt);
+        // A lane whose end has come (it reacted) takes this step's record and sample at `t`,
+        // as a run whose grid ends here would, and stops after them.
+        let ending = (step < n_steps && any_ending(block, t)).then_some(y[DEPTH]);
         if step < n_steps {
             stepper.step(
                 &mut Closed::<EXTRAS> {
@@ -86,6 +91,9 @@ fn run<const EXTRAS: bool>(
         if out.ns > 0 && k.grid.is_sampled(step) {
             write_sample(k, block, out, sample);
             sample += 1;
+        }
+        if let Some(depth) = ending {
+            end_lanes(block, &mut y, t, &depth);
         }
         // The last sample's state is not stepped from: its bounds are not checked.
         if stop_lanes(k, block, &mut y, step < n_steps) {

@@ -102,6 +102,26 @@ pub struct InsertionSetup<'a> {
     /// How to step: the grid's fixed step, or error-controlled per case (then the grid's `dt`
     /// is the first step and the sampling base).
     pub integrator: Integrator,
+    /// When a case that reacted to a touch stops (the others run to the grid's end).
+    pub reacted_end: LaneEnd,
+}
+
+/// When a case that reacted to a touch stops. A case stopped at `T` has the outputs of the same
+/// case run on a grid that ends at `T` (the fixed step: at the first step at or after `T`; the
+/// error-controlled one steps to `T` itself), its samples after `T` NaN; a case that never
+/// reacts runs to the grid's end. So a touch-triggered plan's parts are each judged at their own
+/// end rather than at the latest a reaction can make.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum LaneEnd {
+    /// At the grid's end, as every case.
+    #[default]
+    Grid,
+    /// The given time (s, >= 0) after its finish move comes to rest: the whole motion and a
+    /// settle.
+    AfterFinish(f64),
+    /// The given time (s, >= 0) after its crossing ends (where its finish starts): for searches
+    /// that judge the crossing alone.
+    AfterCrossing(f64),
 }
 
 /// When to stop a case early: its force peak of one kind past a level.
@@ -517,6 +537,7 @@ fn kernel_setup<'a>(
         sensor: setup.sensor.zip(steps_per_sample),
         abort: setup.abort.map(|a| record::abort_level(a.kind, a.level)),
         integrator: setup.integrator,
+        reacted_end: setup.reacted_end,
         jumps: match setup.integrator {
             Integrator::Fixed => vec![(Vec::new(), Vec::new()); setup.commands.len()],
             Integrator::Adaptive(t) => {
@@ -612,6 +633,11 @@ fn validate(
     }
     if let Integrator::Adaptive(t) = setup.integrator {
         t.validate()?;
+    }
+    match setup.reacted_end {
+        LaneEnd::Grid => {}
+        LaneEnd::AfterFinish(s) => check::non_negative("reacted_end.after_finish", s, "s")?,
+        LaneEnd::AfterCrossing(s) => check::non_negative("reacted_end.after_crossing", s, "s")?,
     }
     let steps_per_sample = setup
         .sensor

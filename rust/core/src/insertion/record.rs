@@ -123,7 +123,8 @@ pub(super) fn write_sample_lane(
 ) {
     let r = &b.rec;
     let d = k.sensor_height;
-    let ok = b.status[l] == Status::Ok as u8;
+    // A lane that ended (see `end_lanes`) has no samples after its end.
+    let ok = b.status[l] == Status::Ok as u8 && !b.ended[l];
     let v = |x: f64| if ok { x } else { f64::NAN };
     // Hole axes to hand axes: turn by -psi.
     let (sp, cp) = sincos(r.psi[l]);
@@ -201,7 +202,12 @@ pub(super) fn finish(b: &mut Block, out: &mut BlockOut<'_>, y: &State) {
         if !ok && b.status[l] != Status::OverLimit as u8 {
             out.peaks[l * p * N_KINDS..][..p * N_KINDS].fill(f64::NAN);
         }
-        out.final_depth[l] = if ok { y[DEPTH][l] } else { f64::NAN };
+        let depth = if b.ended[l] {
+            b.ended_depth[l]
+        } else {
+            y[DEPTH][l]
+        };
+        out.final_depth[l] = if ok { depth } else { f64::NAN };
         out.first_contact[l] = if ok { b.first_contact[l] } else { f64::NAN };
         out.detect_time[l] = if ok { b.detect_time[l] } else { f64::NAN };
         out.steps[l] = b.steps[l];

@@ -53,6 +53,7 @@ pub(super) fn sense_lane(
     }
     b.detect_time[l] = t;
     b.react(c, l, sensor.reaction_time(t, b.key[l]));
+    b.end_at[l] = b.reacted_end_of(k.reacted_end, l);
     b.phase_end[l] = b.phase_end_of(k.commands, l);
     true
 }
