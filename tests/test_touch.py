@@ -22,9 +22,10 @@ from peginsert.errors import ConfigError, ParameterError
 from peginsert.export import chosen_of_plan, plan_to_dict, vplus_text, write_plan_csv
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion, simulate_insertion_batch
 from peginsert.planner import Plan, guard_speed_limit, plan_insertion, stop_force
+from peginsert.planner.contact_depth import contact_depths
 from peginsert.planner.guard import series_stiffness
 from peginsert.planner.settings import SETTINGS
-from peginsert.planner.touch import GuardWindow, contact_depths, crossing_moves
+from peginsert.planner.touch import GuardWindow, crossing_moves
 from peginsert.planner.verify import react_times
 from peginsert.profile import CommandProfile
 from peginsert.report import plan_report

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from peginsert.geometry import chamfer_depth_arrays
 from peginsert.insertion import SCENARIO_COLUMNS
+from peginsert.planner.contact_depth import contact_depths
 from peginsert.planner.guard import guard_speed_limit
 from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.search import fastest_meeting
@@ -107,27 +107,6 @@ class GuardWindow:
         descent = float(np.max(end - contact)) + compression + margin
         crossing_end = float(np.max(end)) + margin
         return cls(float(standoff), float(np.max(contact)) + margin, descent, crossing_end, crossing_end + compression)
-
-
-def contact_depths(rows: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Per scenario row, the command's depths of the first contact with the chamfer (NaN if not
-    captured) and of the end of the crossing (m): the real ones less the row's ``dz``."""
-    c = {name: rows[:, i] for i, name in enumerate(SCENARIO_COLUMNS)}
-    z = chamfer_depth_arrays(
-        c["peg_width"],
-        c["peg_chamfer_width"],
-        c["peg_chamfer_angle"],
-        c["hole_width"],
-        c["hole_chamfer_width"],
-        c["hole_chamfer_angle"],
-        c["dx"],
-        c["dy"],
-        c["dyaw"],
-    )
-    end = c["peg_chamfer_width"] * np.tan(c["peg_chamfer_angle"]) + c["hole_chamfer_width"] * np.tan(
-        c["hole_chamfer_angle"]
-    )
-    return z - c["dz"], end - c["dz"]
 
 
 def guarded_program(

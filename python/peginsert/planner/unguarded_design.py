@@ -31,11 +31,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from peginsert.planner.contact_depth import contact_depths
 from peginsert.planner.motions import command_of, program_moves, scenario_program
 from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.search import fastest_meeting
 from peginsert.planner.settings import SETTINGS
-from peginsert.planner.touch import GuardWindow, contact_depths, margin_envelope, piece_speeds, sampled_force
+from peginsert.planner.touch import GuardWindow, margin_envelope, piece_speeds, sampled_force
 from peginsert.planner.verify import verify_rows
 from peginsert.profile import CommandProfile
 from peginsert.program import Program

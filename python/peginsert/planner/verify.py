@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peginsert.controller import reaction_times
-from peginsert.geometry import chamfer_depth_arrays
-from peginsert.insertion import SCENARIO_COLUMNS, InsertionBatch
+from peginsert.insertion import InsertionBatch
+from peginsert.planner.contact_depth import contact_depths
 from peginsert.planner.resolved import simulate_resolved
 from peginsert.planner.results import Motion, Segment
 from peginsert.planner.settings import SETTINGS
@@ -229,7 +229,8 @@ def verify_rows(
         assert s.timing is not None
         stop_time = command.arm_until + s.timing.max_delay + command.crossing.end_time
     stop = cycle_time_s if stop_time is None else min(stop_time, cycle_time_s)
-    order = np.argsort(contact_order(rows), kind="stable") if triggered else None
+    # NaN (not captured: it lands on the top face) sorts last.
+    order = np.argsort(contact_depths(rows)[0], kind="stable") if triggered else None
     batch = simulate_resolved(
         s,
         rows if order is None else rows[order],
@@ -256,26 +257,6 @@ def verify_rows(
         cycle[reacted] = command.finish_ends(react_at[reacted])
         cycle[~reacted] = command.profile.end_time
     return row_verdicts(s, batch, target, cycle_time_s=cycle, detect_time_s=detect)
-
-
-def contact_order(rows: NDArray[np.float64]) -> NDArray[np.float64]:
-    """A key per scenario row (N, 15) that orders the parts by when a descent first touches
-    them: the command's depth of the first contact with the chamfer (m; ``+inf`` for a part not
-    captured)."""
-    c = {name: rows[:, i] for i, name in enumerate(SCENARIO_COLUMNS)}
-    z = chamfer_depth_arrays(
-        c["peg_width"],
-        c["peg_chamfer_width"],
-        c["peg_chamfer_angle"],
-        c["hole_width"],
-        c["hole_chamfer_width"],
-        c["hole_chamfer_angle"],
-        c["dx"],
-        c["dy"],
-        c["dyaw"],
-    )
-    key = np.asarray(z - c["dz"], dtype=np.float64)
-    return np.where(np.isfinite(key), key, np.inf)
 
 
 def row_verdicts(
