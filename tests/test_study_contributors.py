@@ -83,6 +83,30 @@ def test_shares_match_the_known_weights_within_their_intervals(weighted_dir: Pat
     assert " -0." not in text.split("(a share ranks")[0]  # no negative share printed
 
 
+@pytest.mark.parametrize(("n", "d", "binary"), [(4000, 4, False), (4000, 4, True), (777, 3, False), (201, 2, True)])
+def test_the_batched_rbd_fast_is_salibs_to_the_bit(n: int, d: int, binary: bool) -> None:
+    """``first_order_indices`` batches the bootstrap's periodograms; its indices and half-widths
+    equal SALib's own ``rbd_fast.analyze`` bit for bit, for a smooth output and a failure
+    indicator (ties in every resample), an even and an odd number of rows, and the same
+    generator given to both."""
+    rbd_fast = pytest.importorskip("SALib.analyze.rbd_fast")
+    from peginsert.study.rbd_fast import first_order_indices
+
+    rng = np.random.default_rng(n + d)
+    x = rng.random((n, d))
+    y = np.sin(6.0 * x[:, 0]) + x[:, 1] ** 2 + 0.3 * rng.standard_normal(n)
+    if binary:
+        y = (y > 1.0).astype(np.float64)
+    problem = {"num_vars": d, "names": [f"x{i}" for i in range(d)], "bounds": [[0.0, 1.0]] * d}
+    ref = rbd_fast.analyze(problem, x, y, M=10, num_resamples=50, conf_level=0.9, seed=np.random.default_rng(5))
+    s1, conf = first_order_indices(x, y, harmonics=10, resamples=50, confidence=0.9, seed=np.random.default_rng(5))
+    assert np.array_equal(s1, np.asarray(ref["S1"], dtype=np.float64))
+    assert np.array_equal(conf, np.asarray(ref["S1_conf"], dtype=np.float64))
+    # Another generator gives other intervals: the draws are the bootstrap's.
+    _, other = first_order_indices(x, y, harmonics=10, resamples=50, confidence=0.9, seed=np.random.default_rng(6))
+    assert not np.array_equal(conf, other)
+
+
 def test_without_salib_the_table_is_rank_correlations_and_says_so(
     weighted_dir: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

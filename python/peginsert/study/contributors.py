@@ -10,7 +10,8 @@ Method (docs/method.md, "What to tighten"):
   failure indicator (``status != "inserted"``, every row), estimated on the given rows by
   RBD-FAST (``SALib.analyze.rbd_fast``: sort the rows by ``x_i``, read ``Y`` in that order, the
   power of the first ``harmonics`` Fourier harmonics over the total, bias-corrected), with
-  SALib's bootstrap half-width as the interval (``S1 +- conf``). Sobol' total indices need a
+  SALib's bootstrap half-width as the interval (``S1 +- conf``), computed with the bootstrap's
+  periodograms batched (:mod:`peginsert.study.rbd_fast`: SALib's numbers to the bit). Sobol' total indices need a
   design of their own and are not claimed. Without SALib (``pip install 'peginsert[analysis]'``)
   the share is the squared Spearman rank correlation, with a Fisher-z interval, and the result
   says so.
@@ -42,6 +43,7 @@ from scipy import stats  # type: ignore[import-untyped, unused-ignore]
 from peginsert._json import finite_or_none
 from peginsert.errors import ParameterError, PeginsertError
 from peginsert.study.quantities import QUANTITIES
+from peginsert.study.rbd_fast import first_order_indices
 from peginsert.study.sampling import derived_generator
 from peginsert.study.statistics import clopper_pearson
 from peginsert.study.storage import StudyDirectoryError, iter_chunks, read_manifest, status_codes
@@ -375,20 +377,14 @@ def _shares(
         sq = np.sort(ci**2, axis=1)
         sq[(ci[:, 0] < 0) & (ci[:, 1] > 0), 0] = 0.0
         return share, sq, rho, int(y.size)
-    from SALib.analyze import rbd_fast  # type: ignore[import-untyped, unused-ignore]
-
-    problem = {"num_vars": d, "names": list(names), "bounds": [[0.0, 1.0]] * d}
-    res = rbd_fast.analyze(
-        problem,
+    s1, conf = first_order_indices(
         xs,
         ys,
-        M=settings.harmonics,
-        num_resamples=settings.resamples,
-        conf_level=settings.confidence,
+        harmonics=settings.harmonics,
+        resamples=settings.resamples,
+        confidence=settings.confidence,
         seed=derived_generator(seed, "contributors", purpose),
     )
-    s1 = np.asarray(res["S1"], dtype=np.float64)
-    conf = np.asarray(res["S1_conf"], dtype=np.float64)
     return s1, np.column_stack([s1 - conf, s1 + conf]), rho, m
 
 
