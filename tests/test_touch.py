@@ -21,7 +21,7 @@ from peginsert.controller import Controller
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.export import chosen_of_plan, plan_to_dict, vplus_text, write_plan_csv
 from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion, simulate_insertion_batch
-from peginsert.planner import Plan, guard_speed_limit, plan_insertion, stop_force
+from peginsert.planner import Motion, Plan, guard_speed_limit, plan_insertion, stop_force
 from peginsert.planner.contact_depth import contact_depths
 from peginsert.planner.guard import series_stiffness
 from peginsert.planner.settings import SETTINGS
@@ -177,6 +177,22 @@ def test_a_case_with_noise_is_the_same_whatever_runs_beside_it(quiet: Scenario) 
     assert not np.array_equal(other.detect_time, both[0].detect_time)
 
 
+def _reacting_parts(
+    touch_plan: Plan, quiet: Scenario, n: int, seed: int
+) -> tuple[Scenario, Motion, np.ndarray, np.ndarray]:
+    """The touch plan's scenario with a noisy sensor and ``n`` parts that each react at their own
+    time: their hole heights (no lower than the plan's armed window reaches: a part it misses
+    does not react), friction and noise keys drawn from ``seed``."""
+    s = quiet.replace(sensor=WristSensor(noise_n=1.0, threshold_n=5.5))
+    m = touch_plan.varying
+    assert m is not None and m.command is not None
+    rng = np.random.default_rng(seed)
+    rows = np.tile(s.row(), (n, 1))
+    rows[:, COL["dz"]] = rng.uniform(-2e-5, 8e-5, n)
+    rows[:, COL["friction"]] = rng.uniform(0.08, 0.15, n)
+    return s, m, rows, rng.integers(0, 2**63, n, dtype=np.uint64)
+
+
 @pytest.mark.parametrize("end", ["finish", "crossing"])
 def test_a_case_stopped_at_its_own_end_is_the_case_run_until_then(touch_plan: Plan, quiet: Scenario, end: str) -> None:
     """``reacted_end`` stops each case that reacted at its own end: ``settle`` after its finish
@@ -186,17 +202,10 @@ def test_a_case_stopped_at_its_own_end_is_the_case_run_until_then(touch_plan: Pl
     peaks, the final depth, the detection, the steps, and every sample up to the end; NaN
     after). On two threads the same, and the batch takes fewer steps than one run to the latest
     end."""
-    # The hole no lower than the plan's armed window reaches (a part it misses does not react).
-    s = quiet.replace(sensor=WristSensor(noise_n=1.0, threshold_n=5.5))
-    m = touch_plan.varying
-    assert m is not None and m.command is not None and s.timing is not None
+    s, m, rows, keys = _reacting_parts(touch_plan, quiet, 12, 11)
     c = m.command
-    rng = np.random.default_rng(11)
-    n = 12
-    rows = np.tile(s.row(), (n, 1))
-    rows[:, COL["dz"]] = rng.uniform(-2e-5, 8e-5, n)
-    rows[:, COL["friction"]] = rng.uniform(0.08, 0.15, n)
-    keys = rng.integers(0, 2**63, n, dtype=np.uint64)
+    assert c is not None and s.timing is not None
+    n = len(rows)
     settle = 0.01
     kw = {"sample_every": 1, "case_keys": keys, "reacted_end": (end, settle)}
     latest = c.latest_end(s.timing.max_delay)
@@ -240,15 +249,9 @@ def test_under_error_control_a_case_stops_at_its_own_end_whatever_runs_beside_it
     rest plus the settle: the same bits alone and in the batch, fewer steps than the run to the
     latest end, its samples NaN from the first after its end, and its final depth the fixed
     step's to 1 um."""
-    s = quiet.replace(sensor=WristSensor(noise_n=1.0, threshold_n=5.5))
-    m = touch_plan.varying
-    assert m is not None and m.command is not None and s.timing is not None
+    s, m, rows, keys = _reacting_parts(touch_plan, quiet, 10, 5)
     c = m.command
-    rng = np.random.default_rng(5)
-    n = 10
-    rows = np.tile(s.row(), (n, 1))
-    rows[:, COL["dz"]] = rng.uniform(-2e-5, 8e-5, n)
-    keys = rng.integers(0, 2**63, n, dtype=np.uint64)
+    assert c is not None and s.timing is not None
     latest = c.latest_end(s.timing.max_delay)
     kw = {"sample_every": 10, "case_keys": keys, "tolerances": (1e-4, 1e-8, 0.5)}
     ended = run(s, rows, c, m.window_start, latest, reacted_end=("finish", 0.01), **kw)

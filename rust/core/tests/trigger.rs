@@ -13,7 +13,7 @@ use common::adept;
 use peginsert_core::sensor::cycle_phase;
 use peginsert_core::{
     Command, ContactLaw, FieldValues, Finish, InsertionOutputs, InsertionSetup, Integrator,
-    LaneEnd, Measure, N_COLUMNS, Profile, Reaction, TimeGrid, WristSensor,
+    LaneEnd, Measure, N_COLUMNS, Profile, Reaction, Scara, TimeGrid, WristSensor,
     simulate_insertion_batch,
 };
 
@@ -110,6 +110,29 @@ struct Run {
     status: Vec<u8>,
 }
 
+/// The batch's setup: the robot at `Q0`, the contact law [`LAW`], the fixed step.
+fn setup<'a>(
+    robot: &'a Scara,
+    grid: TimeGrid,
+    commands: &'a [Command],
+    s: WristSensor,
+    reacted_end: LaneEnd,
+) -> InsertionSetup<'a> {
+    InsertionSetup {
+        robot,
+        q0: Q0,
+        friction_velocity: LAW.friction_velocity,
+        sensor_height: 0.1,
+        force_scale: 100.0,
+        grid,
+        commands,
+        sensor: Some(s),
+        abort: None,
+        reacted_end,
+        integrator: Integrator::Fixed,
+    }
+}
+
 fn run(
     rows: &[[f64; N_COLUMNS]],
     ids: &[usize],
@@ -132,19 +155,7 @@ fn run_until(
     let robot = adept();
     let grid = TimeGrid::try_new(DT, duration, 1).unwrap();
     let (n, ns) = (rows.len(), grid.n_samples());
-    let setup = InsertionSetup {
-        robot: &robot,
-        q0: Q0,
-        friction_velocity: LAW.friction_velocity,
-        sensor_height: 0.1,
-        force_scale: 100.0,
-        grid,
-        commands,
-        sensor: Some(s),
-        abort: None,
-        reacted_end,
-        integrator: Integrator::Fixed,
-    };
+    let setup = setup(&robot, grid, commands, s, reacted_end);
     let mut out = InsertionOutputs::try_new(n, ns, commands[0].n_phases()).unwrap();
     simulate_insertion_batch(&setup, rows, ids, keys, out.buffers()).unwrap();
     let mut fields: HashMap<&str, FieldValues> =
@@ -231,19 +242,7 @@ fn a_negative_time_after_the_reaction_is_refused_naming_the_field() {
             "reacted_end.after_crossing",
         ),
     ] {
-        let setup = InsertionSetup {
-            robot: &robot,
-            q0: Q0,
-            friction_velocity: LAW.friction_velocity,
-            sensor_height: 0.1,
-            force_scale: 100.0,
-            grid,
-            commands: std::slice::from_ref(&c),
-            sensor: Some(sensor(0.0)),
-            abort: None,
-            reacted_end: end,
-            integrator: Integrator::Fixed,
-        };
+        let setup = setup(&robot, grid, std::slice::from_ref(&c), sensor(0.0), end);
         let mut out = InsertionOutputs::try_new(1, grid.n_samples(), c.n_phases()).unwrap();
         let err =
             simulate_insertion_batch(&setup, &[row(0.0)], &[0], &[0], out.buffers()).unwrap_err();
