@@ -224,13 +224,13 @@ def verify_rows(
     parts run in the order of their first contact, so that the core's blocks of parts that end
     together stop together; each part's result does not depend on the order."""
     s = scenario
-    triggered = isinstance(command, TouchTriggered)
-    if crossing_only and isinstance(command, TouchTriggered):
+    triggered = command if isinstance(command, TouchTriggered) else None
+    if crossing_only and triggered is not None:
         assert s.timing is not None
-        stop_time = command.arm_until + s.timing.max_delay + command.crossing.end_time
+        stop_time = triggered.arm_until + s.timing.max_delay + triggered.crossing.end_time
     stop = cycle_time_s if stop_time is None else min(stop_time, cycle_time_s)
     # NaN (not captured: it lands on the top face) sorts last.
-    order = np.argsort(contact_depths(rows)[0], kind="stable") if triggered else None
+    order = None if triggered is None else np.argsort(contact_depths(rows)[0], kind="stable")
     batch = simulate_resolved(
         s,
         rows if order is None else rows[order],
@@ -240,22 +240,21 @@ def verify_rows(
         duration=stop - window_start + settle,
         abort_above=(s.force_limit_kind, s.force_limit) if abort else None,
         threads=threads,
-        reacted_end=(("crossing" if crossing_only else "finish"), settle) if triggered else None,
+        reacted_end=None if triggered is None else (("crossing" if crossing_only else "finish"), settle),
     )
     if order is not None:
         batch = batch.take(np.argsort(order))
     detect = batch.detect_time + window_start
     react_at = react_times(s, batch.detect_time, np.asarray(keys, dtype=np.uint64)) + window_start
+    reacted = np.isfinite(react_at)
     at = np.full(len(rows), stop + settle)
-    if crossing_only and isinstance(command, TouchTriggered):
-        reacted = np.isfinite(react_at)
-        at[reacted] = react_at[reacted] + command.crossing.end_time + settle
-    target = np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, at)
     cycle = np.full(len(rows), cycle_time_s)
-    if isinstance(command, TouchTriggered):
-        reacted = np.isfinite(react_at)
-        cycle[reacted] = command.finish_ends(react_at[reacted])
-        cycle[~reacted] = command.profile.end_time
+    if triggered is not None:
+        if crossing_only:
+            at[reacted] = react_at[reacted] + triggered.crossing.end_time + settle
+        cycle[reacted] = triggered.finish_ends(react_at[reacted])
+        cycle[~reacted] = triggered.profile.end_time
+    target = np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, at)
     return row_verdicts(s, batch, target, cycle_time_s=cycle, detect_time_s=detect)
 
 
