@@ -5,6 +5,7 @@ cannot resolve is bounded, not reported as zero."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -17,7 +18,14 @@ from scipy import special
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.study import StudyConfig, Tolerance, ToleranceSpec
 from peginsert.study.certify import HELDOUT_CONFIDENCE, HELDOUT_FACTOR, needs_rare_estimate
-from peginsert.study.rare import FailureEstimate, RareEventSettings, estimate_failure, inputs_of_normals, ppm_text
+from peginsert.study.rare import (
+    FailureEstimate,
+    PopulationSample,
+    RareEventSettings,
+    estimate_failure,
+    inputs_of_normals,
+    ppm_text,
+)
 from peginsert.study.report import _robust_lines
 from peginsert.study.robust import ROBUST_FORMS, RobustForms, RobustPlan, rare_design_sizes
 from peginsert.study.statistics import clopper_pearson
@@ -83,6 +91,101 @@ def test_the_interval_covers_a_known_rate_at_about_its_stated_rate(p: float) -> 
     assert all(not e.bounded and e.reached_failures and e.ess > 10 for e in estimates)
 
 
+def _population_sample(severity, n: int, seed: int) -> PopulationSample:
+    """``n`` parts of the population simulated before (drawn from ``seed``), as a first level."""
+    z = np.random.default_rng(seed).standard_normal((n, len(SPEC.varied)))
+    failed, sev = severity(inputs_of_normals(SPEC, z), np.zeros(n, dtype=np.uint64))
+    return PopulationSample(z, np.asarray(failed), np.asarray(sev, dtype=np.float64))
+
+
+@pytest.mark.parametrize("p", [1e-3, 1e-5])
+def test_a_first_level_given_keeps_the_coverage_and_is_not_simulated_again(p: float) -> None:
+    """With parts already simulated as its first level (as the held-out rows a plan was judged
+    on), the interval still covers the truth at about its stated rate over 40 seeds, the mean is
+    unbiased, and the estimate simulates one level fewer than it ran."""
+    beta = -float(special.ndtri(p))
+    severity = _half_space(beta, np.array([1.0, 2.0, -0.5, 1.0]))
+    estimates = [
+        estimate_failure(
+            severity, SPEC, rng=seed, settings=FAST, first_level=_population_sample(severity, 800, 1000 + seed)
+        )
+        for seed in range(40)
+    ]
+    covered = sum(e.ci[0] <= p <= e.ci[1] for e in estimates)
+    assert covered >= 34, [(e.probability, e.ci) for e in estimates]
+    values = np.array([e.probability for e in estimates])
+    assert abs(values.mean() - p) <= 4 * values.std(ddof=1) / math.sqrt(values.size)
+    for e in estimates:
+        assert e.reused == 800 and e.simulations == (e.levels - 1) * FAST.level_samples + FAST.final_samples
+        assert e.to_dict()["reused"] == 800 and "its first level 800 simulated before" in e.summary()
+    # The first level is used, not ignored: the same seed without it draws another estimate.
+    alone = estimate_failure(severity, SPEC, rng=0, settings=FAST)
+    assert alone.reused == 0 and alone.probability != estimates[0].probability
+
+
+@pytest.mark.slow
+def test_a_target_is_decided_at_the_first_look_that_can_and_its_error_is_kept() -> None:
+    """Deciding a target in two looks: a rate far from it stops at half the final sample, a rate
+    at it takes them all; each look's interval is at 97.5 %, so over seeds a rate exactly at the
+    target is shown below it no more often than the one-sided 2.5 % allows (binomial 99 % upper
+    quantile of 400 trials at 2.5 %: 18), and without a target one look at 95 % is made."""
+    p = 1e-4
+    beta = -float(special.ndtri(p))
+    severity = _half_space(beta, np.array([1.0, -1.0, 0.5, 2.0]))
+    half = FAST.final_samples // 2
+    far = estimate_failure(severity, SPEC, rng=3, settings=FAST, target=10 * p)
+    assert far.n == half and far.confidence == pytest.approx(0.975) and far.certifies(1 - 10 * p)
+    assert far.simulations == far.levels * FAST.level_samples + half
+    hopeless = estimate_failure(severity, SPEC, rng=3, settings=FAST, target=p / 10)
+    assert hopeless.n == half and hopeless.ci[0] > p / 10 and not hopeless.certifies(1 - p / 10)
+    plain = estimate_failure(severity, SPEC, rng=3, settings=FAST)
+    assert plain.n == FAST.final_samples and plain.confidence == FAST.confidence
+    one = estimate_failure(severity, SPEC, rng=3, settings=dataclasses.replace(FAST, looks=1), target=10 * p)
+    assert (one.probability, one.ci, one.n) == (plain.probability, plain.ci, plain.n)
+    at = [estimate_failure(severity, SPEC, rng=seed, settings=FAST, target=p) for seed in range(400)]
+    assert any(e.n == FAST.final_samples for e in at) and any(e.n == half for e in at)
+    shown = sum(e.certifies(1 - p) for e in at)
+    assert shown <= 18, shown
+    covered = sum(e.ci[0] <= p <= e.ci[1] for e in at)
+    assert covered >= 0.95 * 400 - 3 * math.sqrt(400 * 0.05 * 0.95), covered
+
+
+def test_a_first_level_of_the_wrong_shape_is_refused() -> None:
+    severity = _half_space(3.0, np.array([1.0, 0.0, 0.0, 0.0]))
+    good = _population_sample(severity, 100, 0)
+    with pytest.raises(ParameterError, match="first_level.normals"):
+        estimate_failure(
+            severity,
+            SPEC,
+            rng=0,
+            settings=FAST,
+            first_level=PopulationSample(good.normals[:, :3], good.failed, good.severity),
+        )
+    with pytest.raises(ParameterError, match="first_level.normals"):
+        PopulationSample(good.normals[:5], good.failed[:5], good.severity[:5])
+    with pytest.raises(ParameterError, match="first_level.severity"):
+        PopulationSample(good.normals, good.failed, good.severity[:-1])
+    bad = good.normals.copy()
+    bad[3, 1] = np.inf
+    with pytest.raises(ParameterError, match="first_level.normals"):
+        PopulationSample(bad, good.failed, good.severity)
+
+
+def test_the_heldout_normals_are_the_heldout_rows() -> None:
+    """The held-out rows' standard-normal coordinates map back to the rows themselves, for
+    every sampler (the estimate's first level is the parts the plan was judged on)."""
+    from peginsert.study.judgement import heldout_normals, heldout_rows
+
+    for sampler in ("sobol", "lhs", "random"):
+        config = StudyConfig.default().replace(sampler=sampler)
+        inputs, keys = heldout_rows(config, 300)
+        z = heldout_normals(config, 300)
+        assert z.shape == (300, len(config.tolerances.varied)) and np.all(np.isfinite(z))
+        back = inputs_of_normals(config.tolerances, z)
+        for name, v in inputs.items():
+            np.testing.assert_allclose(back[name], v, rtol=1e-9, atol=1e-15, err_msg=f"{sampler} {name}")
+
+
 def test_two_failure_regions_are_both_found() -> None:
     """A single shift would find one sign of dy and report half the rate; the mixture covers
     both."""
@@ -123,6 +226,10 @@ def test_ppm_text_and_the_settings_are_checked() -> None:
     for bad in ({"level_samples": 5}, {"defensive": 0.0}, {"elite_fraction": 1.5}, {"components": True}):
         with pytest.raises(ParameterError, match="rare."):
             RareEventSettings(**bad)  # type: ignore[arg-type]
+    for looks in (0, 201):  # each look needs 20 parts of the 4,000
+        with pytest.raises(ParameterError, match="rare.looks") as e:
+            RareEventSettings(looks=looks)
+        assert e.value.value == looks
 
 
 # -- the robust plans certified by it ----------------------------------------------------------
@@ -190,13 +297,20 @@ def test_a_floored_varying_design_not_certified_is_designed_again_without_its_fl
         return Stand(size, a[-1])  # type: ignore[arg-type]
 
     monkeypatch.setattr(robust, "_design", design)
-    monkeypatch.setattr(robust, "_judge", lambda plan, *a: plan)
+    monkeypatch.setattr(robust, "_judge_held", lambda plan, *a: (plan, None))
     monkeypatch.setattr(robust, "_estimate_rare", lambda plan, *a: plan)
     config = StudyConfig.default()
     n = 4096
     design_rows = (np.zeros((n, 15)), np.zeros(n, dtype=np.uint64), np.ones(n, dtype=bool))
     got = robust._design_until_certified(
-        "varying", config, 0.999, design_rows, ({}, np.zeros(0, dtype=np.uint64)), None, {1024: 2e-3}, config.rare
+        "varying",
+        config,
+        0.999,
+        design_rows,
+        ({}, np.zeros(0, dtype=np.uint64), np.zeros((0, 0))),
+        None,
+        {1024: 2e-3},
+        config.rare,
     )
     if free_certifies:
         assert calls == [(1024, 2e-3), (1024, None)] and got.size == 1024 and got.floor is None
@@ -262,11 +376,14 @@ def test_a_study_beyond_its_rows_certifies_by_the_estimate_reproducibly() -> Non
     f = runs[0].forms["segments"]
     assert f.achieved and f.rare is not None and f.heldout_samples == 256 and f.design_samples == 256
     assert f.certifies(0.999) == (f.rare.ci[1] <= 0.001) and f.certified_by == "rare-event estimate"
-    assert f.rare.simulations == f.rare.levels * 200 + 400
+    # Its first level is the held-out rows' judgement: 256 parts reused, not simulated again.
+    # ... and it decides 99.9 % in two looks, at half its 400 parts or at all of them.
+    assert f.rare.reused == 256 and f.rare.n in (200, 400) and f.rare.confidence == pytest.approx(0.975)
+    assert f.rare.simulations == (f.rare.levels - 1) * 200 + f.rare.n
     again = runs[1].forms["segments"].rare
     assert again is not None and (again.probability, again.ci) == (f.rare.probability, f.rare.ci)
     d = runs[0].to_dict()["forms"][0]
-    assert d["rare_event"]["n"] == 400 and d["certified"] == f.certifies(0.999)
+    assert d["rare_event"]["n"] == f.rare.n and d["certified"] == f.certifies(0.999)
 
 
 def test_verify_gives_an_exported_plan_the_studys_failure_rate(tmp_path: Path) -> None:

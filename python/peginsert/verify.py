@@ -244,7 +244,7 @@ def verify_plan(
     if study is not None:
         from peginsert.progress import phase_progress
         from peginsert.study.certify import needs_rare_estimate
-        from peginsert.study.judgement import heldout_rows, judge_evaluator
+        from peginsert.study.judgement import first_level_of, heldout_normals, heldout_rows, judge_evaluator
         from peginsert.study.plan_evaluator import PlanEvaluator
 
         inputs, keys = heldout_rows(study, n)
@@ -262,12 +262,16 @@ def verify_plan(
             "rare_event": None,
         }
         if needs_rare_estimate(study):
+            # The rows it was judged on are the estimate's first level, as in the study.
+            first = first_level_of(j, heldout_normals(study, n), s.force_limit)
             with phase_progress("verify: the failure rate, by importance sampling", enabled=progress):
                 estimate = estimate_failure(
                     plan_severity(evaluator, s.force_limit),
                     study.tolerances,
                     rng=_rare_stream(plan, study),
                     settings=study.rare if rare_settings is None else rare_settings,
+                    first_level=first,
+                    target=1.0 - study.robust_probability,
                 )
             population["rare_event"] = estimate.to_dict()
     return Verification(plan, motion, nominal, population)

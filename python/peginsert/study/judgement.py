@@ -6,21 +6,23 @@ verifying an exported plan on the same rows gives the study's figure exactly."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import special  # type: ignore[import-untyped, unused-ignore]
 
 from peginsert._json import finite_or_none
 from peginsert.study.certify import HELDOUT_CONFIDENCE, heldout_size
 from peginsert.study.config import StudyConfig
 from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.plan_evaluator import PlanEvaluator
-from peginsert.study.sampling import case_keys, check_sampler, sample_inputs
+from peginsert.study.rare import MIN_LEVEL_PARTS, PopulationSample, plan_outcome
+from peginsert.study.sampling import case_keys, check_sampler, sample_inputs, sample_uniforms
 from peginsert.study.statistics import clopper_pearson
 
-__all__ = ["Judgement", "heldout_rows", "judge_evaluator"]
+__all__ = ["Judgement", "first_level_of", "heldout_normals", "heldout_rows", "judge_evaluator"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,10 @@ class Judgement:
         99th percentile of the peak force over the parts that ran (N).
     cycle_time_p50_s : float
         Median cycle time of the parts inserted (s).
+    status : ndarray of int8, shape (n,)
+        Each part's status (an index of :data:`~peginsert.study.evaluator.STUDY_STATUSES`).
+    peak_force_n : ndarray, shape (n,)
+        Each part's peak contact force (N; NaN where it did not run).
     """
 
     n: int
@@ -52,6 +58,8 @@ class Judgement:
     counts: dict[str, int]
     peak_force_p99_n: float
     cycle_time_p50_s: float
+    status: NDArray[np.int8] = field(repr=False, compare=False)
+    peak_force_n: NDArray[np.float64] = field(repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (NaN as None)."""
@@ -80,6 +88,24 @@ def heldout_rows(
     return inputs, case_keys(config.seed, 0, h)
 
 
+def heldout_normals(config: StudyConfig, n: int | None = None) -> NDArray[np.float64]:
+    """The standard-normal coordinates of :func:`heldout_rows`' parts, shape (rows,
+    len(varied)), columns in ``config.tolerances.varied`` order: the inverse normal CDF of their
+    uniforms, which :func:`~peginsert.study.rare.inputs_of_normals` maps back to the parts (the
+    rare-event estimate's first level, :class:`~peginsert.study.rare.PopulationSample`)."""
+    h = heldout_size(config) if n is None else int(n)
+    u = sample_uniforms(
+        config.tolerances.varied,
+        sampler=check_sampler(config.sampler),
+        seed=config.seed,
+        n=max(h, config.n),
+        start=0,
+        stop=h,
+    )
+    tiny = np.finfo(np.float64).tiny
+    return np.asarray(special.ndtri(np.clip(u, tiny, 1.0 - np.finfo(np.float64).epsneg)), dtype=np.float64)
+
+
 def judge_evaluator(
     evaluator: PlanEvaluator, inputs: dict[str, NDArray[np.float64]], keys: NDArray[np.uint64]
 ) -> Judgement:
@@ -100,4 +126,16 @@ def judge_evaluator(
         {name: int(np.sum(status == i)) for i, name in enumerate(STUDY_STATUSES)},
         float(np.percentile(peaks, 99)) if peaks.size else math.nan,
         float(np.median(cycles)) if cycles.size else math.nan,
+        np.asarray(status, dtype=np.int8),
+        np.asarray(out["peak_force_n"], dtype=np.float64),
     )
+
+
+def first_level_of(j: Judgement, normals: NDArray[np.float64], limit: float) -> PopulationSample | None:
+    """The judgement ``j`` of parts at the standard-normal points ``normals`` (their
+    :func:`heldout_normals`) as a rare-event estimate's first level, under the force limit
+    ``limit`` (N); None for fewer parts than a level takes (20), where the estimate draws its
+    own."""
+    if j.n < MIN_LEVEL_PARTS:
+        return None
+    return PopulationSample(normals, *plan_outcome(j.status, j.peak_force_n, limit))

@@ -8,7 +8,8 @@ uniform, and the uniform is the standard normal CDF of a coordinate ``z``, so a 
 population's density there is ``phi(z)``. The estimate:
 
 1. **Where the failures are** (cross-entropy, Rubinstein and Kroese): parts drawn from the
-   population are ranked by their *severity* (peak force over the limit; a failed part, whatever
+   population (or a :class:`PopulationSample` already simulated, such as the held-out rows a
+   plan was judged on) are ranked by their *severity* (peak force over the limit; a failed part, whatever
    its cause, at least 1); the worst :attr:`RareEventSettings.elite_fraction` of them move a
    mixture of :attr:`~RareEventSettings.components` unit-covariance Gaussians onto them
    (weighted EM), and the next level draws from that mixture, until a level's elite are all
@@ -22,7 +23,11 @@ population's density there is ``phi(z)``. The estimate:
    unbiased for the population whatever the proposal (``q > 0`` everywhere), and the bounded
    weights keep a failure region the mixture missed in the estimate at weight at most ``1 / a``.
 
-The interval is the normal one on the weighted mean (its standard error from the same parts),
+The interval holds the rates ``p`` with ``|p_hat - p| <= z r p``, ``r`` the weighted mean's
+relative standard error from the same parts (the plain ``p_hat +- z se`` is short above when
+the estimate is low, as its error estimate scales with it). Deciding a request (``target``), the
+parts are drawn in :attr:`~RareEventSettings.looks` parts and the estimate stops at the first
+look that decides, each look's interval at its Bonferroni share of the error. It is
 reported with the effective sample size of the failed parts' weights and their count; with
 fewer than :attr:`~RareEventSettings.min_failures` failures it is widened to the bound the
 bounded weights give (``P <= Q(fail) / a``, ``Q(fail)`` at its Clopper-Pearson upper end).
@@ -51,10 +56,12 @@ from peginsert.study.tolerances import ToleranceSpec
 __all__ = [
     "RARE_SETTINGS",
     "FailureEstimate",
+    "PopulationSample",
     "RareEventSettings",
     "Severity",
     "estimate_failure",
     "inputs_of_normals",
+    "plan_outcome",
     "plan_severity",
     "ppm_text",
     "rare_text",
@@ -65,6 +72,10 @@ __all__ = [
 #: shape (N,)) and how close it came (float, shape (N,): the peak force over the limit, for a
 #: plan; a failed part counts as at least 1).
 Severity = Callable[[dict[str, NDArray[np.float64]], NDArray[np.uint64]], tuple[NDArray[np.bool_], NDArray[np.float64]]]
+
+
+#: The fewest parts a cross-entropy level takes (``level_samples``, a first level given).
+MIN_LEVEL_PARTS = 20
 
 
 @dataclass(frozen=True)
@@ -92,6 +103,11 @@ class RareEventSettings:
         the bounded-weight bound is reported instead.
     confidence : float, default 0.95
         Two-sided confidence of the interval.
+    looks : int, default 2
+        Where the estimate decides a target (a request to certify): the parts of its final sample
+        at which it looks, stopping at the first that decides, each look's interval at
+        ``1 - (1 - confidence) / looks`` (:func:`estimate_failure`'s ``target``; 1: one look at
+        ``confidence``).
     design_parts : int, default 4096
         The robust plans' design sample where the estimate certifies them (at most; the design
         demands every captured part of it): the size that keeps a design search within about a
@@ -106,20 +122,24 @@ class RareEventSettings:
     defensive: float = 0.1
     min_failures: int = 10
     confidence: float = 0.95
+    looks: int = 2
     design_parts: int = 4096
 
     def __post_init__(self) -> None:
         for name, lo in (
-            ("level_samples", 20),
+            ("level_samples", MIN_LEVEL_PARTS),
             ("final_samples", 20),
             ("max_levels", 1),
             ("components", 1),
+            ("looks", 1),
             ("design_parts", 1),
             ("min_failures", 1),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ParameterError(f"rare.{name}", v, f"an integer >= {lo}")
+        if self.final_samples < 20 * self.looks:
+            raise ParameterError("rare.looks", self.looks, f"at most final_samples / 20 = {self.final_samples // 20}")
         for name in ("elite_fraction", "defensive", "confidence"):
             v = getattr(self, name)
             if not (isinstance(v, float | int) and 0.0 < v < 1.0):
@@ -127,6 +147,42 @@ class RareEventSettings:
 
 
 RARE_SETTINGS = RareEventSettings()
+
+
+@dataclass(frozen=True)
+class PopulationSample:
+    """Parts drawn from the population itself and already simulated under the estimate's
+    command: :func:`estimate_failure`'s first cross-entropy level in place of
+    :attr:`~RareEventSettings.level_samples` new parts (each of weight 1, as a level drawn from
+    the population). The held-out rows a robust form was judged on are one
+    (:func:`~peginsert.study.judgement.heldout_normals`): any sample of the population serves,
+    Sobol', Latin hypercube or random, since a level only moves the proposal and the estimate
+    draws its own parts afresh.
+
+    Attributes
+    ----------
+    normals : ndarray, shape (N, d)
+        The parts' standard-normal coordinates, columns in the spec's ``varied`` order
+        (:func:`inputs_of_normals` maps them to the parts).
+    failed : ndarray of bool, shape (N,)
+        Whether each failed.
+    severity : ndarray, shape (N,)
+        How close each came, as a :data:`Severity` gives it (:func:`plan_outcome`).
+    """
+
+    normals: NDArray[np.float64] = field(repr=False)
+    failed: NDArray[np.bool_] = field(repr=False)
+    severity: NDArray[np.float64] = field(repr=False)
+
+    def __post_init__(self) -> None:
+        z = np.asarray(self.normals)
+        if z.ndim != 2 or z.shape[0] < MIN_LEVEL_PARTS or not np.all(np.isfinite(z)):
+            raise ParameterError(
+                "first_level.normals", z.shape, f"a finite array of shape (N, d), N >= {MIN_LEVEL_PARTS}"
+            )
+        for name in ("failed", "severity"):
+            if np.shape(getattr(self, name)) != (z.shape[0],):
+                raise ParameterError(f"first_level.{name}", np.shape(getattr(self, name)), f"shape ({z.shape[0]},)")
 
 
 @dataclass(frozen=True)
@@ -140,18 +196,19 @@ class FailureEstimate:
     ci : (float, float)
         Its interval at ``confidence`` (see the module docstring; clipped to [0, 1]).
     confidence : float
-        The interval's two-sided confidence.
+        The interval's two-sided confidence (deciding a target in several looks, each look's:
+        see :func:`estimate_failure`).
     n : int
-        Parts of the estimate's own sample.
+        Parts of the estimate's own sample (as many as its looks took).
     failures : int
         Of those, failed.
     ess : float
         Effective sample size of the failed parts' weights (``(sum w)^2 / sum w^2``; 0 without
         a failure): the failures the estimate is worth, as plain draws from the failure region.
     simulations : int
-        Parts simulated in all (the levels and the estimate).
+        Parts simulated in all (the levels and the estimate), not counting a first level given.
     levels : int
-        Cross-entropy levels run.
+        Cross-entropy levels run (a first level given among them).
     reached_failures : bool
         Whether the last level's elite were all failures (otherwise the proposal stopped short
         of the failure region after ``max_levels``).
@@ -163,6 +220,9 @@ class FailureEstimate:
         The proposal's Gaussian means, in standard-normal units of each quantity.
     mixture : ndarray, shape (components,)
         Their weights.
+    reused : int, default 0
+        Parts of a first level given (:class:`PopulationSample`), simulated before and not by
+        the estimate.
     """
 
     probability: float
@@ -178,6 +238,7 @@ class FailureEstimate:
     names: tuple[str, ...]
     shifts: NDArray[np.float64] = field(repr=False)
     mixture: NDArray[np.float64] = field(repr=False)
+    reused: int = 0
 
     def certifies(self, probability: float) -> bool:
         """Whether the interval shows a success rate of at least ``probability``: its upper end
@@ -198,6 +259,7 @@ class FailureEstimate:
             "failures": self.failures,
             "effective_failures": finite_or_none(self.ess),
             "simulations": self.simulations,
+            "reused": self.reused,
             "levels": self.levels,
             "reached_failures": self.reached_failures,
             "bounded": self.bounded,
@@ -221,9 +283,11 @@ def rare_text(d: Mapping[str, Any]) -> str:
         if d["bounded"]
         else f"{d['failures']} failures, worth {d['effective_failures']:.0f} plain draws"
     )
+    reused = d.get("reused") or 0
+    parts = f"{d['simulations']} parts simulated" + (f", its first level {reused} simulated before" if reused else "")
     return (
         f"{ppm_text(d['failure_probability'])} failing ({100 * d['confidence']:g} % interval "
-        f"{ppm_text(lo)} - {ppm_text(hi)}; importance sampling, {d['simulations']} parts simulated, {how})"
+        f"{ppm_text(lo)} - {ppm_text(hi)}; importance sampling, {parts}, {how})"
     )
 
 
@@ -314,6 +378,8 @@ def estimate_failure(
     *,
     rng: np.random.Generator | int,
     settings: RareEventSettings = RARE_SETTINGS,
+    first_level: PopulationSample | None = None,
+    target: float | None = None,
 ) -> FailureEstimate:
     """The probability that a part of ``spec``'s population fails, by importance sampling.
 
@@ -328,6 +394,19 @@ def estimate_failure(
         The randomness of every draw (an int seeds a new generator): the same ``rng`` state
         gives the same estimate.
     settings : RareEventSettings, default RARE_SETTINGS
+    first_level : PopulationSample, optional
+        Parts of the population already simulated under the same ``severity``: the first
+        level, in place of ``settings.level_samples`` new ones (counted in
+        :attr:`FailureEstimate.reused`, not in its ``simulations``). The estimate stays unbiased
+        whatever they are: only the proposal depends on them.
+    target : float, optional
+        The failure rate the estimate is to decide (``1 - p`` for a request ``p``). Given, the
+        estimate's parts are drawn in :attr:`~RareEventSettings.looks` equal parts, and it stops
+        at the first look whose interval lies on one side of ``target`` (its upper end at most
+        ``target``, or its lower end above it); every look's interval is at the confidence
+        ``1 - (1 - confidence) / looks`` (Bonferroni), so that over all the looks a rate above
+        ``target`` is shown below it with probability at most the interval's one-sided
+        ``(1 - confidence) / 2``. Without it, one look at ``confidence``.
 
     Returns
     -------
@@ -346,22 +425,24 @@ def estimate_failure(
     levels = 0
     reached = False
 
+    if first_level is not None and first_level.normals.shape[1] != d:
+        raise ParameterError("first_level.normals", first_level.normals.shape, f"{d} columns, one per varied quantity")
+
     def run(z: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         keys = np.asarray(rng.integers(0, np.iinfo(np.int64).max, size=z.shape[0], dtype=np.int64), dtype=np.uint64)
-        failed, sev = severity(inputs_of_normals(spec, z), keys)
-        failed = np.asarray(failed, dtype=bool)
-        sev = np.asarray(sev, dtype=np.float64)
-        sev = np.where(np.isfinite(sev), sev, 0.0)
-        return failed, np.where(failed, np.maximum(sev, 1.0), np.minimum(sev, np.nextafter(1.0, 0.0)))
+        return _ranked(*severity(inputs_of_normals(spec, z), keys))
 
-    first = True
-    for _ in range(st.max_levels):
-        # The first level draws from the population itself; the later ones from the mixture.
-        z = rng.standard_normal((st.level_samples, d)) if first else _draw(rng, st.level_samples, mu, pi, a)
-        w = np.ones(st.level_samples) if first else _weights(z, mu, pi, a)
-        first = False
-        failed, sev = run(z)
-        simulations += z.shape[0]
+    for level in range(st.max_levels):
+        # The first level is the population itself (given, or drawn); the later ones the mixture.
+        if level == 0 and first_level is not None:
+            z = np.asarray(first_level.normals, dtype=np.float64)
+            w = np.ones(z.shape[0])
+            failed, sev = _ranked(first_level.failed, first_level.severity)
+        else:
+            z = rng.standard_normal((st.level_samples, d)) if level == 0 else _draw(rng, st.level_samples, mu, pi, a)
+            w = np.ones(st.level_samples) if level == 0 else _weights(z, mu, pi, a)
+            failed, sev = run(z)
+            simulations += z.shape[0]
         levels += 1
         gamma = min(1.0, float(np.quantile(sev, 1.0 - st.elite_fraction)))
         elite = sev >= gamma
@@ -372,26 +453,61 @@ def estimate_failure(
         if reached:
             break
 
-    z = _draw(rng, st.final_samples, mu, pi, a)
-    w = _weights(z, mu, pi, a)
-    failed, _ = run(z)
-    simulations += z.shape[0]
-    n = st.final_samples
-    x = np.where(failed, w, 0.0)
-    p_hat = float(x.mean())
+    # The estimate's own parts, in `looks` equal parts where it decides a target: it stops at
+    # the first look whose interval (each at its share of the error) is on one side of it.
+    looks = 1 if target is None else st.looks
+    confidence = 1.0 - (1.0 - st.confidence) / looks
+    ends = [round(st.final_samples * (i + 1) / looks) for i in range(looks)]
+    w = np.empty(0)
+    failed = np.empty(0, dtype=bool)
+    for look, end in enumerate(ends):
+        z = _draw(rng, end - w.size, mu, pi, a)
+        w = np.concatenate([w, _weights(z, mu, pi, a)])
+        failed = np.concatenate([failed, run(z)[0]])
+        simulations += z.shape[0]
+        p_hat, ci, bounded = _interval(w, failed, confidence, st)
+        if target is not None and look < looks - 1 and (ci[1] <= target or ci[0] > target):
+            break
     k = int(failed.sum())
     wf = w[failed]
     ess = float(wf.sum() ** 2 / np.sum(wf * wf)) if k else 0.0
-    z_crit = float(special.ndtri(0.5 + st.confidence / 2.0))
+    reused = 0 if first_level is None else int(first_level.normals.shape[0])
+    return FailureEstimate(
+        p_hat, ci, confidence, w.size, k, ess, simulations, levels, reached, bounded, names, mu, pi, reused
+    )
+
+
+def _interval(
+    w: NDArray[np.float64], failed: NDArray[np.bool_], confidence: float, st: RareEventSettings
+) -> tuple[float, tuple[float, float], bool]:
+    """The estimate of parts weighted ``w`` that ``failed``, its interval at ``confidence`` and
+    whether that is the bounded-weight bound (see the module docstring)."""
+    n = w.size
+    x = np.where(failed, w, 0.0)
+    p_hat = float(x.mean())
+    k = int(failed.sum())
+    z_crit = float(special.ndtri(0.5 + confidence / 2.0))
     se = float(x.std(ddof=1) / math.sqrt(n))
+    # The interval of |p_hat - p| <= z r p, r = se / p_hat the relative standard error: the
+    # estimate's spread scales with the rate, and its estimated error with the estimate, so the
+    # plain p_hat +- z se is short above when the estimate is low.
+    zr = z_crit * se / p_hat if p_hat > 0.0 else math.inf
+    lo = p_hat / (1.0 + zr) if p_hat > 0.0 else 0.0
+    hi = p_hat / (1.0 - zr) if zr < 1.0 else 1.0
     bounded = k < st.min_failures
     if bounded:
         # Every weight is at most 1 / a: P(fail) = E_q[w 1_fail] <= Q(fail) / a.
-        q_hi = clopper_pearson(k, n, st.confidence)[1]
-        ci = (max(0.0, p_hat - z_crit * se), min(1.0, max(p_hat + z_crit * se, q_hi / a)))
-    else:
-        ci = (max(0.0, p_hat - z_crit * se), min(1.0, p_hat + z_crit * se))
-    return FailureEstimate(p_hat, ci, st.confidence, n, k, ess, simulations, levels, reached, bounded, names, mu, pi)
+        hi = max(hi, clopper_pearson(k, n, confidence)[1] / st.defensive)
+    return p_hat, (max(0.0, lo), min(1.0, hi)), bounded
+
+
+def _ranked(failed: Any, severity: Any) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """A level's parts as the levels rank them: a failed part at least 1, one that did not fail
+    below 1, a non-finite severity 0."""
+    failed = np.asarray(failed, dtype=bool)
+    sev = np.asarray(severity, dtype=np.float64)
+    sev = np.where(np.isfinite(sev), sev, 0.0)
+    return failed, np.where(failed, np.maximum(sev, 1.0), np.minimum(sev, np.nextafter(1.0, 0.0)))
 
 
 def plan_severity(evaluator: Any, limit: float) -> Severity:
@@ -399,14 +515,22 @@ def plan_severity(evaluator: Any, limit: float) -> Severity:
     :class:`~peginsert.study.plan_evaluator.PlanEvaluator`): failed unless inserted; the
     severity the peak force over ``limit`` (N), a part that did not run at 0. The sensor's
     noise of each part is keyed by its index in the batch."""
-    from peginsert.study.evaluator import STUDY_STATUSES
-
-    inserted = STUDY_STATUSES.index("inserted")
 
     def severity(
         inputs: Mapping[str, NDArray[np.float64]], keys: NDArray[np.uint64]
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         out = evaluator.evaluate(dict(inputs), keys)
-        return np.asarray(out["status"] != inserted), np.asarray(out["peak_force_n"]) / limit
+        return plan_outcome(out["status"], out["peak_force_n"], limit)
 
     return severity
+
+
+def plan_outcome(
+    status: NDArray[np.integer[Any]], peak_force_n: NDArray[np.float64], limit: float
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """:func:`plan_severity`'s ``(failed, severity)`` of parts a study evaluator ran: failed
+    unless their status (an index of :data:`~peginsert.study.evaluator.STUDY_STATUSES`, shape
+    (N,)) is ``inserted``; the severity the peak force (N, shape (N,)) over ``limit`` (N)."""
+    from peginsert.study.evaluator import STUDY_STATUSES
+
+    return np.asarray(status != STUDY_STATUSES.index("inserted")), np.asarray(peak_force_n) / limit

@@ -67,9 +67,15 @@ from peginsert.study.certify import (
     parts_to_certify,
 )
 from peginsert.study.config import StudyConfig
-from peginsert.study.judgement import heldout_rows, judge_evaluator
+from peginsert.study.judgement import Judgement, first_level_of, heldout_normals, heldout_rows, judge_evaluator
 from peginsert.study.plan_evaluator import PlanEvaluator, scenario_rows_of
-from peginsert.study.rare import FailureEstimate, RareEventSettings, estimate_failure, plan_severity
+from peginsert.study.rare import (
+    FailureEstimate,
+    PopulationSample,
+    RareEventSettings,
+    estimate_failure,
+    plan_severity,
+)
 from peginsert.study.sampling import case_keys, check_sampler, derived_generator, sample_inputs
 from peginsert.trigger import Command, TouchTriggered
 
@@ -323,6 +329,7 @@ def find_robust_plans(
     # The designs run on the captured parts: the fraction they must insert of those.
     target_c = 1.0 if rare else target * m / max(int(captured.sum()), 1)
     held_inputs, held_keys = heldout_rows(config, h)
+    held_normals = heldout_normals(config, h) if rare else np.empty((h, 0))
     feasible = check_feasibility(s)
     out: dict[str, RobustPlan] = {}
     floors: dict[int, float] = {}  # a sequential segments design's crossing speed, by design size
@@ -339,7 +346,14 @@ def find_robust_plans(
             floor = seg.parameters.get("crossing_speed_mps") if seg is not None and seg.achieved else None
             if rare:
                 out[form] = _design_until_certified(
-                    form, config, p, (rows, keys, captured), (held_inputs, held_keys), threads, floors, rare_settings
+                    form,
+                    config,
+                    p,
+                    (rows, keys, captured),
+                    (held_inputs, held_keys, held_normals),
+                    threads,
+                    floors,
+                    rare_settings,
                 )
             else:
                 plan = _design(form, config, rows_c, keys_c, target_c, m, threads, floor)
@@ -523,7 +537,11 @@ def _judge(
     threads: int | None,
 ) -> RobustPlan:
     """The plan judged on the held-out rows by the study's own evaluator (:func:`form_evaluator`)."""
-    j = judge_evaluator(form_evaluator(plan, config, threads), inputs, keys)
+    return _with_judgement(plan, judge_evaluator(form_evaluator(plan, config, threads), inputs, keys))
+
+
+def _with_judgement(plan: RobustPlan, j: Judgement) -> RobustPlan:
+    """The plan with its held-out judgement's figures."""
     return dataclasses.replace(
         plan,
         heldout_samples=j.n,
@@ -572,7 +590,7 @@ def _design_until_certified(
     config: StudyConfig,
     probability: float,
     design: tuple[NDArray[np.float64], NDArray[np.uint64], NDArray[np.bool_]],
-    held: tuple[dict[str, NDArray[np.float64]], NDArray[np.uint64]],
+    held: tuple[dict[str, NDArray[np.float64]], NDArray[np.uint64], NDArray[np.float64]],
     threads: int | None,
     floors: dict[int, float],
     settings: RareEventSettings,
@@ -586,12 +604,14 @@ def _design_until_certified(
     floor and not certified, the varying form is designed once more on the same parts without it
     (slower where the parts need it) before a larger sample (docs/method.md, "Rare failure
     rates", has the default study's case). Its estimate reuses the size's draw, so ``verify
-    --study`` reproduces either from the form and the design size."""
+    --study`` reproduces either from the form and the design size. ``held`` is the held-out
+    rows' inputs, keys and standard-normal coordinates: their judgement is the estimate's first
+    level (:class:`~peginsert.study.rare.PopulationSample`)."""
     rows, keys, captured = design
 
     def judged(plan: RobustPlan) -> RobustPlan:
-        """The design judged on the held-out rows, its failure rate estimated."""
-        return _estimate_rare(_judge(plan, config, *held, threads), config, threads, settings)
+        """The design judged on the held-out rows, its failure rate estimated from them on."""
+        return _estimate_rare(*_judge_held(plan, config, held, threads), config, probability, threads, settings)
 
     plan = _failed(form, 0, "no design sample")
     for size in rare_design_sizes(config, rows.shape[0], probability):
@@ -615,15 +635,38 @@ def _design_until_certified(
     return plan
 
 
+def _judge_held(
+    plan: RobustPlan,
+    config: StudyConfig,
+    held: tuple[dict[str, NDArray[np.float64]], NDArray[np.uint64], NDArray[np.float64]],
+    threads: int | None,
+) -> tuple[RobustPlan, PopulationSample | None]:
+    """:func:`_judge` on the held-out rows ``held`` (inputs, keys, standard-normal coordinates),
+    and that judgement as a rare-event estimate's first level."""
+    inputs, keys, normals = held
+    j = judge_evaluator(form_evaluator(plan, config, threads), inputs, keys)
+    return _with_judgement(plan, j), first_level_of(j, normals, config.scenario.force_limit)
+
+
 def _estimate_rare(
-    plan: RobustPlan, config: StudyConfig, threads: int | None, settings: RareEventSettings
+    plan: RobustPlan,
+    first_level: PopulationSample | None,
+    config: StudyConfig,
+    probability: float,
+    threads: int | None,
+    settings: RareEventSettings,
 ) -> RobustPlan:
     """The form with its failure rate estimated by importance sampling over the study's
-    population (its randomness derived from the study's seed, the form and its design size:
-    each round of a sequential design draws afresh)."""
+    population, from ``first_level`` (its judgement on the held-out rows) on, deciding whether
+    it fails at most ``1 - probability`` (the estimate's ``target``); its randomness
+    derived from the study's seed, the form and its design size (each round of a sequential
+    design draws afresh)."""
     severity = plan_severity(form_evaluator(plan, config, threads), config.scenario.force_limit)
     rng = derived_generator(config.seed, "rare-event", plan.form, plan.design_samples)
-    return dataclasses.replace(plan, rare=estimate_failure(severity, config.tolerances, rng=rng, settings=settings))
+    estimate = estimate_failure(
+        severity, config.tolerances, rng=rng, settings=settings, first_level=first_level, target=1.0 - probability
+    )
+    return dataclasses.replace(plan, rare=estimate)
 
 
 def judged_until(plan: RobustPlan, s: Scenario) -> float | None:
