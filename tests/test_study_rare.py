@@ -117,7 +117,7 @@ def test_a_first_level_given_keeps_the_coverage_and_is_not_simulated_again(p: fl
     assert abs(values.mean() - p) <= 4 * values.std(ddof=1) / math.sqrt(values.size)
     for e in estimates:
         assert e.reused == 800 and e.simulations == (e.levels - 1) * FAST.level_samples + FAST.final_samples
-        assert e.to_dict()["reused"] == 800 and "its first level 800 simulated before" in e.summary()
+        assert e.to_dict()["reused"] == 800 and "simulated (and 800 already, its first level)" in e.summary()
     # The first level is used, not ignored: the same seed without it draws another estimate.
     alone = estimate_failure(severity, SPEC, rng=0, settings=FAST)
     assert alone.reused == 0 and alone.probability != estimates[0].probability

@@ -284,7 +284,7 @@ def rare_text(d: Mapping[str, Any]) -> str:
         else f"{d['failures']} failures, worth {d['effective_failures']:.0f} plain draws"
     )
     reused = d.get("reused") or 0
-    parts = f"{d['simulations']} parts simulated" + (f", its first level {reused} simulated before" if reused else "")
+    parts = f"{d['simulations']} parts simulated" + (f" (and {reused} already, its first level)" if reused else "")
     return (
         f"{ppm_text(d['failure_probability'])} failing ({100 * d['confidence']:g} % interval "
         f"{ppm_text(lo)} - {ppm_text(hi)}; importance sampling, {parts}, {how})"
