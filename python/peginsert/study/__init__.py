@@ -38,7 +38,7 @@ from peginsert.study.evaluator import (
 )
 from peginsert.study.plan_evaluator import PlanEvaluator
 from peginsert.study.quantities import QUANTITIES, Quantity
-from peginsert.study.rare import RARE_SETTINGS, FailureEstimate, RareEventSettings, estimate_failure
+from peginsert.study.rare import RARE_SETTINGS, FailureEstimate, PopulationSample, RareEventSettings, estimate_failure
 from peginsert.study.robust import ROBUST_FORMS, RobustForms, RobustPlan, find_robust_plans
 from peginsert.study.runner import (
     DEFAULT_CHUNK_SIZE,
@@ -97,6 +97,7 @@ __all__ = [
     "Outcome",
     "Percentiles",
     "PlanEvaluator",
+    "PopulationSample",
     "Quantity",
     "ROBUST_FORMS",
     "RareEventSettings",
