@@ -537,7 +537,18 @@ def _judge(
     threads: int | None,
 ) -> RobustPlan:
     """The plan judged on the held-out rows by the study's own evaluator (:func:`form_evaluator`)."""
-    return _with_judgement(plan, judge_evaluator(form_evaluator(plan, config, threads), inputs, keys))
+    return _with_judgement(plan, _judgement(plan, config, inputs, keys, threads))
+
+
+def _judgement(
+    plan: RobustPlan,
+    config: StudyConfig,
+    inputs: dict[str, NDArray[np.float64]],
+    keys: NDArray[np.uint64],
+    threads: int | None,
+) -> Judgement:
+    """The plan's :class:`~peginsert.study.judgement.Judgement` on the parts ``inputs``."""
+    return judge_evaluator(form_evaluator(plan, config, threads), inputs, keys)
 
 
 def _with_judgement(plan: RobustPlan, j: Judgement) -> RobustPlan:
@@ -644,7 +655,7 @@ def _judge_held(
     """:func:`_judge` on the held-out rows ``held`` (inputs, keys, standard-normal coordinates),
     and that judgement as a rare-event estimate's first level."""
     inputs, keys, normals = held
-    j = judge_evaluator(form_evaluator(plan, config, threads), inputs, keys)
+    j = _judgement(plan, config, inputs, keys, threads)
     return _with_judgement(plan, j), first_level_of(j, normals, config.scenario.force_limit)
 
 
