@@ -3,6 +3,7 @@ on its assumptions (peginsert.planner.margins)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -28,10 +29,24 @@ def plan(planned: Callable[..., object]) -> object:
 
 
 def _scan(s: Scenario, motion: object, quantity: str, values: np.ndarray) -> np.ndarray:
-    """Direct verification of the motion at each value, one case per call (the slow reference)."""
-    from peginsert.planner.margins import _verdicts
+    """Direct verification of the motion at each value, one case per call (the slow reference):
+    the scenario itself changed (``Scenario.replace``, not the margin search's row columns),
+    its own row verified."""
+    from peginsert.insertion import latest_end
 
-    return np.array([bool(_verdicts(s, motion, quantity, np.array([v]))[1][0]) for v in values])
+    command = motion.commanded  # type: ignore[attr-defined]
+    end = latest_end(command, 0.0 if s.timing is None else s.timing.max_delay)
+    safe = []
+    for v in values:
+        if quantity == "friction":
+            changed = s.replace(friction=float(v))
+        else:
+            field = {"contact_stiffness": "stiffness", "contact_damping": "damping"}[quantity]
+            changed = s.replace(contact=dataclasses.replace(s.contact, **{field: float(v)}))
+        assert changed.row()[SCENARIO_COLUMNS.index(quantity)] == v
+        one = verify_rows(changed, changed.row()[None, :], np.zeros(1, np.uint64), command, motion.window_start, end)  # type: ignore[attr-defined]
+        safe.append(bool(one.inserted[0]))
+    return np.array(safe)
 
 
 def test_the_row_carries_the_scenarios_contact() -> None:
@@ -41,14 +56,18 @@ def test_the_row_carries_the_scenarios_contact() -> None:
 
 
 def test_a_row_with_the_assumed_stiffness_is_the_plain_run_bit_for_bit(plan: object) -> None:
-    """Stiffness per row: the assumed value in the column gives the plan's own verification."""
+    """Stiffness per row: the assumed value written into the column gives the plan's own
+    verification bit for bit, and the column is what the run reads (twice the value, another
+    peak)."""
     s = Scenario.default()
     m = plan.recommended  # type: ignore[attr-defined]
+    assert m.verified_dt == s.dt
     rows = np.tile(s.row(), (3, 1))
-    rows[1, K] *= 1.0  # the same value written back
+    rows[1, K] = float(s.contact.stiffness)
+    rows[2, K] = 2.0 * s.contact.stiffness
     v = verify_rows(s, rows, np.zeros(3, dtype=np.uint64), m.commanded, m.window_start, m.profile.end_time)
-    assert np.array_equal(v.peak_force_n, np.full(3, v.peak_force_n[0]))
-    assert v.peak_force_n[0] == pytest.approx(m.peak_force_n, rel=1e-9)
+    assert v.peak_force_n[0] == v.peak_force_n[1] == m.peak_force_n
+    assert v.peak_force_n[2] != v.peak_force_n[0]
 
 
 def _assert_ends_match_a_scan(s: Scenario, motion: object, m: object) -> None:

@@ -21,6 +21,7 @@ from peginsert.study.certify import (
     heldout_size,
     parts_to_certify,
 )
+from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.report import _robust_lines
 from peginsert.study.robust import FORM_NAMES, ROBUST_FORMS, RobustForms, RobustPlan
 from peginsert.study.statistics import clopper_pearson
@@ -155,12 +156,35 @@ def test_a_certified_decision_is_wrong_at_most_at_its_stated_rate() -> None:
     """A synthetic evaluator whose true success is exactly the request: over many seeds of held-out
     rows, the certified decision says yes at most 2.5 % of the time (the interval's one side),
     while the point estimate says yes about half the time."""
+    from peginsert.study.judgement import judge_evaluator
+    from peginsert.study.robust import _with_judgement
+
+    class Synthetic:
+        """Reports ``k`` of the parts asked about inserted, the rest over the force limit."""
+
+        k = 0
+
+        def evaluate(self, inputs: object, keys: np.ndarray) -> dict[str, np.ndarray]:
+            status = np.full(keys.size, STUDY_STATUSES.index("over_force_limit"), dtype=np.int8)
+            status[: self.k] = STUDY_STATUSES.index("inserted")
+            none = np.full(keys.size, math.nan)  # no figures: the decision reads the counts alone
+            return {"status": status, "captured": np.ones(keys.size, bool), "peak_force_n": none, "cycle_time_s": none}
+
     rng = np.random.default_rng(20261224)
+    ev = Synthetic()
     for p in (0.999, 0.9999):
         h = heldout_size(DEFAULT.replace(n=10**6), p)
+        keys = np.arange(h, dtype=np.uint64)
         k = rng.binomial(h, p, size=4000)
-        lower = np.array([clopper_pearson(int(x), h, HELDOUT_CONFIDENCE)[0] for x in k])
-        wrong = float(np.mean(lower >= p))
+        counts, draw = np.unique(k, return_inverse=True)  # the decision once per count drawn
+        said_yes = np.zeros(counts.size, bool)
+        for j, x in enumerate(counts):
+            ev.k = int(x)
+            plan = _with_judgement(_plan("varying", 0.5, 0, 1), judge_evaluator(ev, {}, keys))  # type: ignore[arg-type]
+            assert plan.heldout_samples == h and plan.heldout_success == x / h
+            said_yes[j] = plan.certifies(p)
+            assert said_yes[j] == (RobustForms(p, 1.0, 1.0, {"varying": plan}).recommended is plan)
+        wrong = float(np.mean(said_yes[draw]))
         assert wrong <= 0.025 + 3 * math.sqrt(0.025 * 0.975 / k.size), (p, wrong)
         assert np.mean(k / h >= p) > 0.3  # what reading the point estimate would do
 

@@ -5,7 +5,6 @@ refusal, bad what-ifs, and the same table whatever the threads, chunks or resump
 from __future__ import annotations
 
 import json
-import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -261,4 +260,7 @@ def test_nothing_fails_gives_no_failure_shares_but_force_shares() -> None:
     x, y = rng.uniform(-0.05, 0.05, 2000), rng.uniform(-0.05, 0.05, 2000)
     r = find_contributors(spec, {"dx": x, "dy": y}, np.ones(2000, dtype=bool), 3 * x + y)
     assert r.names == ("dx", "dy") and np.all(np.isnan(r.failure_share)) and r.failure_sign == ("", "")
-    assert r.force_share[0] == pytest.approx(0.9, abs=0.05) and math.isfinite(r.force_share[1])
+    # First-order shares of 3x + y, x and y iid: 9 / 10 and 1 / 10, each within its interval.
+    assert r.force_share == pytest.approx([0.9, 0.1], abs=0.05)
+    for i, share in enumerate((0.9, 0.1)):
+        assert r.force_ci[i][0] <= share <= r.force_ci[i][1], (i, r.force_ci[i])

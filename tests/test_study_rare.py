@@ -118,7 +118,18 @@ def test_a_first_level_given_keeps_the_coverage_and_is_not_simulated_again(p: fl
     for e in estimates:
         assert e.reused == 800 and e.simulations == (e.levels - 1) * FAST.level_samples + FAST.final_samples
         assert e.to_dict()["reused"] == 800 and "simulated (and 800 already, its first level)" in e.summary()
-    # The first level is used, not ignored: the same seed without it draws another estimate.
+    # The first level is used, not ignored: with it as the only level, the proposal is fitted to
+    # its elite, so its main shift points along the failure direction (about 1.75 standard units
+    # out, the mean of the top tenth); the same parts with their severities reversed fit the
+    # opposite way.
+    direction = np.array([1.0, 2.0, -0.5, 1.0]) / np.linalg.norm([1.0, 2.0, -0.5, 1.0])
+    first = _population_sample(severity, 800, 1000)
+    one = dataclasses.replace(FAST, max_levels=1)
+    for sign in (1.0, -1.0):
+        level = PopulationSample(first.normals, first.failed, sign * first.severity)
+        e = estimate_failure(severity, SPEC, rng=0, settings=one, first_level=level)
+        main = e.shifts[int(np.argmax(e.mixture))]
+        assert sign * (main @ direction) / np.linalg.norm(main) > 0.9, (sign, main)
     alone = estimate_failure(severity, SPEC, rng=0, settings=FAST)
     assert alone.reused == 0 and alone.probability != estimates[0].probability
 

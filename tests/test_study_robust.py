@@ -53,12 +53,16 @@ def test_fastest_meeting_finds_the_quantile_and_simulates_only_the_parts_in_doub
         assert asked[0] == 1000 and sum(asked[1:-1]) < 1000 * (len(asked) - 2) / 2
     # Nothing meets the target: None.
     assert fastest_meeting(lambda x, idx: np.zeros(10 if idx is None else len(idx), bool), 10, 1e-3, 1.0, 0.5) is None
-    # Everything does: the top of the range, asked once and verified once.
-    asked.clear()
-    assert fastest_meeting(lambda x, idx: np.ones(5 if idx is None else len(idx), bool), 5, 1e-3, 1.0, 0.9) == (
-        1.0,
-        1.0,
-    )
+    # Everything does: the top of the range, asked once about every part, and that answer (all of
+    # them, no assumption) is its verification.
+    calls: list[tuple[float, np.ndarray | None]] = []
+
+    def every(x: float, idx: np.ndarray | None) -> np.ndarray:
+        calls.append((x, idx))
+        return np.ones(5 if idx is None else len(idx), bool)
+
+    assert fastest_meeting(every, 5, 1e-3, 1.0, 0.9) == (1.0, 1.0)
+    assert calls == [(1.0, None)]
 
 
 def test_the_design_demands_more_than_the_request() -> None:
@@ -72,8 +76,23 @@ def test_the_design_demands_more_than_the_request() -> None:
 @pytest.fixture(scope="module")
 def default_forms() -> RobustForms:
     """Every form on the default study (the README's table): the tests that read it share one
-    xdist group, so it is computed once."""
-    return find_robust_plans(DEFAULT)
+    xdist group, so it is computed once. What each form's design was given is kept in
+    :data:`DESIGNED`, to check it against the rows the result reports."""
+    import peginsert.study.robust as robust
+
+    design = robust._design
+
+    def recording(form: str, config: StudyConfig, rows: np.ndarray, keys: np.ndarray, *args: object) -> object:
+        DESIGNED[form] = (rows.copy(), keys.copy())
+        return design(form, config, rows, keys, *args)  # type: ignore[arg-type]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(robust, "_design", recording)
+        return find_robust_plans(DEFAULT)
+
+
+#: Per form, the design parts (scenario rows, case keys) ``default_forms``' designs were given.
+DESIGNED: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def _variant(**tolerances: dict[str, object]) -> StudyConfig:
@@ -148,6 +167,19 @@ def test_design_and_held_out_rows_do_not_overlap_and_the_judgement_is_reproducib
         min(DEFAULT.n, DEFAULT.robust_heldout),
     )
     assert set(range(d0, d1)).isdisjoint(range(h0, h1))
+    # What the designs were given are those rows: the captured ones of d0..d1 with their keys,
+    # none of them a held-out row.
+    design_keys, held_keys = case_keys(DEFAULT.seed, d0, d1), case_keys(DEFAULT.seed, h0, h1)
+    sampled = scenario_rows_of(
+        DEFAULT.scenario,
+        sample_inputs(DEFAULT.tolerances, sampler=DEFAULT.sampler, seed=DEFAULT.seed, n=d1, start=d0, stop=d1),
+    )
+    assert set(DESIGNED) == set(ROBUST_FORMS)
+    position = {int(k): i for i, k in enumerate(design_keys)}
+    for form, (rows, keys) in DESIGNED.items():
+        index = np.array([position.get(int(k), -1) for k in keys])
+        assert (index >= 0).all() and np.array_equal(rows, sampled[index]), form
+        assert len(keys) > 0.95 * (d1 - d0) and not np.isin(keys, held_keys).any(), form
     # The held-out verdict is the study evaluator's on those rows with their study keys.
     f = r.forms["touch_varying"]
     assert f.command is not None

@@ -118,7 +118,12 @@ def test_a_case_the_step_does_not_resolve_runs_at_a_finer_step_and_matches_a_fin
     assert got.status[0] == Status.OK and fine.status[0] == Status.OK
     assert got.peak()[0] > resolved_force_scales(s, rows, s.dt)[0]  # it did need the finer step
     assert got.peak()[0] == pytest.approx(fine.peak()[0], rel=0.01)
-    assert got.steps[0] > 1.9 * plain.steps.max(initial=0) or got.steps[0] >= 2 * round(duration / s.dt) - 2
+    # It ran once, at dt/2: the plain run at half the step, bit for bit.
+    half = simulate_insertion_batch(
+        s.robot, s.q0, rows, [window], s.contact, duration=duration, dt=s.dt / 2, force_scale=1000.0
+    )
+    assert half.status[0] == Status.OK and got.steps[0] == half.steps[0] > 0
+    assert np.array_equal(got.peaks, half.peaks, equal_nan=True) and got.final_depth[0] == half.final_depth[0]
 
 
 def test_refined_cases_are_the_same_alone_and_in_a_batch_and_the_others_are_untouched() -> None:
@@ -317,13 +322,23 @@ def test_one_rule_decides_every_verdict_and_its_edges() -> None:
                 v = row_verdicts(s, batch, np.full(n, target))
                 assert safe == bool(v.inserted[i]) == expected, (limit_at, depth_at, i)
                 assert p == peak[i] and m == moment[i]
-    # verify_rows on the same parts gives row_verdicts of its own run, field by field.
-    s = DEFAULT
+    # verify_rows on the same parts gives row_verdicts of its own run, field by field, under a
+    # limit between the two parts' peaks (one inserted, one over it).
     profile, t0, t1 = built[1]
-    rows = np.tile(s.row(), (2, 1))
+    rows = np.tile(DEFAULT.row(), (2, 1))
     rows[1, SCENARIO_COLUMNS.index("dy")] = 4e-4
+    peaks = verify_rows(DEFAULT, rows, np.zeros(2, dtype=np.uint64), profile, t0, t1).peak_force_n
+    s = DEFAULT.replace(force_limit=float(np.sqrt(peaks[0] * peaks[1])))
     got = verify_rows(s, rows, np.zeros(2, dtype=np.uint64), profile, t0, t1)
-    assert got.inserted.dtype == bool and got.peak_force_n.shape == (2,)
+    own = row_verdicts(
+        s,
+        simulate_resolved(s, rows, [profile.window(t0)], case_keys=np.zeros(2, np.uint64), duration=t1 - t0 + 0.01),
+        np.full(2, s.insertion_depth),
+    )
+    for name in ("status", "peak_force_n", "peak_moment_nm", "over_limit", "stalled", "inserted"):
+        assert np.array_equal(getattr(got, name), getattr(own, name), equal_nan=True), name
+    assert got.inserted.tolist() == [True, False] or got.inserted.tolist() == [False, True], peaks
+    assert got.inserted[int(np.argmin(peaks))]
     for i in range(2):
         alone = verify_rows(s, rows[i : i + 1], np.zeros(1, dtype=np.uint64), profile, t0, t1)
         assert bool(alone.inserted[0]) == bool(got.inserted[i]) and alone.peak_force_n[0] == got.peak_force_n[i]
