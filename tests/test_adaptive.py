@@ -30,7 +30,6 @@ from peginsert.status import Status
 from peginsert.study import PlanEvaluator, StudyConfig, Tolerance, ToleranceSpec, load_results, run_study
 from peginsert.study.evaluator import STUDY_STATUSES
 from peginsert.study.plan_evaluator import scenario_rows_of
-from peginsert.study.report import study_dict, study_report
 from peginsert.study.sampling import sample_inputs
 
 DEFAULT = Scenario.default()
@@ -145,7 +144,7 @@ def test_error_control_refuses_bad_values_in_python() -> None:
     assert e2.value.field == "error_control"
 
 
-def test_a_study_file_sets_the_integrator_and_its_summary_records_it() -> None:
+def test_a_study_file_sets_the_integrator_and_its_summary_records_it(tmp_path: Path) -> None:
     data = tomllib.loads(resources.files("peginsert").joinpath("data/default_study.toml").read_text(encoding="utf-8"))
     data["simulation"] = {"integrator": "rk4-adaptive", "rtol": 1e-5}
     config = StudyConfig.from_mapping(data, source="study.toml")
@@ -154,17 +153,21 @@ def test_a_study_file_sets_the_integrator_and_its_summary_records_it() -> None:
     evaluator = PlanEvaluator.from_plan(plan_insertion(config.scenario, baseline=False))
     assert evaluator.scenario.error_control == config.scenario.error_control
     assert evaluator.config()["scenario"]["simulation"]["integrator"] == "rk4-adaptive"
-    result = run_study(config.tolerances, evaluator, n=16, seed=config.seed, progress=False)
-    d = study_dict(
-        result,
-        plan_cycle_time_s=1.0,
-        force_limit_n=100.0,
-        worst=None,
-        robust=None,
-        simulation=config.scenario.simulation_table(),
-    )
+    # The study as peginsert study runs it: its summary records the table, and its rows are the
+    # error-controlled evaluator's (not the fixed step's: the peaks differ).
+    from peginsert.study.workflow import run
+
+    report = run(config.replace(n=16, robust_probability=0.0), worst_case=False, progress=False, out_dir=tmp_path / "s")
+    d = report.to_dict()
     assert d["simulation"] == {"dt": 1e-4, "integrator": "rk4-adaptive", "rtol": 1e-5, "atol": 1e-8, "force_tol": 0.5}
-    assert "simulated with   rk4-adaptive: rtol 1e-05, atol 1e-08 m, force_tol 0.5 N" in study_report(d)
+    assert "simulated with   rk4-adaptive: rtol 1e-05, atol 1e-08 m, force_tol 0.5 N" in report.summary()
+    peaks = load_results(tmp_path / "s").column("peak_force_n").to_numpy()
+    inputs = sample_inputs(config.tolerances, sampler=config.sampler, seed=config.seed, n=16, start=0, stop=16)
+    assert np.array_equal(peaks, evaluator.evaluate(inputs)["peak_force_n"], equal_nan=True)
+    fixed = PlanEvaluator.of_command(
+        config.scenario.replace(error_control=None), evaluator.command, evaluator.window_start, evaluator.cycle_time_s
+    )
+    assert not np.array_equal(peaks, fixed.evaluate(inputs)["peak_force_n"], equal_nan=True)
     data["simulation"] = {"integrator": "rk4-adaptive", "dt": 1.0}
     with pytest.raises(ConfigError) as e:
         StudyConfig.from_mapping(data, source="study.toml")
@@ -310,7 +313,7 @@ def test_a_tolerance_that_cannot_be_met_is_a_status_and_the_study_counts_it(
     impossible = ErrorControl(rtol=1e-15, atol=1e-18, force_tol=1e-9)
     b = run(nominal, population[:3], error_control=impossible)
     assert (b.status == Status.TOLERANCE_UNMET).all()
-    assert np.isnan(b.final_depth).all() or (b.status != Status.OK).all()
+    assert np.isnan(b.final_depth).all()  # a run that did not finish has no final depth
     evaluator = PlanEvaluator.of_command(
         DEFAULT.replace(error_control=impossible), nominal.commanded, nominal.window_start, nominal.cycle_time_s
     )

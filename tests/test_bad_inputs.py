@@ -868,6 +868,25 @@ def test_a_bad_option_is_refused_naming_the_option(
     assert planned == []
 
 
+def test_outputs_beyond_the_machines_memory_are_one_line_not_a_traceback(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The core refuses outputs larger than the machine's memory with a MemoryError naming the
+    sizes (``response --dt 1e-9`` on a machine under 48 GB); the command line prints it as one
+    line, exit 2 (before: the whole traceback). Raised here whatever this machine's memory."""
+    import peginsert.cli.response as response
+
+    said = "simulate_response: the outputs need 4.800e10 bytes, more than this machine's memory"
+
+    def refuse(*args: object, **kwargs: object) -> object:
+        raise MemoryError(said)
+
+    monkeypatch.setattr(response, "simulate_response", refuse)
+    run = run_cli(capsys, ["response", "--dt", "1e-9"])
+    expect_refusal(run, 2, said)
+    assert "Traceback" not in run.err
+
+
 def test_the_response_at_the_stretched_pose_prints_no_numeric_warning(capsys: pytest.CaptureFixture[str]) -> None:
     """theta2 = 0: the arm is rigid along itself, its stiffness there infinite, without a
     divide-by-zero warning (census: POOR before, the warning on stderr with exit 0)."""

@@ -199,6 +199,8 @@ def test_the_realtime_controller_reacts_without_stopping_as_before(vplus_plan: P
     assert not np.any(c.crossing.knots[:, 2] == 0.0)
     rows = np.tile(REALTIME.row(), (3, 1))
     rows[:, COL["dz"]] = [-4e-5, 0.0, 4e-5]
+    assert REALTIME.timing is not None
+    duration = c.latest_end(REALTIME.timing.max_delay) - m.window_start + 0.01  # past every touch
     runs = [
         simulate_insertion_batch(
             REALTIME.robot,
@@ -208,13 +210,33 @@ def test_the_realtime_controller_reacts_without_stopping_as_before(vplus_plan: P
             REALTIME.contact,
             sensor=SENSOR,
             controller=controller,
-            duration=0.5,
+            duration=duration,
             dt=REALTIME.dt,
         )
         for controller in (None, Controller("realtime"))
     ]
+    assert np.all(np.isfinite(runs[1].detect_time)) and np.all(runs[1].status == 0)
     for name in ("peaks", "detect_time", "final_depth", "status"):
         assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name), equal_nan=True), name
+    # The core's command after each part's touch is the one Python derives for a reaction the
+    # latency after the detecting sample (three hole heights, three touch times).
+    sampled = simulate_insertion_batch(
+        REALTIME.robot,
+        REALTIME.q0,
+        rows,
+        [c.window(m.window_start)],
+        REALTIME.contact,
+        sensor=SENSOR,
+        controller=Controller("realtime"),
+        duration=duration,
+        dt=REALTIME.dt,
+        sample_every=10,
+    )
+    assert np.all(np.isfinite(sampled.detect_time)) and np.unique(sampled.detect_time).size == 3
+    for i in range(3):
+        react = m.window_start + sampled.detect_time[i] + SENSOR.latency
+        z_py, _ = c.reacted(react).sample(sampled.t + m.window_start)
+        np.testing.assert_allclose(sampled.depth_cmd[i], z_py, atol=1e-12, rtol=0)
     # A V+ program of a plan verified for the real-time controller would run otherwise: refused.
     plan = plan_insertion(REALTIME, baseline=False)
     with pytest.raises(ParameterError, match="vplus"):

@@ -74,16 +74,19 @@ def test_static_fit_recovers_kp_within_three_standard_errors(tmp_path: Path) -> 
 def test_the_standard_errors_cover_the_truth_about_95_percent_of_the_time() -> None:
     from peginsert.identify import StaticData
 
-    hits = total = 0
+    z = []
     for seed in range(20):
         rows = np.array(static_rows(np.random.default_rng(100 + seed)))
         data = StaticData("generated", rows[:, :3], rows[:, 3:6], rows[:, 6:], np.arange(2, len(rows) + 2))
         report = identify(PRIOR, static=data)
         for j, label in enumerate(("Kp1", "Kp2", "Kp4")):
             p = report.parameter(label)
-            hits += abs(p.value - TRUTH.servo_stiffness[j]) < 1.96 * p.standard_error
-            total += 1
-    assert 0.80 <= hits / total <= 1.0, hits / total
+            z.append((p.value - TRUTH.servo_stiffness[j]) / p.standard_error)
+    a = np.abs(np.array(z))
+    assert 0.80 <= np.mean(a < 1.96) <= 1.0, np.mean(a < 1.96)
+    # Not by standard errors too large either: |z| of calibrated errors has median 0.674 (0.82 on
+    # these seeds; 0.54 with every error 1.5 times too large, 0.41 twice).
+    assert 0.6 < np.median(a) < 1.1, np.median(a)
 
 
 def test_kd_from_static_data_only_is_not_determined_and_stays_at_its_prior(tmp_path: Path) -> None:

@@ -126,6 +126,8 @@ def test_the_standard_errors_cover_the_truth_about_95_percent_of_the_time(tmp_pa
     inside = float(np.mean(np.abs(z) < 1.96))
     assert 0.8 <= inside <= 1.0, (inside, z.round(2))
     assert np.mean(np.abs(z) < 0.5) < 0.7  # and not by standard errors much too large
+    # nor by ones a little too large: calibrated, the median |z| is 0.674
+    assert 0.5 < np.median(np.abs(z)) < 1.1, np.median(np.abs(z))
 
 
 def test_the_step_determines_kd_which_a_push_test_does_not_see(tmp_path: Path) -> None:

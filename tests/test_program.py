@@ -180,6 +180,9 @@ def test_a_guarded_program_is_armed_while_its_descent_cruises(timing: Timing) ->
         assert c.crossing.knots[k, 0] == pytest.approx(0.01 / A) and c.crossing.knots[k, 1] == pytest.approx(stop)
     assert c.finish_speed == 0.5 and c.target == pytest.approx(0.01)
     assert c.profile.phase_names == ("approach", "guard", "chamfer", "bore", "settle")
-    assert p.window_start(timing) == c.arm_from and p.cycle_time(timing) == c.latest_end(d)
+    # The cycle is the latest a part can finish: touched at the end of the armed window, reacting
+    # the longest delay later, the profile it then follows run to its end.
+    assert p.window_start(timing) == c.arm_from
+    assert p.cycle_time(timing) == pytest.approx(c.reacted(c.arm_until + d).end_time, rel=1e-12)
     with pytest.raises(ParameterError, match="timing"):
         p.command(None)

@@ -217,6 +217,10 @@ PARAMETER_ERRORS = [
     (setting("limits.moment", -1.0), "limits.moment"),
     (setting("motion.standoff", 0.1), "motion.standoff"),
     (setting("motion.insertion_depth", 0.0), "motion.insertion_depth"),
+    # A hole so much lower than believed that the command's final depth is short of its bore.
+    (setting("misalignment.dz", -0.0095), "motion.insertion_depth"),
+    # So much higher that the approach would stop above the start.
+    (setting("misalignment.dz", 0.0246), "misalignment.dz"),
     (setting("simulation.dt", 0.5), "simulation.dt"),
     (setting("pose.insertion_pose", [0.0, 3.0, 0.0]), "pose.insertion_pose[1] (theta2)"),
     (setting("robot.masses", [-1.0, 12.0, 2.0]), "robot.masses[0]"),

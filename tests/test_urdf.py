@@ -258,8 +258,12 @@ def test_a_scenario_names_a_urdf_and_a_servo_file(tmp_path: Path) -> None:
     scenario = Scenario.from_toml(cell / "scenario.toml")  # relative to the scenario file, not the cwd
     assert scenario.robot.name == "cell arm"
     _close(scenario.robot.link_lengths, Scara.adept_one().link_lengths)
-    plan = plan_insertion(scenario, baseline=False)
-    assert plan is not None
+    # The URDF is the Adept One's with its own gains: the same robot, so the default's plan.
+    plan, adept = plan_insertion(scenario, baseline=False), plan_insertion(Scenario.default(), baseline=False)
+    assert plan.recommended is not None and adept.recommended is not None and plan.recommended.safe
+    assert plan.recommended_form == adept.recommended_form
+    assert plan.recommended.cycle_time_s == pytest.approx(adept.recommended.cycle_time_s, rel=1e-6)
+    assert plan.recommended.peak_force_n == pytest.approx(adept.recommended.peak_force_n, rel=1e-3)
     inline = text.replace(
         'servo = "gains.toml"',
         "servo = { servo_stiffness = [2.0e4, 8.0e3, 300.0], servo_damping = [100.0, 35.0, 1.0] }",

@@ -126,6 +126,27 @@ def test_a_case_the_step_does_not_resolve_runs_at_a_finer_step_and_matches_a_fin
     assert np.array_equal(got.peaks, half.peaks, equal_nan=True) and got.final_depth[0] == half.final_depth[0]
 
 
+def test_a_tip_at_its_command_short_of_a_lower_holes_bore_is_stalled_not_inserted() -> None:
+    """The same command on the nominal part, on a hole so much lower (``dz``) that the command's
+    final depth leaves the tip on the chamfer, and on one lower still, never touched: each tip
+    reaches its command, but only the first is in its bore (before, all three were inserted)."""
+    from peginsert.planner.contact_depth import contact_depths
+    from peginsert.planner.verify import verify_rows
+
+    s = DEFAULT.replace(force_limit=1e4)
+    profile, start, end = baseline_profile(s, 0.05 * s.robot.quill_full_speed)
+    bore = s.crossing_end
+    rows = np.tile(s.row(), (3, 1))
+    rows[1, DEFAULT_COLUMNS["dz"]] = -(s.insertion_depth - 0.9 * bore)  # it ends a tenth short of its bore
+    rows[2, DEFAULT_COLUMNS["dz"]] = -(s.insertion_depth + 1e-3)  # its top face 1 mm below the end
+    v = verify_rows(s, rows, np.zeros(3, dtype=np.uint64), profile, start, end)
+    touch, entry = contact_depths(rows)
+    assert entry[0] < s.insertion_depth < entry[1] < entry[2] and touch[1] < s.insertion_depth < touch[2]
+    assert np.all(v.status == Status.OK) and not v.over_limit.any()
+    assert v.inserted.tolist() == [True, False, False] and v.stalled.tolist() == [False, True, True]
+    assert v.peak_force_n[1] > 0.0 and v.peak_force_n[2] == 0.0  # on its chamfer; never touched
+
+
 def test_refined_cases_are_the_same_alone_and_in_a_batch_and_the_others_are_untouched() -> None:
     """Rows of two contacts under four speeds: the stiffer contact's rows, which the step
     resolves only below the limit, run at a finer step; the others are the plain run; every

@@ -153,6 +153,23 @@ def test_an_edited_speed_is_verified_as_edited(plans: dict[str, Plan], tmp_path:
     assert slower["nominal"]["cycle_time_s"] > chosen.plan_file.nominal["cycle_time_s"]  # type: ignore[index]
 
 
+def test_a_program_that_diverges_is_reported_not_a_traceback(plans: dict[str, Plan], tmp_path: Path) -> None:
+    """Its bore move edited a hundredfold deeper, the run leaves the arm's bounds: the text report
+    says NOT SAFE (diverged) with no peak (before: a TypeError formatting it), exit 1; and
+    ``--n`` below one row is refused naming it."""
+    text = vplus_text(chosen_of_plan(plans["default"], "segments").plan_file)
+    bore = re.findall(r"BY 0, 0, (-[0-9.]+)\)   ; \[bore\]", text)
+    assert len(bore) == 1
+    p = tmp_path / "deep.v2"
+    p.write_text(text.replace(f"BY 0, 0, {bore[0]})", f"BY 0, 0, {100 * float(bore[0]):.6f})"))
+    rc, out, err = _main("verify", p)
+    assert rc == 1 and "nominal part  NOT SAFE (diverged)" in out, err
+    assert "NOT SAFE on the nominal part: diverged, peak n/a N" in out
+    for n in ("0", "-1"):
+        rc, out, err = _main("verify", p, "--study", "default", "--n", n, "--no-progress")
+        assert rc == 2 and out == "" and f"--n = {n} is out of range" in err, err
+
+
 def _program(plans: dict[str, Plan], which: str = "touch") -> str:
     return vplus_text(chosen_of_plan(plans[which]).plan_file)
 

@@ -52,7 +52,8 @@ def plan_report(plan: Plan, *, title: str = "peginsert plan", form: str | None =
         lines.append(f"  controller    {s.controller.describe(ws)}")
     if float(mis.dz) != 0.0:
         lines.append(
-            f"  hole height   dz = {1e3 * float(mis.dz):+.3f} mm: its top face is that much above where the robot believes it"
+            f"  hole height   dz = {1e3 * float(mis.dz):+.3f} mm: its top face is {1e3 * abs(float(mis.dz)):.3f} mm "
+            f"{'above' if float(mis.dz) >= 0 else 'below'} where the robot believes it"
         )
     lines.append("")
     cap = f.capture

@@ -213,11 +213,21 @@ class Scenario:
         for name in ("dz", "dx", "dy", "dyaw"):
             check_column(name, float(getattr(self.misalignment, name)), field=f"misalignment.{name}")
         bore = crossing_depth(self.peg, self.hole)
-        if not float(self.insertion_depth) > bore:
+        dz = float(self.misalignment.dz)
+        if not float(self.insertion_depth) > bore - dz:
             raise ParameterError(
                 "insertion_depth",
                 self.insertion_depth,
-                f"> {bore:.6g} (m), the depth below the top face where the chamfer crossing ends: the peg must enter the bore",
+                f"> {bore - dz:.6g} (m): the depth below the top face where the chamfer crossing ends "
+                f"({bore:.6g} m) less misalignment.dz = {dz:g} m (the real top face's height above where the "
+                "robot believes it): the peg must enter the bore",
+            )
+        if not float(self.standoff) + dz < float(self.start_height):
+            raise ParameterError(
+                "misalignment.dz",
+                dz,
+                f"< start_height - standoff = {float(self.start_height) - float(self.standoff):g} (m): the "
+                "approach stops standoff above the real top face, which must lie below the start",
             )
         if self.error_control is not None and not isinstance(self.error_control, ErrorControl):
             raise ParameterError(

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from os import PathLike
 from typing import Any
 
-from peginsert.errors import ConfigError
+from peginsert.errors import ConfigError, ParameterError
 from peginsert.files import read_text_checked
 from peginsert.plan_file import FORMS, PlanFile, nominal_verdict
 from peginsert.planner import Motion, verify_motion
@@ -147,9 +147,7 @@ class Verification:
         """Why not :attr:`safe`, in words (empty when safe)."""
         if not self.nominal["safe"]:
             n = self.nominal
-            return (
-                f"NOT SAFE on the nominal part: {n['status']}, peak {n['peak_force_n']} N of {n['force_limit_n']:g} N"
-            )
+            return f"NOT SAFE on the nominal part: {n['status']}, peak {_fmt(n['peak_force_n'], '.4g')} N of {n['force_limit_n']:g} N"
         p = self.population
         if p is not None and not self.safe:
             rare = p.get("rare_event")
@@ -192,8 +190,8 @@ class Verification:
             f"peginsert verify: {lp.source} ({lp.kind}: {what}, {moves} moves)",
             f"  cell          {s.robot.name}; force limit {s.force_limit:g} N {s.force_limit_kind}"
             + ("" if s.sensor is None else f"; wrist sensor; controller {s.controller.describe(s.sensor)}"),
-            f"  nominal part  {'SAFE' if n['safe'] else 'NOT SAFE'} ({n['status']}): cycle {n['cycle_time_s']:.3f} s, "
-            f"peak {n['peak_force_n']:.4g} N of {s.force_limit:g} N",
+            f"  nominal part  {'SAFE' if n['safe'] else 'NOT SAFE'} ({n['status']}): cycle {_fmt(n['cycle_time_s'], '.3f')} s, "
+            f"peak {_fmt(n['peak_force_n'], '.4g')} N of {s.force_limit:g} N",
         ]
         p = self.population
         if p is None:
@@ -202,7 +200,7 @@ class Verification:
             lo, hi = p["success_ci"]
             out.append(
                 f"  population    {100 * p['success_probability']:.2f} % inserted (95 % CI {100 * lo:.2f} - {100 * hi:.2f} %) "
-                f"of {p['covers']}; peak p99 {p['peak_force_p99_n']:.4g} N"
+                f"of {p['covers']}; peak p99 {_fmt(p['peak_force_p99_n'], '.4g')} N"
             )
             out.append("                " + ", ".join(f"{k} {v}" for k, v in p["counts"].items()))
             if p.get("rare_event") is not None:
@@ -237,6 +235,8 @@ def verify_plan(
     (:func:`~peginsert.study.rare.estimate_failure`, ``rare_settings``, default the study's ``rare``), from the stream the study
     drew its own estimate of the form from (its seed, the plan file's form and design size), so a
     plan the study exported gets the study's figure; that estimate decides :attr:`Verification.safe`."""
+    if n is not None and not (isinstance(n, int) and n >= 1):
+        raise ParameterError("n", n, "a whole number >= 1 (the study's rows judged), or None for its held-out rows")
     s = plan.scenario
     motion = verify_motion(s, plan.program.command(s.timing), plan.window_start_s, plan.cycle_time_s, plan.program)
     nominal = nominal_verdict(motion, s)
@@ -275,6 +275,11 @@ def verify_plan(
                 )
             population["rare_event"] = estimate.to_dict()
     return Verification(plan, motion, nominal, population)
+
+
+def _fmt(x: float | None, spec: str) -> str:
+    """A figure of the report, or ``n/a`` where there is none (a run that did not finish)."""
+    return "n/a" if x is None else format(x, spec)
 
 
 def _rare_stream(plan: LoadedPlan, study: Any) -> Any:

@@ -81,6 +81,11 @@ def _run_command(run: Callable[[argparse.Namespace], int], args: argparse.Namesp
     except ImportError as e:
         print(f"peginsert {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except MemoryError as e:
+        # The core refuses, before allocating, outputs larger than the machine's memory: the
+        # input asked for too much (a step too fine, too many samples), named in the message.
+        print(f"peginsert {args.command}: error: {e or 'out of memory'}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"peginsert {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -63,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
         from peginsert.errors import ParameterError
 
         raise ParameterError("--n/--seed/--sampler", None, "with --study: they choose the population's rows")
+    if args.n is not None and args.n < 1:
+        from peginsert.errors import ParameterError
+
+        raise ParameterError("--n", args.n, ">= 1: the study's rows judged")
     loaded = load_plan(args.file, config=args.config, study=study)
     result = verify_plan(loaded, study=study, n=args.n, progress=not args.no_progress)
     if args.json:

@@ -169,7 +169,8 @@ class RowVerdicts:
     over_limit : ndarray of bool, shape (N,)
         Over the force limit, or the sensor moment over its limit.
     stalled : ndarray of bool, shape (N,)
-        Ended shallower than its command then, by more than the depth tolerance.
+        Ended shallower than its command then, or than its own bore's entry, by more than the
+        depth tolerance.
     cycle_time_s : ndarray, shape (N,)
         Each part's cycle time (s, profile time): the plan's, or for a touch-triggered command
         the end of its finish after its own reaction.
@@ -255,7 +256,7 @@ def verify_rows(
         cycle[reacted] = triggered.finish_ends(react_at[reacted])
         cycle[~reacted] = triggered.profile.end_time
     target = np.full(len(rows), s.insertion_depth) if stop_time is None else command_depth(command, react_at, at)
-    return row_verdicts(s, batch, target, cycle_time_s=cycle, detect_time_s=detect)
+    return row_verdicts(s, batch, target, cycle_time_s=cycle, detect_time_s=detect, bore_entry=contact_depths(rows)[1])
 
 
 def row_verdicts(
@@ -266,6 +267,7 @@ def row_verdicts(
     phases: Sequence[str] | None = None,
     cycle_time_s: NDArray[np.float64] | None = None,
     detect_time_s: NDArray[np.float64] | None = None,
+    bore_entry: NDArray[np.float64] | None = None,
 ) -> RowVerdicts:
     """The verdict of every case of ``batch`` (N cases) under ``scenario``'s limits: the one rule
     every verification reads (the plan's, a search's, a study's rows, a margin's scan).
@@ -273,10 +275,13 @@ def row_verdicts(
     A case is *inserted* when it ran to the end (``Status.OK``), its peak force of the limit's
     kind is at most the force limit and its peak sensor moment at most the moment limit (when
     set), and it did not end shallower than its ``target`` depth (m, shape (N,)) by more than
-    ``SETTINGS.depth_tolerance``. The peaks are over the whole run, or over the named ``phases``
-    only (the crossing alone, when the run goes on past it); NaN for a run that did not go on.
-    ``cycle_time_s`` and ``detect_time_s`` (shape (N,), default NaN) are carried into the
-    record."""
+    ``SETTINGS.depth_tolerance``, nor than its own bore's entry, ``bore_entry`` (m, the
+    command's depth where its chamfer crossing ends, shape (N,); default the scenario's
+    :attr:`~peginsert.scenario.Scenario.crossing_end`): a tip that reached a command short of a
+    lower hole's bore is *stalled*, not inserted. The peaks are over the whole run, or over the
+    named ``phases`` only (the crossing alone, when the run goes on past it); NaN for a run that
+    did not go on. ``cycle_time_s`` and ``detect_time_s`` (shape (N,), default NaN) are carried
+    into the record."""
     s = scenario
     status = np.asarray(batch.status)
     ran = (status == Status.OK) | (status == Status.OVER_LIMIT)
@@ -292,7 +297,9 @@ def row_verdicts(
     over = (peak > s.force_limit) | (status == Status.OVER_LIMIT)
     if s.moment_limit is not None:
         over |= moment > s.moment_limit
-    stalled = np.asarray(batch.final_depth) < target - SETTINGS.depth_tolerance
+    bore = np.full(status.shape, s.crossing_end) if bore_entry is None else np.asarray(bore_entry, dtype=np.float64)
+    final = np.asarray(batch.final_depth)
+    stalled = (final < target - SETTINGS.depth_tolerance) | (final < bore - SETTINGS.depth_tolerance)
     nan = np.full(status.shape, math.nan)
     return RowVerdicts(
         status,

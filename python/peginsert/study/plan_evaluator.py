@@ -14,7 +14,8 @@ call per chunk, all cores, GIL released), and the outcome:
   error-controlled step could not meet its tolerance;
 - ``over_force_limit``: the verified peak force of the limit's kind exceeds the limit (or the
   sensor moment its limit);
-- ``stalled``: under the limits, but the tip did not reach the final depth (held up, jammed);
+- ``stalled``: under the limits, but the tip did not reach the final depth (held up, jammed),
+  or it did and that is short of its own bore (a hole lower, ``dz``, than the command reaches);
 - ``inserted``: all good; ``cycle_time_s`` is then the plan's cycle time (for a touch-triggered
   plan, this sample's: its reaction time plus the post-touch profile).
 
