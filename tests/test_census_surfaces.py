@@ -1883,9 +1883,15 @@ def nominal_plan() -> Any:
 
 def _two_sided(quantity: str) -> Callable[[Any], None]:
     def check(plan: Any) -> None:
+        from peginsert.planner.margins import NONE_FOUND
+
         m = plan.margins[quantity]
         assert m.lower <= m.assumed <= m.upper, (m.lower, m.assumed, m.upper)
-        assert m.status_below and m.status_above
+        # Scanned both ways: values tried below and above the assumed one.
+        assert m.verified_from < m.assumed < m.verified_up_to, (m.verified_from, m.assumed, m.verified_up_to)
+        # Each end is where the scan found a failure, or, safe all the way, the scan's own end.
+        assert (m.status_below == NONE_FOUND) == (m.lower == m.verified_from), (m.status_below, m.lower)
+        assert (m.status_above == NONE_FOUND) == (m.upper == math.inf), (m.status_above, m.upper)
         assert not math.isnan(m.lower_factor) and not math.isnan(m.upper_factor)
 
     return check

@@ -69,7 +69,11 @@ def with_value(row: np.ndarray, name: str, value: float) -> np.ndarray:
 # -- the table ----------------------------------------------------------------------------------
 
 
-def test_the_python_table_is_the_core_table() -> None:
+def test_python_keeps_no_copy_of_the_cores_table() -> None:
+    """A structural guard: every Python view of the scenario table (``COLUMNS``, ``RULES``,
+    ``SCENARIO_COLUMNS``, the study's ``QUANTITIES``) is the core's, field for field, so that a
+    copy re-added on either side shows here. What the columns mean is checked against the
+    scenario's own fields below."""
     assert tuple(c.name for c in COLUMNS) == SCENARIO_COLUMNS == tuple(_core.SCENARIO_COLUMNS)
     assert [c.unit for c in COLUMNS] == list(_core.SCENARIO_UNITS)
     assert [tuple(vars(c).values()) for c in COLUMNS] == [tuple(c) for c in _core.scenario_columns()]
@@ -88,6 +92,45 @@ def test_the_python_table_is_the_core_table() -> None:
             c.doc,
         )
     assert column("dz").upper == _core.MAX_ABS_DZ
+
+
+def test_each_column_of_a_row_is_the_scenario_field_it_names() -> None:
+    """The core reads a row by its column order; a scenario writes its named fields into it. Every
+    field given a distinct value lands in the column of its name."""
+    import math
+
+    from peginsert.contact import ContactModel
+    from peginsert.geometry import Hole, Misalignment, Peg
+    from peginsert.scenario import Scenario
+
+    s = Scenario.default().replace(
+        peg=Peg(0.0201, 0.0011, math.radians(44.0)),
+        hole=Hole(0.0203, 0.0004, math.radians(41.0)),
+        misalignment=Misalignment(-3.1e-4, 1.7e-4, 0.0021, 2.3e-5),
+        friction=0.17,
+        contact=ContactModel(stiffness=1.3e7, damping=1700.0),
+    )
+    named = {
+        "dx": s.misalignment.dx,
+        "dy": s.misalignment.dy,
+        "dyaw": s.misalignment.dyaw,
+        "dz": s.misalignment.dz,
+        "peg_width": s.peg.width,
+        "peg_chamfer_width": s.peg.chamfer_width,
+        "peg_chamfer_angle": s.peg.chamfer_angle,
+        "hole_width": s.hole.width,
+        "hole_chamfer_width": s.hole.chamfer_width,
+        "hole_chamfer_angle": s.hole.chamfer_angle,
+        "friction": s.friction,
+        "servo_stiffness_scale": 1.0,
+        "servo_damping_scale": 1.0,
+        "contact_stiffness": s.contact.stiffness,
+        "contact_damping": s.contact.damping,
+    }
+    assert set(named) == set(SCENARIO_COLUMNS)
+    row = s.row()
+    for name, value in named.items():
+        assert row[SCENARIO_COLUMNS.index(name)] == value, name
 
 
 #: The peg chamfer's own upper limit (1 m) lies behind the rule (< peg_width/2 <= 0.5 m): no

@@ -41,7 +41,7 @@ def _local(out: Path, sampler: str) -> Any:
 @pytest.mark.parametrize("sampler", ["sobol", "lhs", "random"])
 def test_dask_client_equals_local(cluster: Any, tmp_path: Path, sampler: str) -> None:
     local = _local(tmp_path / "local", sampler)
-    with distributed.Client(cluster) as client:
+    with distributed.Client(cluster) as client, distributed.get_task_stream(client) as stream:
         dask = run_study(
             example_spec(),
             ClosedFormEvaluator(),
@@ -53,10 +53,20 @@ def test_dask_client_equals_local(cluster: Any, tmp_path: Path, sampler: str) ->
             executor=client,
             progress=False,
         )
-        # Both workers took part.
-        assert len(client.nthreads()) == 2
+    # The chunks ran on the cluster, and both workers took part.
+    _ran_on_the_cluster(stream, cluster, -(-N // CHUNK))
     assert dask.config_hash == local.config_hash and dask.counts == local.counts
     assert_tables_identical(load_results(tmp_path / "dask"), load_results(tmp_path / "local"))
+
+
+def _ran_on_the_cluster(stream: Any, cluster: Any, chunks: int, *, both: bool = True) -> None:
+    """At least one task per chunk was computed on the cluster's workers (with ``both``, on each
+    of the two: a study of many chunks spreads over them)."""
+    workers = {task["worker"] for task in stream.data}
+    assert len(stream.data) >= chunks, len(stream.data)
+    assert workers <= set(cluster.scheduler_info["workers"]) and workers, workers
+    if both:
+        assert len(workers) == 2, workers
 
 
 def test_dask_by_address_and_scheduler_file(cluster: Any, tmp_path: Path) -> None:
@@ -159,8 +169,9 @@ def test_dask_with_the_wrist_sensor_equals_local(cluster: Any, tmp_path: Path) -
     spec = ToleranceSpec([Tolerance.normal("dz", 0.0, 3e-5), Tolerance.uniform("friction", 0.08, 0.15)])
     kw: dict[str, Any] = {"n": 96, "chunk_size": 40, "seed": 3, "progress": False}
     run_study(spec, evaluator, out_dir=tmp_path / "local", **kw)
-    with distributed.Client(cluster) as client:
+    with distributed.Client(cluster) as client, distributed.get_task_stream(client) as stream:
         run_study(spec, evaluator, out_dir=tmp_path / "dask", executor=client, **kw)
+    _ran_on_the_cluster(stream, cluster, -(-kw["n"] // kw["chunk_size"]), both=False)
     assert_tables_identical(load_results(tmp_path / "dask"), load_results(tmp_path / "local"))
 
 
