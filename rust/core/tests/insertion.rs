@@ -147,9 +147,19 @@ fn press_at(press: f64, depth: f64, z0: f64, z1: f64) -> f64 {
     press * (1.0 + (depth - z0) / (z1 - z0))
 }
 
+/// What [`sweep`] found: the largest step of the corner's |force| and of its force vector between
+/// neighbouring poses (N), the force direction's depth component at the two ends, and the least
+/// |force| (N).
+struct Sweep {
+    magnitude_step: f64,
+    vector_step: f64,
+    top: f64,
+    bottom: f64,
+    smallest: f64,
+}
+
 /// Sweeps one corner through the edge, pressed (`press` to `2 press`) into whichever face is
-/// nearest, in `n` steps from half the edge depth to 0.2 mm past it; returns the largest step of the corner's
-/// |force| and the force direction's depth component at the two ends.
+/// nearest, in `n` steps from half the edge depth to 0.2 mm past it.
 fn sweep(
     g: &PairGeometry,
     law: &ContactLaw,
@@ -157,9 +167,11 @@ fn sweep(
     corner: usize,
     press: f64,
     n: usize,
-) -> (f64, f64, f64, f64) {
+) -> Sweep {
     let (z0, z1) = (0.5 * edge_depth(g), edge_depth(g) + 0.0002);
     let mut largest: f64 = 0.0;
+    let mut vector_step: f64 = 0.0;
+    let mut previous_f: Option<[f64; 3]> = None;
     let mut previous: Option<f64> = None;
     let mut smallest = f64::INFINITY;
     let mut dirs = (f64::NAN, f64::NAN);
@@ -184,8 +196,13 @@ fn sweep(
         if let Some(p) = previous {
             largest = largest.max((mag - p).abs());
         }
+        if let Some([px, py, pz]) = previous_f {
+            let d = [f.fx - px, f.fy - py, f.fz - pz];
+            vector_step = vector_step.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+        }
         smallest = smallest.min(mag);
         previous = Some(mag);
+        previous_f = Some([f.fx, f.fy, f.fz]);
         if i == 0 {
             dirs.0 = k.dir_depth;
         }
@@ -195,7 +212,13 @@ fn sweep(
         smallest > 0.9 * law.stiffness * press,
         "contact lost: {smallest}"
     );
-    (largest, dirs.0, dirs.1, smallest)
+    Sweep {
+        magnitude_step: largest,
+        vector_step,
+        top: dirs.0,
+        bottom: dirs.1,
+        smallest,
+    }
 }
 
 #[test]
@@ -213,8 +236,23 @@ fn one_contact_force_is_continuous_through_the_chamfer_to_bore_edge() {
     for (name, g, _) in pairs(45.0 * DEG, 30.0 * DEG, 0.2) {
         for psi in [0.0, 0.003, -0.002] {
             for corner in 0..2 {
-                let (coarse, top, bottom, _) = sweep(&g, &law, psi, corner, press, 500);
-                let (fine, _, _, _) = sweep(&g, &law, psi, corner, press, 4000);
+                let (a, b) = (
+                    sweep(&g, &law, psi, corner, press, 500),
+                    sweep(&g, &law, psi, corner, press, 4000),
+                );
+                let (coarse, top, bottom, fine) =
+                    (a.magnitude_step, a.top, a.bottom, b.magnitude_step);
+                // The direction turns from the chamfer's normal to the wall's through the edge's
+                // fillet: the force vector too is continuous, its step shrinking with the sweep's
+                // (a face switched without the fillet jumps by a constant part of |f|).
+                let scale = law.stiffness * press;
+                assert!(
+                    b.vector_step <= a.vector_step / 4.0 + 1e-9 * scale
+                        && b.vector_step < 0.1 * scale,
+                    "{name}, psi {psi}, corner {corner}: vector step {} -> {} of {scale}",
+                    a.vector_step,
+                    b.vector_step
+                );
                 // The sweep starts on a chamfer face and ends on the bore wall.
                 assert!(
                     top < -0.3,
@@ -224,7 +262,6 @@ fn one_contact_force_is_continuous_through_the_chamfer_to_bore_edge() {
                     bottom == 0.0,
                     "{name}, psi {psi}, corner {corner}: ends on dir_depth {bottom}"
                 );
-                let scale = law.stiffness * press;
                 assert!(
                     fine < 2e-3 * scale,
                     "{name}, psi {psi}, corner {corner}: step {fine} of {scale}"
@@ -251,7 +288,11 @@ fn with_damping_and_regularised_friction_the_step_at_the_edge_is_bounded() {
     let speed = (0.004f64.powi(2) + 0.001f64.powi(2) + 0.005f64.powi(2)).sqrt() + 0.02 * 0.0142;
     for (name, g, _) in pairs(45.0 * DEG, 30.0 * DEG, 0.2) {
         for psi in [0.0, 0.003] {
-            let (fine, _, _, smallest) = sweep(&g, &law, psi, 0, press, 4000);
+            let Sweep {
+                magnitude_step: fine,
+                smallest,
+                ..
+            } = sweep(&g, &law, psi, 0, press, 4000);
             let bound = 2.0 * law.damping * speed + 0.05 * smallest;
             assert!(fine < bound, "{name}, psi {psi}: step {fine} vs {bound}");
         }
@@ -273,6 +314,8 @@ fn aligned_peg_pressed_on_one_side_has_a_continuous_resultant_through_the_edge()
             let (z0, z1) = (0.5 * edge_depth(&g), edge_depth(&g) + 0.0002);
             let mut previous: Option<f64> = None;
             let mut largest: f64 = 0.0;
+            let mut previous_w: Option<[f64; 3]> = None;
+            let mut largest_vector: f64 = 0.0;
             for i in 0..=n {
                 let depth = z0 + (z1 - z0) * i as f64 / n as f64;
                 let base = PegState {
@@ -301,15 +344,27 @@ fn aligned_peg_pressed_on_one_side_has_a_continuous_resultant_through_the_edge()
                 if let Some(p) = previous {
                     largest = largest.max((mag - p).abs());
                 }
+                if let Some([px, py, pz]) = previous_w {
+                    let d = [w.fx - px, w.fy - py, w.fz - pz];
+                    largest_vector =
+                        largest_vector.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+                }
                 previous = Some(mag);
+                previous_w = Some([w.fx, w.fy, w.fz]);
             }
-            largest
+            (largest, largest_vector)
         };
-        let (coarse, fine) = (steps(500), steps(4000));
+        let ((coarse, coarse_vector), (fine, fine_vector)) = (steps(500), steps(4000));
         let scale = law.stiffness * press;
         assert!(
             fine < 4e-3 * scale && fine <= coarse / 4.0 + 1e-9 * scale,
             "{name}: {coarse} -> {fine}"
+        );
+        // The resultant vector too: it turns through the fillet, its step shrinking with the
+        // sweep's.
+        assert!(
+            fine_vector < 0.2 * scale && fine_vector <= coarse_vector / 4.0 + 1e-9 * scale,
+            "{name}: vector {coarse_vector} -> {fine_vector}"
         );
     }
 }

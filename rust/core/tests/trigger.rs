@@ -342,6 +342,24 @@ fn noise_comes_from_the_case_key_alone() {
             .zip(&batch.detect)
             .all(|(a, b)| (a - b).abs() <= 1e-3 + 1e-12)
     );
+    // ... and the key is what decides it: on slow guards (a force rising about 2 N a sample,
+    // against 0.9 N of noise) some detection moves with the keys, and moves from the noiseless
+    // one; without noise none depends on them.
+    let moved = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .filter(|(x, y)| x.to_bits() != y.to_bits())
+            .count()
+    };
+    let slow = [command(0.001), command(0.002)];
+    let at =
+        |keys: &[u64], s: WristSensor| run_until(&rows, &ids, keys, &slow, s, 0.45, LaneEnd::Grid);
+    let (l1, l2) = (at(&keys, noisy), at(&other, noisy));
+    assert!(l1.detect.iter().all(|d| d.is_finite()));
+    assert!(moved(&l1.detect, &l2.detect) > 0);
+    let (q1, q2) = (at(&keys, sensor(0.0)), at(&other, sensor(0.0)));
+    assert_eq!(moved(&q1.detect, &q2.detect), 0);
+    assert!(moved(&q1.detect, &l1.detect) > 0);
 }
 
 /// A V+ cell: the guard of [`command`], armed for the longest delay `latency + cycle`; on a touch
