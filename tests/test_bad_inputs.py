@@ -819,6 +819,21 @@ CLI_CASES: list[CliCase] = [
     ),
     cli_case("response --robot a directory", ["response", "--robot", "{tmp}/empty"], 2, "--robot = ", "directory"),
     cli_case("response --robot a scenario", ["response", "--robot", "{tmp}/scenario.toml"], 2, "scenario.toml: "),
+    # --write-config writes the default file and exits: another option given with it was ignored
+    cli_case(
+        "plan --write-config with --json",
+        ["plan", "--write-config", "{tmp}/w.toml", "--json"],
+        2,
+        "--json does not apply with --write-config",
+        found=POOR,
+    ),
+    cli_case(
+        "study --write-config with --n",
+        ["study", "--write-config", "{tmp}/w.toml", "--n", "5"],
+        2,
+        "--n 5 does not apply with --write-config",
+        found=POOR,
+    ),
     # commands and other options
     cli_case("no command", [], 2, "a command is required", found=POOR),  # was exit 2 with the help on stdout only
     cli_case("bogus command", ["bogus"], 2, "invalid choice: 'bogus'"),
@@ -932,6 +947,13 @@ def _scara(**changes: Any) -> Any:
     return pg.Scara(**{**pg.Scara.adept_one().to_dict(), **changes})
 
 
+@functools.cache
+def _study_config() -> Any:
+    from peginsert.study import StudyConfig
+
+    return StudyConfig.default()
+
+
 def _spec() -> Any:
     from peginsert.study import Tolerance, ToleranceSpec
 
@@ -1029,6 +1051,31 @@ API_CASES: list[ApiCase] = [
     ),
     api("Scenario.replace dt=nan", lambda: _scenario().replace(dt=math.nan), pg.ParameterError, "dt"),
     api("Scenario.replace robot='adept'", lambda: _scenario().replace(robot="adept"), pg.ParameterError, "robot"),
+    # objects of the wrong type were an AttributeError from deep inside
+    api("Scenario.replace peg=None", lambda: _scenario().replace(peg=None), pg.ParameterError, "peg", found=POOR),
+    api("Scenario.replace hole=5", lambda: _scenario().replace(hole=5), pg.ParameterError, "hole", found=POOR),
+    api(
+        "Scenario.replace misalignment=tuple",
+        lambda: _scenario().replace(misalignment=(0.0, 0.0, 0.0)),
+        pg.ParameterError,
+        "misalignment",
+        found=POOR,
+    ),
+    api("Scenario.replace contact=None", lambda: _scenario().replace(contact=None), pg.ParameterError, "contact"),
+    api(
+        "StudyConfig.replace scenario='default'",
+        lambda: _study_config().replace(scenario="default"),
+        pg.ParameterError,
+        "scenario",
+        found=POOR,
+    ),
+    api(
+        "StudyConfig.replace tolerances=None",
+        lambda: _study_config().replace(tolerances=None),
+        pg.ParameterError,
+        "tolerances",
+        found=POOR,
+    ),
     api(
         "Scenario.replace pose of 2",
         lambda: _scenario().replace(insertion_pose=(0.0, 1.0)),

@@ -227,6 +227,22 @@ def test_a_column_in_other_units_is_named(tmp_path: Path) -> None:
     assert e.field == "row 1, column dx_mm" and "dx_m (m)" in e.allowed
 
 
+def test_a_column_the_format_does_not_have_is_refused_and_a_step_file_is_named(tmp_path: Path) -> None:
+    """An extra column is refused naming it (before, ignored: a step response given as static
+    pushes was read as 900 pushes and fitted); a header that is another format's says which."""
+    rows = static_rows(np.random.default_rng(0))
+    e = _error(tmp_path, [*STATIC_COLUMNS, "notes"], [[*r, 1.0] for r in rows])
+    assert e.field == "row 1, column notes" and ",".join(STATIC_COLUMNS) in e.allowed and "header is a" not in e.allowed
+    from peginsert.identify.data import STEP_COLUMNS
+
+    step = [["pose1", 0.001 * i, *r] for i, r in enumerate(rows)]
+    path = tmp_path / "step.csv"
+    path.write_text(",".join(STEP_COLUMNS) + "\n" + "\n".join(",".join(str(v) for v in r) for r in step) + "\n")
+    with pytest.raises(pg.ConfigError) as info:
+        identify(PRIOR, static=path)
+    assert info.value.field == "row 1, column test" and "this header is a step response's" in info.value.allowed
+
+
 def test_a_nan_names_its_row_and_column(tmp_path: Path) -> None:
     rows = static_rows(np.random.default_rng(0))
     rows[2][7] = math.nan  # the fourth line of the file: row 4, dy_m

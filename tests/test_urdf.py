@@ -328,6 +328,10 @@ def test_the_prismatic_joints_velocity_limit_is_the_quills_full_speed(tmp_path: 
     assert text != path.read_text()
     (tmp_path / "slow.urdf").write_text(text)
     assert robot_from_urdf(tmp_path / "slow.urdf", SERVO).quill_full_speed == default
+    # A negative one is not a limit at all: refused, naming the joint (before, the default stayed).
+    (tmp_path / "negative.urdf").write_text(text.replace('velocity="0"', 'velocity="-1"'))
+    with pytest.raises(ConfigError, match=r"limit velocity = -1\.0"):
+        robot_from_urdf(tmp_path / "negative.urdf", SERVO)
 
 
 def test_a_servo_file_that_is_a_device_is_refused_not_read(tmp_path: Path) -> None:

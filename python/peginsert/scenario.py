@@ -145,8 +145,15 @@ class Scenario:
     controller: Controller = field(default_factory=Controller)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.robot, Scara):
-            raise ParameterError("robot", type(self.robot).__name__, "a peginsert.Scara")
+        for name, kind, where in (
+            ("robot", Scara, "peginsert.Scara"),
+            ("peg", Peg, "peginsert.Peg"),
+            ("hole", Hole, "peginsert.Hole"),
+            ("misalignment", Misalignment, "peginsert.Misalignment"),
+            ("contact", ContactModel, "peginsert.contact.ContactModel"),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ParameterError(name, type(getattr(self, name)).__name__, f"a {where}")
         pose = tuple(float(v) for v in self.insertion_pose)
         if len(pose) != 3:
             raise ParameterError("insertion_pose", self.insertion_pose, "3 joint angles (rad)")

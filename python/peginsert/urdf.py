@@ -110,8 +110,9 @@ def robot_from_urdf(
       (angles counter-clockwise seen from above, ``theta2 = 0`` with the elbow straight): a
       joint whose axis points down has its limits negated, and an arm that is not straight at the
       URDF's zero has the offset added. A continuous joint gets (-pi, pi).
-    - **The quill's full speed**: the prismatic joint's ``<limit velocity>`` (m/s), unless the
-      servo file gives ``quill_full_speed``. The prismatic stroke, the revolute joints' velocity
+    - **The quill's full speed**: the prismatic joint's ``<limit velocity>`` (m/s; ``0`` or none
+      given: the Adept One's), unless the servo file gives ``quill_full_speed``; a negative or
+      non-finite velocity on any joint is refused. The prismatic stroke, the revolute joints' velocity
       limits and every effort limit are not used (the model has no place for them).
 
     A vertical offset between joints or COMs does not matter to the planar model; neither do the
@@ -522,8 +523,13 @@ def _read_urdf(path: Path, source: str) -> _Model:
                 if j.limit is not None and j.limit.lower is not None and j.limit.upper is not None:
                     limits = (float(j.limit.lower), float(j.limit.upper))
                 velocity = None
-                if j.limit is not None and j.limit.velocity is not None and float(j.limit.velocity) > 0.0:
-                    velocity = float(j.limit.velocity)
+                if j.limit is not None and j.limit.velocity is not None:
+                    v = float(j.limit.velocity)
+                    if not (math.isfinite(v) and v >= 0.0):
+                        raise fail(
+                            f"joint {j.name!r} limit velocity", v, ">= 0 and finite (m/s or rad/s; 0: not given)"
+                        )
+                    velocity = v if v > 0.0 else None
                 joint = _Joint(
                     j.name,
                     j.type,

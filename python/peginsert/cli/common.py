@@ -19,6 +19,7 @@ __all__ = [
     "check_paths",
     "count",
     "exit_codes_text",
+    "refuse_with_write_config",
     "probability",
     "timeout",
 ]
@@ -32,6 +33,29 @@ class NotTogether(ParameterError):
     def _message(self) -> str:
         given = self.field if self.value is True else f"{self.field} {self.value!r}"
         return f"{given} does not apply {self.allowed}"
+
+
+def refuse_with_write_config(args: argparse.Namespace) -> None:
+    """``--write-config FILE`` writes the default file and does nothing else: any other option
+    given with it (one whose value is not its parser's default, ``args.defaults``) but ``--force``
+    (which lets it replace the file) and ``--no-progress`` is refused, naming it, rather than
+    silently ignored."""
+    for dest, default in getattr(args, "defaults", {}).items():
+        if dest in _WITH_WRITE_CONFIG or getattr(args, dest, default) == default:
+            continue
+        flag = "--" + dest.replace("_", "-")
+        value = getattr(args, dest)
+        raise NotTogether(
+            flag,
+            True if value is True else value,
+            f"with --write-config {args.write_config}, which writes the default file and exits: give it alone "
+            "(or with --force)",
+        )
+
+
+#: What may come with ``--write-config`` (argparse's own destinations, and the two options that
+#: concern writing it).
+_WITH_WRITE_CONFIG = frozenset({"write_config", "help", "run", "defaults", "force", "no_progress"})
 
 
 #: Every exit code of the ``peginsert`` commands and what it means (each command's --help, the

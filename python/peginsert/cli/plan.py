@@ -8,7 +8,7 @@ import json
 import sys
 from typing import TYPE_CHECKING, Any
 
-from peginsert.cli.common import add_force_option, exit_codes_text
+from peginsert.cli.common import add_force_option, exit_codes_text, refuse_with_write_config
 from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.plan_file import PLAN_FORMS
 
@@ -38,7 +38,7 @@ def add_parser(commands: Any) -> None:
     add_export_options(p, PLAN_FORMS, "the recommended one")
     p.add_argument("--no-baseline", action="store_true", help="skip the safe-constant-speed search")
     p.add_argument("--no-progress", action="store_true", help="no estimate or progress bar on stderr for a long plan")
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, defaults={a.dest: a.default for a in p._actions})
 
 
 def optional_keys(s: Scenario) -> dict[str, tuple[str, dict[str, Any]]]:
@@ -75,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from peginsert.scenario import GUARD_WITHOUT_SENSOR, Scenario
 
     if args.write_config:
+        refuse_with_write_config(args)
         default = Scenario.default()
         default.to_toml(args.write_config, commented=optional_keys(default))
         print(f"wrote the default scenario to {args.write_config}")

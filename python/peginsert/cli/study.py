@@ -10,7 +10,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from peginsert.cli.common import NotTogether, add_force_option, count, exit_codes_text, probability, timeout
+from peginsert.cli.common import (
+    NotTogether,
+    add_force_option,
+    count,
+    exit_codes_text,
+    probability,
+    refuse_with_write_config,
+    timeout,
+)
 from peginsert.cli.exports import add_export_options, wants_exports, write_exports
 from peginsert.errors import ParameterError
 from peginsert.files import check_input_file, write_text_atomic
@@ -89,7 +97,7 @@ def add_parser(commands: Any) -> None:
     )
     add_export_options(p, ROBUST_FORMS, "the recommended robust plan")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, defaults={a.dest: a.default for a in p._actions})
 
 
 #: The options that change how a study runs, which ``--analyze DIR`` (no simulation, the rows
@@ -139,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
     from peginsert.study.workflow import run as run_workflow
 
     if args.write_config:
+        refuse_with_write_config(args)
         text = resources.files("peginsert").joinpath("data/default_study.toml").read_text(encoding="utf-8")
         write_text_atomic(args.write_config, text)
         print(f"wrote the default study to {args.write_config}")
@@ -257,5 +266,14 @@ def run(args: argparse.Namespace) -> int:
             print(f"  wrote            {line}")
     if refused is not None:
         print(f"peginsert study: nothing written: {refused}", file=sys.stderr)
+        return 1
+    robust = report.robust
+    if robust is not None and robust.recommended is None:
+        # The study asked for a robust plan and none is certified at its request: short of it.
+        print(
+            f"peginsert study: no robust plan is certified to insert {100 * robust.probability:g} % "
+            "(the summary says why, form by form)",
+            file=sys.stderr,
+        )
         return 1
     return 0

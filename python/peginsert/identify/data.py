@@ -338,6 +338,10 @@ def read_step_csv(
     )
 
 
+def _formats() -> dict[str, dict[str, str]]:
+    return {"static push test": STATIC_COLUMNS, "modal test": MODAL_COLUMNS, "step response": STEP_COLUMNS}
+
+
 def _read(
     path: str | PathLike[str], columns: dict[str, str], text_columns: tuple[str, ...] = ()
 ) -> tuple[str, NDArray[np.int64], dict[str, _F64], dict[str, list[str]]]:
@@ -365,6 +369,13 @@ def _read(
         raise ConfigError(
             f"row 1, column {name}", None, f"a column {name} ({unit}); the header needs {','.join(columns)}", source
         )
+    extra = [h for h in header if h not in columns]
+    if extra:
+        # A column of no use here is another file's, or a typo: refused rather than ignored (a
+        # step response given as static pushes read as 900 pushes).
+        other = next((k for k, c in _formats().items() if c is not columns and set(header) == set(c)), None)
+        hint = f": this header is a {other}'s" if other else ""
+        raise ConfigError(f"row 1, column {extra[0]}", extra[0], f"only the columns {','.join(columns)}{hint}", source)
     body = lines[1:]
     numbers = [n for n, cells in enumerate(body, start=2) if "".join(cells).strip()]  # blank lines skipped
     if not numbers:

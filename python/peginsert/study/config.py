@@ -106,6 +106,12 @@ class StudyConfig:
     rare: RareEventSettings = RARE_SETTINGS
 
     def __post_init__(self) -> None:
+        for name, kind, where in (
+            ("scenario", Scenario, "peginsert.Scenario"),
+            ("tolerances", ToleranceSpec, "peginsert.study.ToleranceSpec"),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ParameterError(name, type(getattr(self, name)).__name__, f"a {where}")
         for name in ("n", "chunk_size", "robust_samples", "robust_heldout"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:

@@ -331,6 +331,8 @@ class ToleranceSpec:
     tolerances: tuple[Tolerance, ...] = ()
 
     def __post_init__(self) -> None:
+        if isinstance(self.tolerances, (str, bytes)) or not hasattr(self.tolerances, "__iter__"):
+            raise ConfigError("tolerances", type(self.tolerances).__name__, "a sequence of Tolerance objects")
         items = tuple(self.tolerances)
         for t in items:
             if not isinstance(t, Tolerance):
