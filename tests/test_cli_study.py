@@ -246,6 +246,20 @@ def test_partial_capture_and_an_impossible_robust_request(tmp_path: Path, defaul
     )
 
 
+def test_a_robust_request_no_form_meets_exits_1_saying_so(tmp_path: Path) -> None:
+    """The exit codes' 1, "a plan short of its study's request": a study whose robust request no
+    form is certified at (capture alone falls short) prints its summary and exits 1 (before, 0)."""
+    from importlib import resources
+
+    text = resources.files("peginsert").joinpath("data/default_study.toml").read_text(encoding="utf-8")
+    line = next(x for x in text.splitlines() if x.startswith("dx = "))
+    path = tmp_path / "wide.toml"
+    path.write_text(text.replace(line, 'dx = { distribution = "uniform", bounds = [-0.0013, 0.0013] }'))
+    rc, out, err = _main("study", "--config", path, "--n", "256", "--robust", "0.9", "--no-worst-case", "--no-progress")
+    assert rc == 1 and "robust plan      none inserts 90 %" in out, err
+    assert "no robust plan is certified to insert 90 %" in err
+
+
 # -- crashes -----------------------------------------------------------------------------------
 
 
