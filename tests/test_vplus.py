@@ -326,3 +326,13 @@ def test_an_edited_plan_file_is_refused_naming_its_key(plans: dict[str, Plan], c
         PlanFile.from_dict(json.loads(json.dumps(data)), source="edited.json")
     message = str(e.value)
     assert message.startswith(f"edited.json: {named}") and allowed in message, message
+
+
+def test_a_plan_file_with_a_key_this_version_does_not_write_is_refused(plans: dict[str, Plan]) -> None:
+    """A top-level key the schema does not have (a typo, another tool's) is refused naming it
+    (before, ignored); every key the file writes reads back."""
+    data = chosen_of_plan(plans["default"]).plan_file.to_dict()
+    assert PlanFile.from_dict(json.loads(json.dumps(data)), source="p.json").form == data["form"]
+    with pytest.raises(ConfigError) as e:
+        PlanFile.from_dict({**data, "windows_start_s": 0.1}, source="p.json")
+    assert e.value.field == "windows_start_s" and "window_start_s" in e.value.allowed

@@ -196,6 +196,11 @@ class PlanFile:
         if not isinstance(data, dict) or data.get("schema") != SCHEMA:
             got = data.get("schema") if isinstance(data, dict) else type(data).__name__
             raise ConfigError("schema", got, f'"{SCHEMA}" (a plan file of this version)', source)
+        unknown = sorted(set(data) - _TOP_KEYS)
+        if unknown:  # a key this version does not write is a typo or another tool's: refused
+            raise ConfigError(
+                unknown[0], data[unknown[0]], f"a key of {SCHEMA}: {', '.join(sorted(_TOP_KEYS))}", source
+            )
         form = _get(data, "form", str, source)
         if form not in FORMS:
             raise ConfigError("form", form, f"one of {', '.join(FORMS)}", source)
@@ -230,6 +235,27 @@ class PlanFile:
                 source,
             )
         return out
+
+
+#: The top-level keys of a plan file (what :meth:`PlanFile.to_dict` writes).
+_TOP_KEYS = frozenset(
+    {
+        "schema",
+        "peginsert_version",
+        "form",
+        "name",
+        "touch_triggered",
+        "program",
+        "command",
+        "window_start_s",
+        "cycle_time_s",
+        "judged_until_s",
+        "cell",
+        "verdicts",
+        "study",
+        "margins",
+    }
+)
 
 
 def _program(prog: dict[str, Any], reaction: Any, source: str | None) -> Program:
