@@ -19,7 +19,7 @@ from peginsert._toml import tomllib
 from peginsert.controller import VPLUS_SIGNAL_CYCLE, Controller, Timing, reaction_times
 from peginsert.errors import ConfigError, ParameterError
 from peginsert.export import chosen_of_plan, vplus_text
-from peginsert.insertion import SCENARIO_COLUMNS, simulate_insertion_batch
+from peginsert.insertion import SCENARIO_COLUMNS, InsertionBatch, simulate_insertion_batch
 from peginsert.planner import Plan, plan_insertion
 from peginsert.planner.guard import guard_speed_limit, guard_stop, series_stiffness, stop_force
 from peginsert.profile import CommandProfile
@@ -201,8 +201,9 @@ def test_the_realtime_controller_reacts_without_stopping_as_before(vplus_plan: P
     rows[:, COL["dz"]] = [-4e-5, 0.0, 4e-5]
     assert REALTIME.timing is not None
     duration = c.latest_end(REALTIME.timing.max_delay) - m.window_start + 0.01  # past every touch
-    runs = [
-        simulate_insertion_batch(
+
+    def batch(controller: Controller | None, sample_every: int | None = None) -> InsertionBatch:
+        return simulate_insertion_batch(
             REALTIME.robot,
             REALTIME.q0,
             rows,
@@ -212,26 +213,16 @@ def test_the_realtime_controller_reacts_without_stopping_as_before(vplus_plan: P
             controller=controller,
             duration=duration,
             dt=REALTIME.dt,
+            sample_every=sample_every,
         )
-        for controller in (None, Controller("realtime"))
-    ]
+
+    runs = [batch(None), batch(Controller("realtime"))]
     assert np.all(np.isfinite(runs[1].detect_time)) and np.all(runs[1].status == 0)
     for name in ("peaks", "detect_time", "final_depth", "status"):
         assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name), equal_nan=True), name
     # The core's command after each part's touch is the one Python derives for a reaction the
     # latency after the detecting sample (three hole heights, three touch times).
-    sampled = simulate_insertion_batch(
-        REALTIME.robot,
-        REALTIME.q0,
-        rows,
-        [c.window(m.window_start)],
-        REALTIME.contact,
-        sensor=SENSOR,
-        controller=Controller("realtime"),
-        duration=duration,
-        dt=REALTIME.dt,
-        sample_every=10,
-    )
+    sampled = batch(Controller("realtime"), sample_every=10)
     assert np.all(np.isfinite(sampled.detect_time)) and np.unique(sampled.detect_time).size == 3
     for i in range(3):
         react = m.window_start + sampled.detect_time[i] + SENSOR.latency
