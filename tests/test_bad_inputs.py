@@ -725,6 +725,13 @@ CLI_CASES: list[CliCase] = [
     cli_case("--scheduler-timeout x", study_args("--scheduler-timeout", "x"), 2, "argument --scheduler-timeout"),
     cli_case("--scheduler-timeout nan", study_args("--scheduler-timeout", "nan"), 2, "argument --scheduler-timeout"),
     cli_case("--scheduler-timeout 1e9", study_args("--scheduler-timeout", "1e9"), 2, "argument --scheduler-timeout"),
+    cli_case(
+        "--scheduler-timeout without a scheduler",
+        study_args("--scheduler-timeout", "5"),
+        2,
+        "--scheduler-timeout 5.0 does not apply without --scheduler",
+        found=POOR,
+    ),  # was accepted and ignored
     # resuming
     cli_case("--resume without --out", study_args("--resume"), 2, "--resume needs --out"),
     cli_case(
@@ -1062,6 +1069,13 @@ API_CASES: list[ApiCase] = [
         found=POOR,
     ),
     api("Scenario.replace contact=None", lambda: _scenario().replace(contact=None), pg.ParameterError, "contact"),
+    api(
+        "plan_insertion baseline='no'",
+        lambda: pg.plan_insertion(_scenario(), baseline="no"),
+        pg.ParameterError,
+        "baseline",
+        found=POOR,
+    ),  # was taken as True
     api(
         "StudyConfig.replace scenario='default'",
         lambda: _study_config().replace(scenario="default"),

@@ -150,6 +150,10 @@ def test_a_point_estimate_at_the_request_is_not_recommended_and_the_summary_says
     lines = "\n".join(_robust_lines({"robust_plan": d, "robust": {f["form"]: f for f in d["forms"]}}))
     assert "(short of the request)" in lines and "not certified: lower bound 99.73 %" in lines
     assert "none is certified to insert 99.9 %" in lines and f"about {need} held-out parts" in lines
+    # A request of many nines is shown as asked, not rounded to "100 %".
+    d = RobustForms(0.9999999, 1.0, 1.0, forms).to_dict()
+    lines = "\n".join(_robust_lines({"robust_plan": d, "robust": {f["form"]: f for f in d["forms"]}}))
+    assert "99.99999 %" in lines and "100 %" not in lines
 
 
 def test_a_certified_decision_is_wrong_at_most_at_its_stated_rate() -> None:

@@ -64,7 +64,6 @@ def add_parser(commands: Any) -> None:
         "--scheduler-timeout",
         metavar="S",
         type=timeout,
-        default=10.0,
         help="seconds to wait for the Dask scheduler to answer before giving up (default: 10)",
     )
     p.add_argument(
@@ -142,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     from peginsert.study.config import StudyConfig
     from peginsert.study.contributors import contributors_of
     from peginsert.study.report import contributors_lines
-    from peginsert.study.runner import StudyInterrupted
+    from peginsert.study.runner import DEFAULT_SCHEDULER_TIMEOUT_S, StudyInterrupted
     from peginsert.study.storage import MANIFEST_NAME
     from peginsert.study.workflow import run as run_workflow
 
@@ -209,6 +208,12 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.form and not wants_exports(args):
         raise NotTogether("--form", args.form, "without --vplus, --csv or --plan-out: it names the plan they hold")
+    if args.scheduler_timeout is not None and not (args.scheduler or args.scheduler_file):
+        raise NotTogether(
+            "--scheduler-timeout",
+            args.scheduler_timeout,
+            "without --scheduler or --scheduler-file: it is how long to wait for that scheduler",
+        )
     what_if = None
     if args.what_if:
         what_if = ",".join(args.what_if)
@@ -226,7 +231,9 @@ def run(args: argparse.Namespace) -> int:
             executor="dask" if (args.scheduler or args.scheduler_file) else "local",
             scheduler=args.scheduler,
             scheduler_file=args.scheduler_file,
-            scheduler_timeout_s=args.scheduler_timeout,
+            scheduler_timeout_s=DEFAULT_SCHEDULER_TIMEOUT_S
+            if args.scheduler_timeout is None
+            else args.scheduler_timeout,
             progress=not args.no_progress,
             plot=args.plot,
             overwrite=args.force,

@@ -88,6 +88,8 @@ def plan_insertion(scenario: Scenario, *, baseline: bool = True) -> Plan:
         raise ParameterError(
             "scenario", type(scenario).__name__, "a peginsert.scenario.Scenario (Scenario.from_toml(path) reads a file)"
         )
+    if not isinstance(baseline, bool):
+        raise ParameterError("baseline", baseline, "True or False: whether to plan the safe constant speed too")
     s = scenario
     if s.sensor is None and s.guard_speed is not None:
         raise ParameterError("guard_speed", s.guard_speed, GUARD_WITHOUT_SENSOR)

@@ -285,7 +285,7 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
     r, forms = d.get("robust_plan"), d.get("robust")
     if not r or not forms:
         return []
-    p = 100 * r["probability"]
+    p = f"{100 * r['probability']:.10g}"  # the request as given: 99.99999 % is not "100 %"
     first = next(iter(forms.values()))
     by_estimate = any(f.get("rare_event") is not None for f in forms.values())
     if by_estimate:  # sequential designs: each form on as many parts as its estimate needed
@@ -296,7 +296,7 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
     else:
         designed = f"{first['design_samples']} parts (demanding {100 * r['design_target']:.2f} %)"
     lines = [
-        f"  robust plans     the fastest of each form inserting {p:g} % of the population: designed on "
+        f"  robust plans     the fastest of each form inserting {p} % of the population: designed on "
         f"{designed}, judged on the study's first {first['heldout_samples']} rows"
         + (
             "; each certified by its failure rate's rare-event estimate over the population (too few rows to "
@@ -333,7 +333,7 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
         f = min(rated, key=lambda f: f["rare_event"]["failure_ci"][1])
         allowed = 1.0 - r["probability"]
         lines.append(
-            f"  robust plan      none is certified to insert {p:g} % (failing at most {ppm_text(allowed)}, the upper end "
+            f"  robust plan      none is certified to insert {p} % (failing at most {ppm_text(allowed)}, the upper end "
             f"of its rare-event interval): the closest, {FORM_NAMES[f['form']]}, fails up to "
             f"{ppm_text(f['rare_event']['failure_ci'][1])}"
         )
@@ -344,8 +344,8 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
             f = min(shown, key=lambda f: f["cycle_time_s"])
             need = f.get("parts_to_certify")
             lines.append(
-                f"  robust plan      none is certified to insert {p:g} % (the lower end of its held-out interval at "
-                f"least {p:g} %): {FORM_NAMES[f['form']]} shows {100 * f['success_probability']:.2f} %, lower bound "
+                f"  robust plan      none is certified to insert {p} % (the lower end of its held-out interval at "
+                f"least {p} %): {FORM_NAMES[f['form']]} shows {100 * f['success_probability']:.2f} %, lower bound "
                 f"{100 * f['success_ci'][0]:.2f} %"
                 + (
                     f"; about {need} held-out parts at that rate would certify it (robust_heldout, at most n)"
@@ -355,7 +355,7 @@ def _robust_lines(d: dict[str, Any]) -> list[str]:
             )
         else:
             lines.append(
-                f"  robust plan      none inserts {p:g} % of the held-out parts"
+                f"  robust plan      none inserts {p} % of the held-out parts"
                 + (
                     f" (capture alone allows {100 * r['capture_probability']:.2f} %)"
                     if r["capture_probability"] < r["probability"]
